@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.16)
+project(pchekov VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(PCHEKOV_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# dependencies: all from Debian 12 packages (tools/setup.sh installs them)
+find_package(mujoco 2.2.2 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(ompl REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+
+file(GLOB PCHEKOV_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
+add_library(pchekov ${PCHEKOV_SOURCES})
+add_library(pchekov::pchekov ALIAS pchekov)
+target_include_directories(pchekov PUBLIC ${PROJECT_SOURCE_DIR}/include
+                                   PRIVATE ${OMPL_INCLUDE_DIRS})
+target_compile_options(pchekov PRIVATE -Wall -Wextra)
+target_link_libraries(pchekov
+  PUBLIC mujoco::mujoco Eigen3::Eigen Threads::Threads
+  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json ${OMPL_LIBRARIES}
+          PkgConfig::IPOPT PkgConfig::OSMESA)
+target_compile_definitions(pchekov PUBLIC
+  PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+file(GLOB PCHEKOV_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/cli/*.cc)
+add_executable(pchekov_cli ${PCHEKOV_CLI_SOURCES})
+set_target_properties(pchekov_cli PROPERTIES OUTPUT_NAME pchekov)
+target_compile_options(pchekov_cli PRIVATE -Wall -Wextra)
+target_link_libraries(pchekov_cli PRIVATE pchekov spdlog::spdlog
+                      nlohmann_json::nlohmann_json CLI11::CLI11)
+
+if(PCHEKOV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB PCHEKOV_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cc)
+  add_executable(pchekov_tests ${PCHEKOV_TEST_SOURCES})
+  target_compile_options(pchekov_tests PRIVATE -Wall -Wextra)
+  target_link_libraries(pchekov_tests PRIVATE pchekov GTest::gtest_main
+                        nlohmann_json::nlohmann_json PkgConfig::URDFDOM)
+  target_compile_definitions(pchekov_tests PRIVATE
+    PCHEKOV_CLI_PATH="$<TARGET_FILE:pchekov_cli>")
+  add_dependencies(pchekov_tests pchekov_cli)
+  gtest_discover_tests(pchekov_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -1,0 +1,97 @@
+// Collision and distance queries for the planning arm, backed by mj_collision.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pchekov/robot.h"
+
+namespace pchekov {
+
+struct CollisionSettings {
+  double max_query_distance = 0.30;  // largest query distance Proximities() accepts (m)
+};
+
+// The closest contact between one planning-arm geom and one other geom.
+struct Proximity {
+  int geom_arm = -1;          // geom on the planning arm
+  int geom_other = -1;        // geom it is near (environment, other arm, or the arm itself)
+  double distance = 0;        // signed distance (m), negative in penetration
+  Eigen::Vector3d p_WA;       // nearest point on geom_arm, world frame (m)
+  Eigen::Vector3d p_WB;       // nearest point on geom_other, world frame (m)
+  Eigen::Vector3d n_W;        // unit normal from geom_arm towards geom_other, world frame
+  Eigen::VectorXd gradient;   // (dof) d distance / d q (m/rad)
+};
+
+// Result of a discretized edge check between two configurations.
+struct EdgeCheck {
+  bool valid = true;         // no checked state collides
+  double first_hit = -1;     // interpolation parameter s in [0, 1] of a colliding state, or -1
+  int states_checked = 0;    // number of collision checks made
+};
+
+// Collision queries for one Robot. Every method is thread-safe: each call borrows an mjData
+// from an internal pool (or uses the caller's), and the shared mjModels are never written after
+// construction. The Robot must outlive the checker.
+class CollisionChecker {
+ public:
+  explicit CollisionChecker(const Robot& robot, CollisionSettings settings = {});
+  ~CollisionChecker();
+  CollisionChecker(const CollisionChecker&) = delete;
+  CollisionChecker& operator=(const CollisionChecker&) = delete;
+
+  const Robot& robot() const { return robot_; }
+
+  // c(q): true when the arm at q has a contact (margin 0) with anything it may hit. q is not
+  // validated here (hot path); use Robot::CheckConfiguration on user input.
+  bool InCollision(const Eigen::VectorXd& q) const;
+  // The same on a caller-owned mjData made by robot().MakeData(); the fastest form.
+  bool InCollision(mjData* d, const Eigen::VectorXd& q) const;
+
+  // Names of the geom pairs in contact at q (margin 0), arm geom first; empty when free.
+  std::vector<std::pair<std::string, std::string>> CollidingPairs(const Eigen::VectorXd& q) const;
+
+  // Every arm-vs-other geom pair whose signed distance at q is below `query_distance` (m), one
+  // entry per pair (its closest contact), with gradients. Throws pchekov::Error when
+  // query_distance is negative or above settings.max_query_distance.
+  std::vector<Proximity> Proximities(const Eigen::VectorXd& q, double query_distance) const;
+
+  // Minimum signed distance at q over all pairs (m), or query_distance when no pair is closer.
+  double MinDistance(const Eigen::VectorXd& q, double query_distance) const;
+
+  // Checks the straight joint-space segment q0 -> q1 at states spaced so that no point of the
+  // arm's collision geometry moves more than `resolution` (m) between consecutive checked
+  // states (bound: sum_i sweep_radii()[i] * |dq_i|). Both end states are checked.
+  EdgeCheck CheckEdge(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+                      double resolution) const;
+
+  // Upper bound on the distance (m) from joint i's axis to any arm collision geom it moves:
+  // a point moves at most sweep_radii()[i] * |dq_i| when joint i turns by dq_i. (dof)
+  const Eigen::VectorXd& sweep_radii() const { return sweep_radii_; }
+
+  // Number of states CheckEdge(q0, q1, resolution) checks.
+  int EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, double resolution) const;
+
+  // Geom name, or "geom<id>" when unnamed.
+  std::string GeomName(int geom) const;
+
+  const CollisionSettings& settings() const { return settings_; }
+
+ private:
+  class DataPool;
+
+  bool ArmContact(const mjModel* m, const mjContact& c) const;
+
+  const Robot& robot_;
+  CollisionSettings settings_;
+  ModelPtr distance_model_;  // copy of the robot's model with margins for distance queries
+  std::unique_ptr<DataPool> pool_;           // mjData for robot().model()
+  std::unique_ptr<DataPool> distance_pool_;  // mjData for distance_model_
+  std::vector<bool> arm_geom_;
+  Eigen::VectorXd sweep_radii_;
+};
+
+}  // namespace pchekov

@@ -1,0 +1,19 @@
+// Parsing of user-supplied values and atomic file output.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+namespace pchekov {
+
+// Parses a list of numbers separated by commas and/or white space ("0.1, -0.5 0") into a
+// vector. Throws pchekov::Error naming `what` and the offending token for an empty list, a token
+// that is not a number, or a non-finite value.
+Eigen::VectorXd ParseVector(const std::string& text, const std::string& what);
+
+// Writes `content` to `path` through a temporary file in the same folder and a rename, so that
+// readers see the old file or the new one, never a partial one. Throws pchekov::Error naming the
+// path when it cannot be written.
+void WriteFileAtomic(const std::string& path, const std::string& content);
+
+}  // namespace pchekov

@@ -1,0 +1,84 @@
+// The robot: a scene's mjModel and the map from the planning arm's 7 joints into it.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace pchekov {
+
+using ModelPtr = std::unique_ptr<mjModel, decltype(&mj_deleteModel)>;
+using DataPtr = std::unique_ptr<mjData, decltype(&mj_deleteData)>;
+
+using Matrix6Xd = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+// A loaded scene and its planning arm. The mjModel is shared read-only by every thread; each
+// thread makes its own mjData with MakeData(). Move-only.
+class Robot {
+ public:
+  // Loads the scene MJCF at `scene_path` and finds the joints `<arm>_s0 ... <arm>_w2`, the
+  // end-effector site `<arm>_gripper` and the keyframe `home`. Throws pchekov::Error naming the
+  // file for a missing file or bad XML (MuJoCo's message included), and naming the joint, site
+  // or keyframe that is missing.
+  static Robot Load(const std::string& scene_path, const std::string& arm = "right");
+
+  const mjModel* model() const { return model_.get(); }
+  const std::string& scene_path() const { return scene_path_; }
+  const std::string& arm() const { return arm_; }
+
+  // Number of planning-arm joints (7 for Baxter).
+  int dof() const { return static_cast<int>(joint_names_.size()); }
+  const std::vector<std::string>& joint_names() const { return joint_names_; }
+  const Eigen::VectorXd& lower_limits() const { return lower_; }      // (dof) rad
+  const Eigen::VectorXd& upper_limits() const { return upper_; }      // (dof) rad
+  const Eigen::VectorXd& velocity_limits() const { return vmax_; }    // (dof) rad/s
+  const std::vector<int>& qpos_address() const { return qpos_adr_; }  // (dof) into qpos
+  const std::vector<int>& dof_address() const { return dof_adr_; }    // (dof) into qvel
+  int end_effector_site() const { return ee_site_; }
+
+  // True when body `body` is a link of the planning arm (moves with one of its joints).
+  bool IsArmBody(int body) const { return arm_body_[body]; }
+
+  // The home keyframe: full qpos (nq) and the planning-arm part of it (dof).
+  const Eigen::VectorXd& home_qpos() const { return home_qpos_; }
+  Eigen::VectorXd HomeArm() const;
+
+  // A fresh mjData at the home keyframe (all joints), owned by the caller.
+  DataPtr MakeData() const;
+
+  // Writes the arm configuration q (dof) into d->qpos; other joints are untouched.
+  void SetArm(mjData* d, const Eigen::VectorXd& q) const;
+  // Reads the arm configuration (dof) from d->qpos.
+  Eigen::VectorXd GetArm(const mjData* d) const;
+
+  // Throws pchekov::Error when q has the wrong size, a non-finite value, or a value outside the
+  // joint limits (by more than `tolerance` rad); `what` names q in the message ("start", ...).
+  void CheckConfiguration(const Eigen::VectorXd& q, const std::string& what,
+                          double tolerance = 1e-9) const;
+
+  // Pose of the end-effector site in the world frame (X_WE) at arm configuration q; runs
+  // mj_kinematics on d.
+  Eigen::Isometry3d EndEffectorPose(mjData* d, const Eigen::VectorXd& q) const;
+  // Jacobian (6 x dof) of the end-effector site at q, world frame: rows 0-2 linear velocity
+  // (m/rad), rows 3-5 angular velocity (rad/rad). Runs mj_kinematics and mj_comPos on d.
+  Matrix6Xd EndEffectorJacobian(mjData* d, const Eigen::VectorXd& q) const;
+
+ private:
+  Robot(ModelPtr model, std::string scene_path, std::string arm);
+
+  ModelPtr model_;
+  std::string scene_path_;
+  std::string arm_;
+  std::vector<std::string> joint_names_;
+  std::vector<int> qpos_adr_, dof_adr_;
+  Eigen::VectorXd lower_, upper_, vmax_;
+  Eigen::VectorXd home_qpos_;
+  std::vector<bool> arm_body_;
+  int ee_site_ = -1;
+};
+
+}  // namespace pchekov

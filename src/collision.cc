@@ -1,0 +1,269 @@
+#include "pchekov/collision.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <mutex>
+
+#include "pchekov/error.h"
+
+namespace pchekov {
+
+// a free list of mjData for one model; Borrow() hands one out for the duration of a call
+class CollisionChecker::DataPool {
+ public:
+  DataPool(const mjModel* m, const Eigen::VectorXd& qpos) : model_(m), qpos_(qpos) {}
+
+  class Lease {
+   public:
+    Lease(DataPool* pool, DataPtr d) : pool_(pool), d_(std::move(d)) {}
+    Lease(Lease&&) = default;
+    ~Lease() {
+      if (d_) pool_->Return(std::move(d_));
+    }
+    mjData* get() const { return d_.get(); }
+
+   private:
+    DataPool* pool_;
+    DataPtr d_;
+  };
+
+  Lease Borrow() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!free_.empty()) {
+        DataPtr d = std::move(free_.back());
+        free_.pop_back();
+        return Lease(this, std::move(d));
+      }
+    }
+    DataPtr d(mj_makeData(model_), mj_deleteData);
+    if (!d) throw Error("CollisionChecker: mj_makeData failed");
+    mju_copy(d->qpos, qpos_.data(), model_->nq);
+    return Lease(this, std::move(d));
+  }
+
+ private:
+  void Return(DataPtr d) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(d));
+  }
+
+  const mjModel* model_;
+  Eigen::VectorXd qpos_;
+  std::mutex mutex_;
+  std::vector<DataPtr> free_;
+};
+
+namespace {
+
+bool Collides(const mjModel* m, int g) { return m->geom_contype[g] || m->geom_conaffinity[g]; }
+
+// farthest distance from point a (body frame of b) to any collision geom in b's subtree,
+// valid for every configuration of the joints below b
+double SubtreeReach(const mjModel* m, int b, const Eigen::Vector3d& a) {
+  double reach = 0;
+  for (int g = m->body_geomadr[b]; g >= 0 && g < m->body_geomadr[b] + m->body_geomnum[b]; ++g) {
+    if (!Collides(m, g)) continue;
+    const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(m->geom_pos + 3 * g);
+    reach = std::max(reach, (p - a).norm() + m->geom_rbound[g]);
+  }
+  for (int c = b + 1; c < m->nbody; ++c) {
+    if (m->body_parentid[c] != b) continue;
+    // the child's frame turns about its joint anchor, which is fixed in b's frame
+    Eigen::Vector3d anchor_c = Eigen::Vector3d::Zero();
+    if (m->body_jntnum[c] > 0) {
+      anchor_c = Eigen::Map<const Eigen::Vector3d>(m->jnt_pos + 3 * m->body_jntadr[c]);
+    }
+    const Eigen::Vector3d pos = Eigen::Map<const Eigen::Vector3d>(m->body_pos + 3 * c);
+    const mjtNum* q = m->body_quat + 4 * c;
+    const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
+    const Eigen::Vector3d anchor_in_b = pos + quat * anchor_c;
+    reach = std::max(reach, (anchor_in_b - a).norm() + SubtreeReach(m, c, anchor_c));
+  }
+  return reach;
+}
+
+}  // namespace
+
+CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings settings)
+    : robot_(robot), settings_(settings), distance_model_(nullptr, mj_deleteModel) {
+  const mjModel* m = robot.model();
+  if (!(settings_.max_query_distance >= 0) || !std::isfinite(settings_.max_query_distance)) {
+    throw Error("CollisionChecker: max_query_distance must be finite and >= 0, got " +
+                std::to_string(settings_.max_query_distance));
+  }
+  distance_model_.reset(mj_copyModel(nullptr, m));
+  for (int g = 0; g < m->ngeom; ++g) {
+    // margin = gap: contacts are reported up to the margin but would never be active
+    distance_model_->geom_margin[g] = settings_.max_query_distance;
+    distance_model_->geom_gap[g] = settings_.max_query_distance;
+  }
+  pool_ = std::make_unique<DataPool>(m, robot.home_qpos());
+  distance_pool_ = std::make_unique<DataPool>(distance_model_.get(), robot.home_qpos());
+
+  arm_geom_.resize(m->ngeom);
+  for (int g = 0; g < m->ngeom; ++g) arm_geom_[g] = robot.IsArmBody(m->geom_bodyid[g]);
+
+  sweep_radii_.resize(robot.dof());
+  for (int i = 0; i < robot.dof(); ++i) {
+    int joint = -1;
+    for (int j = 0; j < m->njnt; ++j) {
+      if (m->jnt_qposadr[j] == robot.qpos_address()[i]) joint = j;
+    }
+    const Eigen::Vector3d anchor = Eigen::Map<const Eigen::Vector3d>(m->jnt_pos + 3 * joint);
+    sweep_radii_[i] = SubtreeReach(m, m->jnt_bodyid[joint], anchor);
+  }
+}
+
+CollisionChecker::~CollisionChecker() = default;
+
+bool CollisionChecker::ArmContact(const mjModel*, const mjContact& c) const {
+  return arm_geom_[c.geom1] || arm_geom_[c.geom2];
+}
+
+bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
+  const mjModel* m = robot_.model();
+  robot_.SetArm(d, q);
+  mj_kinematics(m, d);
+  mj_collision(m, d);
+  for (int i = 0; i < d->ncon; ++i) {
+    if (ArmContact(m, d->contact[i])) return true;
+  }
+  return false;
+}
+
+bool CollisionChecker::InCollision(const Eigen::VectorXd& q) const {
+  auto lease = pool_->Borrow();
+  return InCollision(lease.get(), q);
+}
+
+std::string CollisionChecker::GeomName(int geom) const {
+  const char* name = mj_id2name(robot_.model(), mjOBJ_GEOM, geom);
+  return name ? std::string(name) : "geom" + std::to_string(geom);
+}
+
+std::vector<std::pair<std::string, std::string>> CollisionChecker::CollidingPairs(
+    const Eigen::VectorXd& q) const {
+  const mjModel* m = robot_.model();
+  auto lease = pool_->Borrow();
+  mjData* d = lease.get();
+  robot_.SetArm(d, q);
+  mj_kinematics(m, d);
+  mj_collision(m, d);
+  std::vector<std::pair<std::string, std::string>> pairs;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (!ArmContact(m, c)) continue;
+    const bool swap = !arm_geom_[c.geom1];
+    auto pair = std::make_pair(GeomName(swap ? c.geom2 : c.geom1), GeomName(swap ? c.geom1 : c.geom2));
+    if (std::find(pairs.begin(), pairs.end(), pair) == pairs.end()) pairs.push_back(pair);
+  }
+  return pairs;
+}
+
+std::vector<Proximity> CollisionChecker::Proximities(const Eigen::VectorXd& q,
+                                                     double query_distance) const {
+  if (!(query_distance >= 0) || query_distance > settings_.max_query_distance) {
+    throw Error("CollisionChecker::Proximities: query distance " + std::to_string(query_distance) +
+                " m is outside [0, " + std::to_string(settings_.max_query_distance) + "]");
+  }
+  const mjModel* m = distance_model_.get();
+  auto lease = distance_pool_->Borrow();
+  mjData* d = lease.get();
+  robot_.SetArm(d, q);
+  mj_kinematics(m, d);
+  mj_comPos(m, d);
+  mj_collision(m, d);
+
+  // the closest contact of each geom pair
+  std::map<std::pair<int, int>, int> closest;
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (!ArmContact(m, c) || c.dist >= query_distance) continue;
+    const auto key = std::make_pair(std::min(c.geom1, c.geom2), std::max(c.geom1, c.geom2));
+    auto it = closest.find(key);
+    if (it == closest.end() || c.dist < d->contact[it->second].dist) closest[key] = i;
+  }
+
+  std::vector<Proximity> result;
+  result.reserve(closest.size());
+  std::vector<mjtNum> jac1(3 * m->nv), jac2(3 * m->nv);
+  for (const auto& entry : closest) {
+    const mjContact& c = d->contact[entry.second];
+    const bool swap = !arm_geom_[c.geom1];
+    Proximity p;
+    p.geom_arm = swap ? c.geom2 : c.geom1;
+    p.geom_other = swap ? c.geom1 : c.geom2;
+    p.distance = c.dist;
+    const Eigen::Vector3d pos(c.pos[0], c.pos[1], c.pos[2]);
+    const Eigen::Vector3d n12(c.frame[0], c.frame[1], c.frame[2]);  // from geom1 to geom2
+    p.n_W = swap ? -n12 : n12;
+    // mjContact.pos is the midpoint between the two surfaces
+    p.p_WA = pos - 0.5 * c.dist * p.n_W;
+    p.p_WB = pos + 0.5 * c.dist * p.n_W;
+    // d(dist)/dq = n^T (J_B - J_A), each Jacobian at the nearest point fixed to its body
+    mj_jac(m, d, jac1.data(), nullptr, p.p_WA.data(), m->geom_bodyid[p.geom_arm]);
+    mj_jac(m, d, jac2.data(), nullptr, p.p_WB.data(), m->geom_bodyid[p.geom_other]);
+    p.gradient.resize(robot_.dof());
+    for (int i = 0; i < robot_.dof(); ++i) {
+      const int col = robot_.dof_address()[i];
+      double g = 0;
+      for (int r = 0; r < 3; ++r) g += p.n_W[r] * (jac2[r * m->nv + col] - jac1[r * m->nv + col]);
+      p.gradient[i] = g;
+    }
+    result.push_back(std::move(p));
+  }
+  std::sort(result.begin(), result.end(),
+            [](const Proximity& a, const Proximity& b) { return a.distance < b.distance; });
+  return result;
+}
+
+double CollisionChecker::MinDistance(const Eigen::VectorXd& q, double query_distance) const {
+  const auto proximities = Proximities(q, query_distance);
+  return proximities.empty() ? query_distance : proximities.front().distance;
+}
+
+int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+                                 double resolution) const {
+  if (!(resolution > 0)) {
+    throw Error("CollisionChecker::CheckEdge: resolution must be > 0 m, got " +
+                std::to_string(resolution));
+  }
+  const double sweep = sweep_radii_.dot((q1 - q0).cwiseAbs());
+  return 1 + std::max(1, static_cast<int>(std::ceil(sweep / resolution)));
+}
+
+EdgeCheck CollisionChecker::CheckEdge(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+                                      double resolution) const {
+  const int states = EdgeStates(q0, q1, resolution);
+  const int segments = states - 1;
+  auto lease = pool_->Borrow();
+  mjData* d = lease.get();
+  EdgeCheck result;
+  // ends first, then interior states in bisection order so that collisions are found early
+  auto check = [&](int k) {
+    ++result.states_checked;
+    const double s = static_cast<double>(k) / segments;
+    if (InCollision(d, q0 + s * (q1 - q0))) {
+      result.valid = false;
+      result.first_hit = s;
+      return true;
+    }
+    return false;
+  };
+  if (check(0) || check(segments)) return result;
+  int stride = 1;
+  while (stride < segments) stride *= 2;
+  // van der Corput order: midpoints of ever finer halvings, each interior state once
+  for (; stride > 1; stride /= 2) {
+    for (int k = stride / 2; k < segments; k += stride) {
+      if (check(k)) return result;
+    }
+  }
+  return result;
+}
+
+}  // namespace pchekov

@@ -1,0 +1,69 @@
+#include "pchekov/io.h"
+
+#include <unistd.h>
+
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "pchekov/error.h"
+
+namespace pchekov {
+
+Eigen::VectorXd ParseVector(const std::string& text, const std::string& what) {
+  std::vector<double> values;
+  size_t i = 0;
+  while (i < text.size()) {
+    const char c = text[i];
+    if (c == ',' || c == ' ' || c == '\t' || c == '\n' || c == '\r') {
+      ++i;
+      continue;
+    }
+    size_t end = i;
+    while (end < text.size() && text[end] != ',' && !std::isspace(static_cast<unsigned char>(text[end]))) {
+      ++end;
+    }
+    const std::string token = text.substr(i, end - i);
+    char* stop = nullptr;
+    errno = 0;
+    const double v = std::strtod(token.c_str(), &stop);
+    if (stop != token.c_str() + token.size() || token.empty()) {
+      throw Error(what + ": '" + token + "' is not a number");
+    }
+    if (!std::isfinite(v) || errno == ERANGE) {
+      throw Error(what + ": '" + token + "' is not a finite number");
+    }
+    values.push_back(v);
+    i = end;
+  }
+  if (values.empty()) throw Error(what + ": no values given");
+  return Eigen::Map<Eigen::VectorXd>(values.data(), values.size());
+}
+
+void WriteFileAtomic(const std::string& path, const std::string& content) {
+  if (path.empty()) throw Error("WriteFileAtomic: empty output path");
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) {
+    throw Error("cannot write '" + path + "': " + std::strerror(errno));
+  }
+  const bool written = std::fwrite(content.data(), 1, content.size(), f) == content.size();
+  const bool flushed = std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
+  const bool closed = std::fclose(f) == 0;
+  if (!written || !flushed || !closed) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw Error("cannot write '" + path + "': " + std::strerror(err));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw Error("cannot write '" + path + "': " + std::strerror(err));
+  }
+}
+
+}  // namespace pchekov

@@ -1,0 +1,284 @@
+#include "pchekov/collision.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "pchekov/error.h"
+#include "test_util.h"
+
+namespace pchekov {
+namespace {
+
+using test::ProbeArmXml;
+using test::TempFile;
+
+// --- independent analytic distances between MuJoCo geoms, from their world poses -----------
+
+double TernaryMin(const std::function<double(double)>& f) {
+  double lo = 0, hi = 1;
+  for (int i = 0; i < 100; ++i) {
+    const double a = lo + (hi - lo) / 3, b = hi - (hi - lo) / 3;
+    (f(a) < f(b) ? hi : lo) = (f(a) < f(b) ? b : a);
+  }
+  return f(0.5 * (lo + hi));
+}
+
+struct Shape {
+  int type;
+  Eigen::Vector3d a, b;  // segment (sphere: a == b) or box centre / plane point in a
+  double radius = 0;
+  Eigen::Matrix3d R;     // world rotation of the geom frame
+  Eigen::Vector3d half;  // box half-sizes
+};
+
+Shape ShapeOf(const mjModel* m, const mjData* d, int g) {
+  Shape s;
+  s.type = m->geom_type[g];
+  const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * g);
+  s.R = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->geom_xmat + 9 * g);
+  const double* size = m->geom_size + 3 * g;
+  s.a = s.b = p;
+  if (s.type == mjGEOM_SPHERE) s.radius = size[0];
+  if (s.type == mjGEOM_CAPSULE) {
+    s.radius = size[0];
+    s.a = p - size[1] * s.R.col(2);
+    s.b = p + size[1] * s.R.col(2);
+  }
+  if (s.type == mjGEOM_BOX) s.half << size[0], size[1], size[2];
+  return s;
+}
+
+// signed distance from a point to a box (negative inside)
+double PointBox(const Eigen::Vector3d& p_W, const Shape& box) {
+  const Eigen::Vector3d p = box.R.transpose() * (p_W - box.a);
+  const Eigen::Vector3d q = p.cwiseAbs() - box.half;
+  return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+double PointSegment(const Eigen::Vector3d& p, const Shape& s) {
+  const Eigen::Vector3d ab = s.b - s.a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - s.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (s.a + t * ab)).norm();
+}
+
+// analytic signed distance; arm geom `s` is a sphere or capsule
+double AnalyticDistance(const Shape& s, const Shape& o) {
+  auto on_s = [&](double t) -> Eigen::Vector3d { return s.a + t * (s.b - s.a); };
+  switch (o.type) {
+    case mjGEOM_SPHERE:
+    case mjGEOM_CAPSULE:
+      return TernaryMin([&](double t) { return PointSegment(on_s(t), o); }) - s.radius - o.radius;
+    case mjGEOM_BOX:
+      return TernaryMin([&](double t) { return PointBox(on_s(t), o); }) - s.radius;
+    case mjGEOM_PLANE: {
+      const Eigen::Vector3d n = o.R.col(2);
+      return std::min(n.dot(s.a - o.a), n.dot(s.b - o.a)) - s.radius;
+    }
+  }
+  ADD_FAILURE() << "unsupported geom type " << o.type;
+  return 0;
+}
+
+struct PairCase {
+  std::string name;
+  std::string probe;      // attributes of the arm's probe geom
+  std::string obstacle;   // world geom, named "obstacle"
+  double exact_above;     // the analytic formula is exact for distances above this (m)
+};
+
+std::vector<PairCase> PairCases() {
+  const std::string capsule = R"(type="capsule" fromto="0 0 0 0.12 0 0" size="0.03")";
+  const std::string sphere = R"(type="sphere" pos="0.04 0 0" size="0.05")";
+  const std::string box = R"(<geom name="obstacle" type="box" pos="0.25 0.25 0.2" euler="0.3 0.2 0.5" size="0.1 0.15 0.05"/>)";
+  const std::string cap = R"(<geom name="obstacle" type="capsule" fromto="0.3 -0.3 -0.2 0.2 0.3 0.4" size="0.04"/>)";
+  const std::string ball = R"(<geom name="obstacle" type="sphere" pos="0.3 -0.2 0.3" size="0.08"/>)";
+  const std::string plane = R"(<geom name="obstacle" type="plane" pos="0 0 -0.2" size="2 2 0.1"/>)";
+  // penetration depths are compared only where the formula is the true depth: a capsule's
+  // axis-to-box distance is not its depth, and MuJoCo reports -r for a sphere centre inside a box
+  const double any = -1e9;
+  return {
+      {"capsule_box", capsule, box, 0.0},       {"capsule_capsule", capsule, cap, any},
+      {"capsule_sphere", capsule, ball, any},   {"capsule_plane", capsule, plane, any},
+      {"sphere_box", sphere, box, -0.05},       {"sphere_capsule", sphere, cap, any},
+      {"sphere_sphere", sphere, ball, any},     {"sphere_plane", sphere, plane, any},
+  };
+}
+
+Eigen::VectorXd RandomConfiguration(const Robot& robot, std::mt19937_64& rng) {
+  Eigen::VectorXd q(robot.dof());
+  for (int i = 0; i < robot.dof(); ++i) {
+    q[i] = std::uniform_real_distribution<double>(robot.lower_limits()[i],
+                                                  robot.upper_limits()[i])(rng);
+  }
+  return q;
+}
+
+const Proximity* FindPair(const std::vector<Proximity>& ps, int arm, int other) {
+  for (const auto& p : ps) {
+    if (p.geom_arm == arm && p.geom_other == other) return &p;
+  }
+  return nullptr;
+}
+
+class PairDistance : public ::testing::TestWithParam<PairCase> {};
+
+TEST_P(PairDistance, MatchesAnalyticDistanceAndSign) {
+  const PairCase& c = GetParam();
+  TempFile file(ProbeArmXml(c.probe, c.obstacle));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  const mjModel* m = robot.model();
+  const int probe = mj_name2id(m, mjOBJ_GEOM, "probe");
+  const int obstacle = mj_name2id(m, mjOBJ_GEOM, "obstacle");
+  DataPtr d = robot.MakeData();
+  std::mt19937_64 rng(7);
+  const double query = 0.3;
+  int separated = 0, penetrating = 0;
+  for (int k = 0; k < 400; ++k) {
+    const Eigen::VectorXd q = RandomConfiguration(robot, rng);
+    robot.SetArm(d.get(), q);
+    mj_kinematics(m, d.get());
+    const double expected = AnalyticDistance(ShapeOf(m, d.get(), probe), ShapeOf(m, d.get(), obstacle));
+    const auto proximities = checker.Proximities(q, query);
+    const Proximity* p = FindPair(proximities, probe, obstacle);
+    const bool collides = checker.InCollision(q);
+    if (expected < query - 1e-6) {
+      ASSERT_NE(p, nullptr) << c.name << ": pair missing at analytic distance " << expected;
+      EXPECT_EQ(p->distance < 0, collides) << c.name << " d=" << p->distance;
+      EXPECT_EQ(expected < 0, collides) << c.name << " analytic d=" << expected;
+      if (expected > c.exact_above) {
+        EXPECT_NEAR(p->distance, expected, 1e-6) << c.name << " at k=" << k;
+        // the nearest points are the stated distance apart along the normal
+        EXPECT_NEAR((p->p_WB - p->p_WA).dot(p->n_W), p->distance, 1e-9);
+        EXPECT_NEAR(p->n_W.norm(), 1.0, 1e-9);
+      }
+      (expected > 0 ? separated : penetrating)++;
+    } else if (expected > query + 1e-6) {
+      EXPECT_EQ(p, nullptr) << c.name << ": pair reported beyond the query distance";
+      EXPECT_FALSE(collides);
+    }
+  }
+  // the random configurations cover both sides of contact
+  EXPECT_GT(separated, 20) << c.name;
+  EXPECT_GT(penetrating, 5) << c.name;
+}
+
+TEST_P(PairDistance, GradientMatchesCentralDifferences) {
+  const PairCase& c = GetParam();
+  TempFile file(ProbeArmXml(c.probe, c.obstacle));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  const int probe = mj_name2id(robot.model(), mjOBJ_GEOM, "probe");
+  const int obstacle = mj_name2id(robot.model(), mjOBJ_GEOM, "obstacle");
+  std::mt19937_64 rng(11);
+  int tested = 0;
+  for (int k = 0; k < 2000 && tested < 30; ++k) {
+    const Eigen::VectorXd q = RandomConfiguration(robot, rng);
+    const Proximity* p0 = nullptr;
+    const auto ps = checker.Proximities(q, 0.3);
+    p0 = FindPair(ps, probe, obstacle);
+    if (!p0 || p0->distance < 0.01 || p0->distance > 0.25) continue;
+    const double h = 1e-6;
+    bool smooth = true;
+    Eigen::VectorXd fd(robot.dof());
+    for (int i = 0; i < robot.dof() && smooth; ++i) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp[i] += h;
+      qm[i] -= h;
+      const auto pp = checker.Proximities(qp, 0.3);
+      const auto pm = checker.Proximities(qm, 0.3);
+      const Proximity* a = FindPair(pp, probe, obstacle);
+      const Proximity* b = FindPair(pm, probe, obstacle);
+      if (!a || !b) smooth = false;
+      else fd[i] = (a->distance - b->distance) / (2 * h);
+    }
+    if (!smooth) continue;
+    ++tested;
+    for (int i = 0; i < robot.dof(); ++i) {
+      EXPECT_NEAR(p0->gradient[i], fd[i], 1e-5) << c.name << " joint " << i << " k=" << k;
+    }
+  }
+  EXPECT_GE(tested, 30) << c.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllPairTypes, PairDistance, ::testing::ValuesIn(PairCases()),
+                         [](const auto& info) { return info.param.name; });
+
+TEST(CollisionChecker, RejectsQueryDistanceOutsideRange) {
+  TempFile file(ProbeArmXml(R"(type="sphere" size="0.05")", ""));
+  const Robot robot = Robot::Load(file.path());
+  CollisionSettings settings;
+  settings.max_query_distance = 0.2;
+  const CollisionChecker checker(robot, settings);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
+  EXPECT_THROW(checker.Proximities(q, 0.5), Error);
+  EXPECT_THROW(checker.Proximities(q, -0.1), Error);
+  EXPECT_NO_THROW(checker.Proximities(q, 0.2));
+  EXPECT_THROW(checker.CheckEdge(q, q, 0.0), Error);
+}
+
+// a thin plate between two configurations that both miss it: the edge check must find it
+TEST(CollisionChecker, EdgeCheckCatchesThinObstacleBetweenFreeEnds) {
+  // the probe sphere (r = 0.01) swings on a 0.4 m arm about z; a 4 mm plate stands at angle 0
+  TempFile file(ProbeArmXml(R"(type="sphere" size="0.01")",
+                            R"(<geom name="plate" type="box" pos="0.4 0 0.1" size="0.05 0.002 0.05"/>)"));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(7), q1 = Eigen::VectorXd::Zero(7);
+  q0[0] = -0.3;
+  q1[0] = 0.3;
+  ASSERT_FALSE(checker.InCollision(q0));
+  ASSERT_FALSE(checker.InCollision(q1));
+  ASSERT_TRUE(checker.InCollision(Eigen::VectorXd::Zero(7)));
+  // a 1 cm resolution is finer than the 2.4 cm the sphere + plate occupy along the swing
+  const EdgeCheck fine = checker.CheckEdge(q0, q1, 0.01);
+  EXPECT_FALSE(fine.valid);
+  EXPECT_NEAR(fine.first_hit, 0.5, 0.05);
+  // states 0.2 rad apart step over the plate: it is thin enough to need the guarantee
+  // (sweep bound 0.51 m * 0.6 rad = 0.306 m, so 0.11 m gives 3 segments)
+  const EdgeCheck coarse = checker.CheckEdge(q0, q1, 0.11);
+  EXPECT_TRUE(coarse.valid);
+  EXPECT_EQ(coarse.states_checked, 4);
+  // the free half of the swing passes
+  const EdgeCheck free_half = checker.CheckEdge(q0, Eigen::VectorXd::Zero(7) + (q0 * 0.3), 0.01);
+  EXPECT_TRUE(free_half.valid);
+}
+
+TEST(CollisionChecker, SweepRadiusBoundsEveryPointsMotion) {
+  TempFile file(ProbeArmXml(R"(type="capsule" fromto="0 0 0 0.12 0 0" size="0.03")", ""));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  const mjModel* m = robot.model();
+  const int probe = mj_name2id(m, mjOBJ_GEOM, "probe");
+  DataPtr d0 = robot.MakeData(), d1 = robot.MakeData();
+  std::mt19937_64 rng(3);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::VectorXd q0 = RandomConfiguration(robot, rng);
+    Eigen::VectorXd dq = Eigen::VectorXd::Zero(7);
+    dq[k % 7] = 1e-3;
+    robot.SetArm(d0.get(), q0);
+    robot.SetArm(d1.get(), q0 + dq);
+    mj_kinematics(m, d0.get());
+    mj_kinematics(m, d1.get());
+    // both capsule end-cap tips move less than the bound
+    for (double sign : {-1.0, 1.0}) {
+      auto tip = [&](const mjData* d) {
+        const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * probe);
+        const Eigen::Vector3d z(d->geom_xmat[9 * probe + 2], d->geom_xmat[9 * probe + 5],
+                                d->geom_xmat[9 * probe + 8]);
+        return Eigen::Vector3d(p + sign * (m->geom_size[3 * probe + 1] + 0.03) * z);
+      };
+      EXPECT_LE((tip(d1.get()) - tip(d0.get())).norm(), checker.sweep_radii()[k % 7] * 1e-3 * 1.001);
+    }
+  }
+  // radii shrink from the shoulder out: a later joint moves less of the arm
+  for (int i = 1; i < 7; ++i) EXPECT_LE(checker.sweep_radii()[i], checker.sweep_radii()[i - 1] + 1e-12);
+}
+
+}  // namespace
+}  // namespace pchekov

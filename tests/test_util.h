@@ -1,0 +1,89 @@
+// Helpers shared by the tests: temporary files, the repository's scenes, a small inline arm.
+#pragma once
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+namespace pchekov::test {
+
+// Writes `content` to a fresh file under /tmp and returns its path; removed at destruction.
+class TempFile {
+ public:
+  explicit TempFile(const std::string& content, const std::string& suffix = ".xml") {
+    static int counter = 0;
+    path_ = "/tmp/pchekov_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) +
+            suffix;
+    std::ofstream(path_) << content;
+  }
+  ~TempFile() { std::remove(path_.c_str()); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+inline std::string SourcePath(const std::string& relative) {
+  return std::string(PCHEKOV_SOURCE_DIR) + "/" + relative;
+}
+
+// A 7-joint arm named like Baxter's right arm, made of a chain of hinges at the origin that ends
+// in a probe body carrying one geom (`probe`, XML attributes given), plus world obstacles
+// (`obstacles`, XML). Contype scheme as in the Baxter model: world 1/2, arm 2/7.
+inline std::string ProbeArmXml(const std::string& probe, const std::string& obstacles) {
+  std::string xml = R"(
+<mujoco>
+  <compiler angle="radian" autolimits="true"/>
+  <custom>
+)";
+  const char* joints[] = {"s0", "s1", "e0", "e1", "w0", "w1", "w2"};
+  for (const char* j : joints) {
+    xml += std::string("    <numeric name=\"velocity_limit_right_") + j + "\" data=\"1.5\"/>\n";
+  }
+  xml += R"(  </custom>
+  <default>
+    <geom contype="1" conaffinity="2"/>
+    <default class="arm"><geom contype="2" conaffinity="7"/></default>
+  </default>
+  <worldbody>
+)" + obstacles + R"(
+    <body name="l1">
+      <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+      <joint name="right_s0" axis="0 0 1" range="-3 3"/>
+      <body name="l2" pos="0 0 0.1">
+        <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+        <joint name="right_s1" axis="0 1 0" range="-1.5 1.5"/>
+        <body name="l3" pos="0.1 0 0">
+          <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+          <joint name="right_e0" axis="1 0 0" range="-3 3"/>
+          <body name="l4" pos="0.1 0 0">
+            <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+            <joint name="right_e1" axis="0 1 0" range="-1.5 1.5"/>
+            <body name="l5" pos="0.1 0 0">
+              <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+              <joint name="right_w0" axis="1 0 0" range="-3 3"/>
+              <body name="l6" pos="0.05 0 0">
+                <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+                <joint name="right_w1" axis="0 0 1" range="-1.5 1.5"/>
+                <body name="l7" pos="0.05 0 0">
+                  <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+                  <joint name="right_w2" axis="1 0 0" range="-3 3"/>
+                  <geom name="probe" class="arm" )" + probe + R"(/>
+                  <site name="right_gripper" pos="0.05 0 0"/>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <keyframe><key name="home" qpos="0 0 0 0 0 0 0"/></keyframe>
+</mujoco>
+)";
+  return xml;
+}
+
+}  // namespace pchekov::test

@@ -1,0 +1,138 @@
+// pchekov bench: benchmarks that print figures (medians and ratios from one run).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "commands.h"
+#include "pchekov/collision.h"
+#include "pchekov/robot.h"
+
+namespace pchekov::cli {
+namespace {
+
+struct CollisionBenchOptions {
+  std::string scene = "pole";
+  int configs = 20000;  // random configurations per measurement
+  int repeats = 5;      // measurements per figure; the median is reported
+  int threads = std::max(1u, std::thread::hardware_concurrency());
+  unsigned seed = 1;
+  bool json = false;
+};
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// configurations per second of `check(config index, thread index)` over all configurations,
+// split into contiguous blocks over `threads` threads
+template <typename Check>
+double Rate(int n, int threads, Check check) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&, t] {
+      for (int i = t * n / threads; i < (t + 1) * n / threads; ++i) check(i, t);
+    });
+  }
+  for (auto& th : pool) th.join();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return n / seconds;
+}
+
+int RunCollisionBench(const CollisionBenchOptions& o) {
+  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const CollisionChecker checker(robot);
+  const mjModel* m = robot.model();
+  std::mt19937_64 rng(o.seed);
+  std::vector<Eigen::VectorXd> configs(o.configs);
+  for (auto& q : configs) {
+    q.resize(robot.dof());
+    for (int i = 0; i < robot.dof(); ++i) {
+      q[i] = std::uniform_real_distribution<double>(robot.lower_limits()[i],
+                                                    robot.upper_limits()[i])(rng);
+    }
+  }
+  std::vector<DataPtr> datas;
+  for (int t = 0; t < o.threads; ++t) datas.push_back(robot.MakeData());
+  std::atomic<int> colliding{0};
+
+  auto raw = [&](int i, int t) {
+    mjData* d = datas[t].get();
+    for (int k = 0; k < robot.dof(); ++k) d->qpos[robot.qpos_address()[k]] = configs[i][k];
+    mj_kinematics(m, d);
+    mj_collision(m, d);
+  };
+  auto indicator = [&](int i, int) { colliding += checker.InCollision(configs[i]); };
+
+  std::vector<double> raw1, c1, raw_all, c_all;
+  for (int r = 0; r < o.repeats; ++r) {
+    colliding = 0;
+    raw1.push_back(Rate(o.configs, 1, raw));
+    c1.push_back(Rate(o.configs, 1, indicator));
+    raw_all.push_back(Rate(o.configs, o.threads, raw));
+    c_all.push_back(Rate(o.configs, o.threads, indicator));
+  }
+  const double r1 = Median(raw1), i1 = Median(c1), rall = Median(raw_all), iall = Median(c_all);
+  const double fraction = static_cast<double>(colliding) / o.configs / 2;
+
+  if (o.json) {
+    nlohmann::json out = {{"scene", robot.scene_path()},
+                          {"configs", o.configs},
+                          {"repeats", o.repeats},
+                          {"threads", o.threads},
+                          {"cores", std::thread::hardware_concurrency()},
+                          {"colliding_fraction", fraction},
+                          {"raw_per_s_1_thread", r1},
+                          {"c_per_s_1_thread", i1},
+                          {"raw_per_s_all_threads", rall},
+                          {"c_per_s_all_threads", iall},
+                          {"c_over_raw_1_thread", i1 / r1},
+                          {"c_thread_speedup", iall / i1}};
+    std::printf("%s\n", out.dump(2).c_str());
+    return 0;
+  }
+  std::printf("collision benchmark: %s\n", robot.scene_path().c_str());
+  std::printf("  %d random arm configurations within limits (%.1f%% in collision), median of %d "
+              "runs, %u cores\n",
+              o.configs, 100 * fraction, o.repeats, std::thread::hardware_concurrency());
+  std::printf("  %-44s %12s %12s\n", "", "1 thread", std::to_string(o.threads).append(" threads").c_str());
+  std::printf("  %-44s %10.0f/s %10.0f/s\n", "raw mj_kinematics + mj_collision", r1, rall);
+  std::printf("  %-44s %10.0f/s %10.0f/s\n", "c(q) = CollisionChecker::InCollision", i1, iall);
+  std::printf("  %-44s %11.3f\n", "c(q) / raw, 1 thread (goal >= 0.90)", i1 / r1);
+  std::printf("  %-44s %11.3f\n", "c(q) all threads / 1 thread (goal >= 1.8)", iall / i1);
+  std::printf("  %-44s %10.2f us\n", "time per c(q), 1 thread", 1e6 / i1);
+  return 0;
+}
+
+}  // namespace
+
+void AddBenchCommand(CLI::App& app, Run& run) {
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks: print figures from one run");
+  bench->require_subcommand(1);
+
+  auto co = std::make_shared<CollisionBenchOptions>();
+  CLI::App* collision = bench->add_subcommand(
+      "collision", "Rate of c(q) on one and on all threads against raw mj_kinematics + "
+                   "mj_collision on the same configurations");
+  AddSceneOption(*collision, co->scene);
+  collision->add_option("--configs", co->configs, "random configurations per measurement")
+      ->capture_default_str()
+      ->check(CLI::Range(100, 10000000));
+  collision->add_option("--repeats", co->repeats, "measurements per figure (median reported)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
+  collision->add_option("--threads", co->threads, "threads for the parallel figure")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  collision->add_option("--seed", co->seed, "random seed")->capture_default_str();
+  collision->add_flag("--json", co->json, "print JSON instead of text");
+  collision->callback([&run, co] { run = [co] { return RunCollisionBench(*co); }; });
+}
+
+}  // namespace pchekov::cli

@@ -1,0 +1,23 @@
+// Subcommands of the pchekov CLI. Each Add*Command registers a subcommand on `app` and, when it
+// is chosen, sets `run` to the function that does its work (called after parsing, so that the
+// main function reports every error the same way).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+
+namespace pchekov::cli {
+
+using Run = std::function<int()>;
+
+void AddCheckCommand(CLI::App& app, Run& run);
+void AddBenchCommand(CLI::App& app, Run& run);
+
+// A scene given as a path, or as a short name ("pole", "container") of a scene in scenes/.
+std::string ResolveScene(const std::string& scene);
+
+// Adds --scene with its help text and the default scene.
+CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);
+
+}  // namespace pchekov::cli

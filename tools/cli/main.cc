@@ -1,0 +1,54 @@
+// pchekov: chance-constrained motion planning for a Baxter arm in MuJoCo.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "commands.h"
+#include "pchekov/error.h"
+
+namespace pchekov::cli {
+
+std::string ResolveScene(const std::string& scene) {
+  if (std::ifstream(scene).good()) return scene;
+  const std::string dir = std::string(PCHEKOV_SOURCE_DIR) + "/scenes/";
+  for (const std::string& candidate : {dir + scene + ".xml", dir + "tabletop_" + scene + ".xml"}) {
+    if (std::ifstream(candidate).good()) return candidate;
+  }
+  throw Error("--scene: no scene file '" + scene + "' (give a path, or 'pole' or 'container')");
+}
+
+CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene) {
+  return cmd.add_option("--scene", scene,
+                        "scene MJCF file, or 'pole' / 'container' for the scenes in scenes/")
+      ->capture_default_str();
+}
+
+}  // namespace pchekov::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"pchekov: chance-constrained motion planning (p-Chekov) for a Baxter arm in MuJoCo"};
+  app.require_subcommand(1);
+  std::string log_level = "warn";
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  pchekov::cli::Run run;
+  pchekov::cli::AddCheckCommand(app, run);
+  pchekov::cli::AddBenchCommand(app, run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  spdlog::set_default_logger(spdlog::stderr_color_mt("pchekov"));
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  spdlog::set_pattern("[%H:%M:%S.%e] %^%l%$ %v");
+  try {
+    return run ? run() : 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "pchekov: error: %s\n", e.what());
+    return 1;
+  }
+}
