@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -20,6 +22,16 @@ std::string FormatValue(double v) {
   return out.str();
 }
 
+std::string HashModel(const mjModel* m) {
+  std::vector<unsigned char> buffer(mj_sizeModel(m));
+  mj_saveModel(m, nullptr, buffer.data(), static_cast<int>(buffer.size()));
+  uint64_t hash = 1469598103934665603ull;
+  for (unsigned char byte : buffer) hash = (hash ^ byte) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(hash));
+  return hex;
+}
+
 }  // namespace
 
 Robot Robot::Load(const std::string& scene_path, const std::string& arm) {
@@ -29,7 +41,11 @@ Robot Robot::Load(const std::string& scene_path, const std::string& arm) {
   char error[1024] = "";
   mjModel* raw = mj_loadXML(scene_path.c_str(), nullptr, error, sizeof(error));
   if (!raw) {
-    throw Error("Robot::Load: cannot load scene '" + scene_path + "': " + error);
+    // MuJoCo's message spans lines; keep the error to one
+    std::string message = error;
+    for (char& c : message) c = c == '\n' ? ' ' : c;
+    while (!message.empty() && message.back() == ' ') message.pop_back();
+    throw Error("Robot::Load: cannot load scene '" + scene_path + "': " + message);
   }
   if (error[0]) spdlog::warn("MuJoCo warning loading '{}': {}", scene_path, error);
   return Robot(ModelPtr(raw, mj_deleteModel), scene_path, arm);
@@ -85,6 +101,7 @@ Robot::Robot(ModelPtr model, std::string scene_path, std::string arm)
   if (key < 0) {
     throw Error("Robot::Load: scene '" + scene_path_ + "' has no keyframe 'home'");
   }
+  model_hash_ = HashModel(m);
   home_qpos_ = Eigen::Map<const Eigen::VectorXd>(m->key_qpos + key * m->nq, m->nq);
   spdlog::debug("loaded '{}': nq={} nv={} nu={} ngeom={}", scene_path_, m->nq, m->nv, m->nu,
                 m->ngeom);

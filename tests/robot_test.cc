@@ -59,6 +59,17 @@ TEST(Robot, FindsJointsLimitsAndHome) {
   EXPECT_FALSE(robot.IsArmBody(0));
 }
 
+TEST(Robot, ModelHashIdentifiesTheCompiledScene) {
+  TempFile a(ProbeArmXml("type='sphere' size='0.05'", ""));
+  TempFile b(ProbeArmXml("type='sphere' size='0.05'", ""));
+  TempFile c(ProbeArmXml("type='sphere' size='0.06'", ""));
+  const std::string hash = Robot::Load(a.path()).model_hash();
+  EXPECT_EQ(hash.size(), 16u);
+  EXPECT_EQ(Robot::Load(a.path()).model_hash(), hash);  // stable across loads
+  EXPECT_EQ(Robot::Load(b.path()).model_hash(), hash);  // same scene, other file
+  EXPECT_NE(Robot::Load(c.path()).model_hash(), hash);  // a changed geom
+}
+
 TEST(Robot, CheckConfigurationRejectsBadValues) {
   TempFile file(ProbeArmXml("type='sphere' size='0.05'", ""));
   const Robot robot = Robot::Load(file.path());

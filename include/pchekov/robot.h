@@ -29,6 +29,9 @@ class Robot {
   const mjModel* model() const { return model_.get(); }
   const std::string& scene_path() const { return scene_path_; }
   const std::string& arm() const { return arm_; }
+  // 64-bit FNV-1a hash (16 hex digits) of the compiled model (mj_saveModel bytes): equal for
+  // equal scenes, whatever files they were split into; identifies the scene in saved files.
+  const std::string& model_hash() const { return model_hash_; }
 
   // Number of planning-arm joints (7 for Baxter).
   int dof() const { return static_cast<int>(joint_names_.size()); }
@@ -73,6 +76,7 @@ class Robot {
   ModelPtr model_;
   std::string scene_path_;
   std::string arm_;
+  std::string model_hash_;
   std::vector<std::string> joint_names_;
   std::vector<int> qpos_adr_, dof_adr_;
   Eigen::VectorXd lower_, upper_, vmax_;

@@ -1,0 +1,84 @@
+// The pchekov command line: exit codes, one-line errors, parseable output.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_util.h"
+
+namespace pchekov {
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+Result RunCli(const std::string& args) {
+  const std::string err_path = "/tmp/pchekov_cli_test_err_" + std::to_string(::getpid());
+  const std::string command = std::string(PCHEKOV_CLI_PATH) + " " + args + " 2>" + err_path;
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  FILE* err = fopen(err_path.c_str(), "r");
+  while (err && (n = fread(buffer.data(), 1, buffer.size(), err)) > 0) r.err.append(buffer.data(), n);
+  if (err) fclose(err);
+  std::remove(err_path.c_str());
+  return r;
+}
+
+// exits 1 with exactly one line on stderr that contains `needle`
+void ExpectOneLineError(const std::string& args, const std::string& needle) {
+  const Result r = RunCli(args);
+  EXPECT_EQ(r.status, 1) << args << "\n" << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << args << "\n" << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+  EXPECT_EQ(r.err.rfind("pchekov: error: ", 0), 0u) << r.err;
+}
+
+TEST(Cli, HelpListsSubcommands) {
+  const Result r = RunCli("--help");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_NE(r.out.find("check"), std::string::npos);
+  EXPECT_NE(r.out.find("bench"), std::string::npos);
+  const Result check = RunCli("check --help");
+  EXPECT_EQ(check.status, 0);
+  EXPECT_NE(check.out.find("--q"), std::string::npos);
+  EXPECT_NE(check.out.find("--scene"), std::string::npos);
+}
+
+TEST(Cli, CheckRejectsBadInputWithOneLine) {
+  ExpectOneLineError("check --scene /nonexistent.xml", "/nonexistent.xml");
+  test::TempFile bad("<mujoco><worldbody>");
+  ExpectOneLineError("check --scene " + bad.path(), bad.path());
+  test::TempFile armless("<mujoco><worldbody/></mujoco>");
+  ExpectOneLineError("check --scene " + armless.path(), "no joint 'right_s0'");
+  ExpectOneLineError("check --scene pole --q 0,0,0", "expected 7 joint values, got 3");
+  ExpectOneLineError("check --scene pole --q 0,0,nan,0,0,0,0", "'nan' is not a finite number");
+  ExpectOneLineError("check --scene pole --q 0,0,0,0,0,0,x", "'x' is not a number");
+  ExpectOneLineError("check --scene pole --q 0,3,0,0,0,0,0", "right_s1 = 3 rad is outside its limits");
+}
+
+TEST(Cli, CheckReportsFreeAndCollidingConfigurations) {
+  const Result home = RunCli("check --scene pole --json");
+  ASSERT_EQ(home.status, 0) << home.err;
+  const auto json = nlohmann::json::parse(home.out);
+  EXPECT_FALSE(json["collision"].get<bool>());
+  EXPECT_EQ(json["q"].size(), 7u);
+  // the wrist down in the table top
+  const Result down = RunCli("check --scene pole --q 0.4308,0.2360,0,0.0780,0,1.3152,0.2076");
+  EXPECT_EQ(down.status, 3) << down.out << down.err;
+  EXPECT_NE(down.out.find("collision:  yes"), std::string::npos) << down.out;
+  EXPECT_NE(down.out.find("table"), std::string::npos) << down.out;
+}
+
+}  // namespace
+}  // namespace pchekov
