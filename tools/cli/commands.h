@@ -13,6 +13,7 @@ using Run = std::function<int()>;
 
 void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
+void AddQueriesCommand(CLI::App& app, Run& run);
 
 // A scene given as a path, or as a short name ("pole", "container") of a scene in scenes/.
 std::string ResolveScene(const std::string& scene);

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   pchekov::cli::Run run;
   pchekov::cli::AddCheckCommand(app, run);
+  pchekov::cli::AddQueriesCommand(app, run);
   pchekov::cli::AddBenchCommand(app, run);
   try {
     app.parse(argc, argv);
