@@ -194,8 +194,11 @@ TEST_P(PairDistance, GradientMatchesCentralDifferences) {
       const auto pm = checker.Proximities(qm, 0.3);
       const Proximity* a = FindPair(pp, probe, obstacle);
       const Proximity* b = FindPair(pm, probe, obstacle);
-      if (!a || !b) smooth = false;
-      else fd[i] = (a->distance - b->distance) / (2 * h);
+      if (!a || !b) {
+        smooth = false;
+      } else {
+        fd[i] = (a->distance - b->distance) / (2 * h);
+      }
     }
     if (!smooth) continue;
     ++tested;

@@ -14,9 +14,14 @@ using Run = std::function<int()>;
 void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
 void AddQueriesCommand(CLI::App& app, Run& run);
+void AddRoadmapCommand(CLI::App& app, Run& run);
+void AddPlanCommand(CLI::App& app, Run& run);
 
 // A scene given as a path, or as a short name ("pole", "container") of a scene in scenes/.
 std::string ResolveScene(const std::string& scene);
+
+// The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
+std::string DefaultCacheDir();
 
 // Adds --scene with its help text and the default scene.
 CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
 #include "commands.h"
@@ -17,6 +18,11 @@ std::string ResolveScene(const std::string& scene) {
     if (std::ifstream(candidate).good()) return candidate;
   }
   throw Error("--scene: no scene file '" + scene + "' (give a path, or 'pole' or 'container')");
+}
+
+std::string DefaultCacheDir() {
+  if (const char* dir = std::getenv("PCHEKOV_CACHE_DIR"); dir && *dir) return dir;
+  return std::string(PCHEKOV_SOURCE_DIR) + "/cache";
 }
 
 CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene) {
@@ -36,7 +42,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   pchekov::cli::Run run;
   pchekov::cli::AddCheckCommand(app, run);
+  pchekov::cli::AddPlanCommand(app, run);
   pchekov::cli::AddQueriesCommand(app, run);
+  pchekov::cli::AddRoadmapCommand(app, run);
   pchekov::cli::AddBenchCommand(app, run);
   try {
     app.parse(argc, argv);

@@ -1,0 +1,47 @@
+// Plans as JSON files: what the planner writes and the executor and renderer read.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "pchekov/path.h"
+#include "pchekov/planner.h"
+#include "pchekov/robot.h"
+
+namespace pchekov {
+
+// The saved form of a plan (format version 1). README.md documents every field.
+struct PlanFile {
+  int version = 1;
+  std::string scene;                    // scene file the plan was made in
+  std::string model_hash;               // Robot::model_hash() of that scene
+  std::string arm;                      // "right"
+  std::vector<std::string> joints;      // planning-arm joint names, in q order
+  std::string planner;                  // "chekov" (deterministic) or "p-chekov"
+  std::string status;                   // ToString(PlanStatus)
+  std::string message;
+  std::string seed;                     // which seed path TrajOpt succeeded from
+  double cost = 0;                      // TrajOpt objective
+  double path_length = 0;               // joint-space length of the waypoints (rad)
+  PlanTimings timings;
+  Trajectory trajectory;                // waypoints (empty unless status is success)
+  std::vector<double> clearance;        // (T) minimum signed distance per waypoint (m)
+};
+
+// The saved form of a Chekov result for `robot`'s scene.
+PlanFile MakePlanFile(const Robot& robot, const PlanResult& result);
+
+std::string PlanToJson(const PlanFile& plan);
+
+// Parses PlanToJson's output. Throws pchekov::Error naming `source` and the field for
+// malformed JSON, an unsupported version, a missing or mistyped field, wrong sizes, or
+// non-finite values.
+PlanFile PlanFromJson(const std::string& text, const std::string& source);
+
+// Throws pchekov::Error unless `plan` was made for `robot`'s scene (model hash, arm, joints).
+void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::string& source);
+
+// Reads a whole file; throws pchekov::Error naming the path when it cannot.
+std::string ReadFile(const std::string& path);
+
+}  // namespace pchekov
