@@ -133,6 +133,7 @@ void AddBenchCommand(CLI::App& app, Run& run) {
   collision->add_option("--seed", co->seed, "random seed")->capture_default_str();
   collision->add_flag("--json", co->json, "print JSON instead of text");
   collision->callback([&run, co] { run = [co] { return RunCollisionBench(*co); }; });
+  AddBenchPlanCommand(*bench, run);
 }
 
 }  // namespace pchekov::cli

@@ -13,6 +13,7 @@ using Run = std::function<int()>;
 
 void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
+void AddBenchPlanCommand(CLI::App& bench, Run& run);  // bench plan (tools/cli/bench_plan.cc)
 void AddQueriesCommand(CLI::App& app, Run& run);
 void AddRoadmapCommand(CLI::App& app, Run& run);
 void AddPlanCommand(CLI::App& app, Run& run);

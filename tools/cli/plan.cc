@@ -1,5 +1,6 @@
 // pchekov plan: plan a motion from a start to a goal configuration.
 #include <cstdio>
+#include <fstream>
 
 #include "commands.h"
 #include "pchekov/collision.h"
@@ -32,8 +33,13 @@ int RunPlan(const PlanOptions& o) {
   robot.CheckConfiguration(start, "--start");
   robot.CheckConfiguration(goal, "--goal");
   const CollisionChecker checker(robot);
-  const Roadmap roadmap =
-      Roadmap::LoadOrBuild(checker, o.roadmap, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir);
+  const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
+  const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
+  if (!std::ifstream(cache).good()) {
+    std::fprintf(stderr, "building the scene's roadmap (%d milestones) on first use; it is cached "
+                 "in %s\n", o.roadmap.nodes, cache.c_str());
+  }
+  const Roadmap roadmap = Roadmap::LoadOrBuild(checker, o.roadmap, cache_dir);
   const Chekov planner(checker, roadmap, o.chekov);
   const PlanResult result = planner.Plan(start, goal);
   WriteFileAtomic(o.out, PlanToJson(MakePlanFile(robot, result)));

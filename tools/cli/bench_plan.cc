@@ -1,0 +1,291 @@
+// pchekov bench plan: Chekov against OMPL RRTConnect + simplification and TrajOpt from a
+// straight line, on the same sampled queries in one run.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "commands.h"
+#include "pchekov/baseline.h"
+#include "pchekov/collision.h"
+#include "pchekov/path.h"
+#include "pchekov/planner.h"
+#include "pchekov/queries.h"
+#include "pchekov/roadmap.h"
+#include "pchekov/robot.h"
+#include "pchekov/trajopt.h"
+
+namespace pchekov::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+struct BenchPlanOptions {
+  std::string scene = "pole";
+  int queries = 20;
+  unsigned seed = 1;
+  std::string cache_dir;  // empty: DefaultCacheDir()
+  RoadmapSettings roadmap;
+  ChekovSettings chekov;  // TrajOpt settings shared by the Chekov and TrajOpt rows
+  bool json = false;
+};
+
+// one method on one query
+struct Outcome {
+  bool success = false;
+  double seconds = 0;      // wall time of the planning call (s)
+  double path_length = 0;  // joint-space length (rad), on success
+  std::string message;
+};
+
+struct Stats {
+  int runs = 0, successes = 0;
+  double median_success = NAN, p90_success = NAN;  // planning time, successful runs (s)
+  double median_all = NAN, p90_all = NAN;          // planning time, all runs (s)
+  double median_length = NAN;                      // path length, successful runs (rad)
+};
+
+// median (mean of the middle two for an even count); NaN when empty
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// nearest-rank 90th percentile; NaN when empty
+double P90(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t rank = static_cast<size_t>(std::ceil(0.9 * v.size()));
+  return v[std::max<size_t>(rank, 1) - 1];
+}
+
+Stats Summarize(const std::vector<Outcome>& outcomes) {
+  Stats s;
+  std::vector<double> all, ok, lengths;
+  for (const Outcome& o : outcomes) {
+    ++s.runs;
+    all.push_back(o.seconds);
+    if (o.success) {
+      ++s.successes;
+      ok.push_back(o.seconds);
+      lengths.push_back(o.path_length);
+    }
+  }
+  s.median_success = Median(ok);
+  s.p90_success = P90(ok);
+  s.median_all = Median(all);
+  s.p90_all = P90(all);
+  s.median_length = Median(lengths);
+  return s;
+}
+
+nlohmann::json Number(double x) { return std::isnan(x) ? nlohmann::json() : nlohmann::json(x); }
+
+struct Goals {
+  const char* scene = "generic";
+  double success = NAN;         // required Chekov success rate (share)
+  double median_seconds = NAN;  // required median Chekov planning time (s)
+  double paper_seconds = NAN;   // the paper's deterministic Chekov planning time (s)
+};
+
+Goals GoalsFor(SceneKind kind) {
+  switch (kind) {
+    case SceneKind::kPole:
+      return {"pole", 0.95, 0.050, 1.10};
+    case SceneKind::kContainer:
+      return {"container", 0.90, 0.100, 1.27};
+    case SceneKind::kGeneric:
+      break;
+  }
+  return {};
+}
+
+const char* Met(bool ok) { return ok ? "met" : "NOT met"; }
+
+int RunBenchPlan(const BenchPlanOptions& o) {
+  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const CollisionChecker checker(robot);
+  const unsigned cores = std::thread::hardware_concurrency();
+  const Goals goals = GoalsFor(DetectSceneKind(robot.model()));
+
+  // setup, timed apart from planning
+  const auto roadmap_start = Clock::now();
+  const Roadmap roadmap = Roadmap::LoadOrBuild(
+      checker, o.roadmap, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir);
+  const double roadmap_seconds = SecondsSince(roadmap_start);
+  std::fprintf(stderr, "roadmap: %d milestones, %d edges, loaded or built in %.2f s\n",
+               roadmap.size(), roadmap.edge_count(), roadmap_seconds);
+  const auto queries_start = Clock::now();
+  const std::vector<Query> queries = SampleQueries(checker, o.queries, o.seed);
+  const double queries_seconds = SecondsSince(queries_start);
+  std::fprintf(stderr, "queries: %d sampled with seed %u in %.2f s\n", o.queries, o.seed,
+               queries_seconds);
+
+  // each method with the planner's settings (defaults unless --waypoints / --whole-nlp)
+  const ChekovSettings chekov_settings = o.chekov;
+  const Chekov chekov(checker, roadmap, chekov_settings);
+  const RrtConnectSettings rrt_settings;
+  const TrajOptSettings trajopt_settings = chekov_settings.trajopt;
+
+  const char* names[] = {"chekov", "rrtconnect", "trajopt"};
+  const char* labels[] = {"Chekov (roadmap + TrajOpt)", "RRTConnect + simplify",
+                          "TrajOpt, straight-line seed"};
+  std::vector<std::vector<Outcome>> outcomes(3);
+  for (int i = 0; i < o.queries; ++i) {
+    const Query& q = queries[i];
+    Outcome c, r, t;
+    {
+      const auto t0 = Clock::now();
+      const PlanResult p = chekov.Plan(q.start, q.goal);
+      c.seconds = SecondsSince(t0);
+      c.success = p.status == PlanStatus::kSuccess;
+      c.message = c.success ? p.message : ToString(p.status) + ": " + p.message;
+      if (c.success) c.path_length = PathLength(p.trajectory.q);
+    }
+    {
+      const auto t0 = Clock::now();
+      const RrtConnectResult p = PlanRrtConnect(checker, q.start, q.goal, rrt_settings);
+      r.seconds = SecondsSince(t0);
+      r.success = p.success;
+      r.message = p.message;
+      if (r.success) r.path_length = PathLength(p.path);
+    }
+    {
+      TrajOptProblem problem;
+      problem.start = q.start;
+      problem.goal = q.goal;
+      problem.seed = {q.start, q.goal};
+      const auto t0 = Clock::now();
+      const TrajOptResult p = SolveTrajOpt(checker, problem, trajopt_settings);
+      t.seconds = SecondsSince(t0);
+      t.success = p.status == TrajOptStatus::kSuccess;
+      t.message = ToString(p.status) + (p.message.empty() ? "" : ": " + p.message);
+      if (t.success) t.path_length = PathLength(p.trajectory.q);
+    }
+    std::fprintf(stderr,
+                 "query %2d/%d: chekov %s %.3f s | rrtconnect %s %.3f s | trajopt %s %.3f s\n",
+                 i + 1, o.queries, c.success ? "ok  " : "FAIL", c.seconds,
+                 r.success ? "ok  " : "FAIL", r.seconds, t.success ? "ok  " : "FAIL", t.seconds);
+    outcomes[0].push_back(c);
+    outcomes[1].push_back(r);
+    outcomes[2].push_back(t);
+  }
+  std::vector<Stats> stats;
+  for (const auto& v : outcomes) stats.push_back(Summarize(v));
+  const Stats& ch = stats[0];
+  const double chekov_rate = static_cast<double>(ch.successes) / std::max(1, ch.runs);
+  const bool have_goals = !std::isnan(goals.success);
+
+  if (o.json) {
+    nlohmann::json out = {{"scene", robot.scene_path()},
+                          {"scene_kind", goals.scene},
+                          {"queries", o.queries},
+                          {"seed", o.seed},
+                          {"cores", cores},
+                          {"roadmap",
+                           {{"nodes", roadmap.size()},
+                            {"edges", roadmap.edge_count()},
+                            {"load_or_build_seconds", roadmap_seconds}}},
+                          {"query_sampling_seconds", queries_seconds}};
+    out["goals"] = {{"chekov_success_rate", Number(goals.success)},
+                    {"chekov_median_seconds", Number(goals.median_seconds)},
+                    {"paper_deterministic_chekov_seconds", Number(goals.paper_seconds)}};
+    for (int m = 0; m < 3; ++m) {
+      const Stats& s = stats[m];
+      nlohmann::json per_query = nlohmann::json::array();
+      for (const Outcome& x : outcomes[m]) {
+        per_query.push_back({{"success", x.success},
+                             {"seconds", x.seconds},
+                             {"path_length", x.success ? Number(x.path_length) : nlohmann::json()},
+                             {"message", x.message}});
+      }
+      out["methods"][names[m]] = {
+          {"label", labels[m]},
+          {"runs", s.runs},
+          {"successes", s.successes},
+          {"success_rate", static_cast<double>(s.successes) / std::max(1, s.runs)},
+          {"median_seconds_successful", Number(s.median_success)},
+          {"p90_seconds_successful", Number(s.p90_success)},
+          {"median_seconds_all", Number(s.median_all)},
+          {"p90_seconds_all", Number(s.p90_all)},
+          {"median_path_length_rad", Number(s.median_length)},
+          {"runs_detail", per_query}};
+    }
+    std::printf("%s\n", out.dump(2).c_str());
+    return 0;
+  }
+
+  std::printf("planning benchmark: %s (%s scene), %d queries (seed %d), %u cores\n",
+              robot.scene_path().c_str(), goals.scene, o.queries, static_cast<int>(o.seed), cores);
+  std::printf(
+      "  roadmap: %d milestones, %d edges; loaded or built in %.2f s (not in planning "
+      "times)\n",
+      roadmap.size(), roadmap.edge_count(), roadmap_seconds);
+  std::printf("  %-28s %8s %10s %10s %10s %10s %9s\n", "method", "success", "med_ok_s", "p90_ok_s",
+              "med_all_s", "p90_all_s", "len_rad");
+  for (int m = 0; m < 3; ++m) {
+    const Stats& s = stats[m];
+    std::printf("  %-28s %3d/%-3d %10.3f %10.3f %10.3f %10.3f %9.3f\n", labels[m], s.successes,
+                s.runs, s.median_success, s.p90_success, s.median_all, s.p90_all, s.median_length);
+  }
+  std::printf(
+      "  times are wall-clock seconds per planning call on this machine (%u cores); "
+      "med/p90 over the successful (ok) and all runs; len_rad: median joint-space path "
+      "length of successful runs\n",
+      cores);
+  if (have_goals) {
+    std::printf(
+        "  goals (%s): Chekov success >= %.0f%%: %.0f%% %s; median Chekov time <= %.0f "
+        "ms: %.1f ms successful runs %s, %.1f ms all runs %s\n",
+        goals.scene, 100 * goals.success, 100 * chekov_rate, Met(chekov_rate >= goals.success),
+        1e3 * goals.median_seconds, 1e3 * ch.median_success,
+        Met(ch.median_success <= goals.median_seconds), 1e3 * ch.median_all,
+        Met(ch.median_all <= goals.median_seconds));
+    std::printf("  paper's deterministic Chekov (%s): %.2f s (their machine)\n", goals.scene,
+                goals.paper_seconds);
+  } else {
+    std::printf("  goals: none for a generic scene (pole and container only)\n");
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddBenchPlanCommand(CLI::App& bench, Run& run) {
+  auto o = std::make_shared<BenchPlanOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "plan",
+      "Chekov, OMPL RRTConnect + simplification, and TrajOpt from a straight line on "
+      "the same sampled queries: success rate, planning time median/p90, path length");
+  AddSceneOption(*cmd, o->scene);
+  cmd->add_option("--queries", o->queries, "sampled start/goal queries")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--seed", o->seed, "query sampling seed")->capture_default_str();
+  cmd->add_option("--roadmap-nodes", o->roadmap.nodes, "roadmap milestones")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 1000000));
+  cmd->add_option("--cache-dir", o->cache_dir,
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
+                  "tree)");
+  cmd->add_option("--waypoints", o->chekov.trajopt.waypoints, "TrajOpt waypoints T")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 1000));
+  cmd->add_flag("--whole-nlp", o->chekov.trajopt.whole_nlp,
+                "TrajOpt as one nonlinear program in Ipopt instead of sequential convex steps");
+  cmd->add_flag("--json", o->json, "print JSON instead of the table");
+  cmd->callback([&run, o] { run = [o] { return RunBenchPlan(*o); }; });
+}
+
+}  // namespace pchekov::cli
