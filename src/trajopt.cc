@@ -112,6 +112,8 @@ constexpr double kPenaltyIncrease = 10;     // trajopt merit_coeff_increase_rati
 constexpr int kMaxPenaltyIncreases = 4;     // up to 1e4 x the initial penalty
 constexpr double kFeasibilityTol = 1e-4;    // a distance may fall this far below its bound (m)
 constexpr double kTargetMargin = 2e-4;      // the subproblem aims this far above each bound (m)
+constexpr double kEndSlack = 5e-3;  // states next to a fixed end may be this much closer (m)
+constexpr double kEndRamp = 5e-3;   // from there the bound grows by this per waypoint (m)
 constexpr int kMaxStatesPerEdge = 6;        // interpolated states per edge, incl. the midpoint
 
 // a state between waypoints a and a + 1: q = (1 - s) q_a + s q_{a+1}; s = 0 is waypoint a
@@ -207,6 +209,10 @@ class Solver {
         start_time_(start_time),
         q_(std::move(q)) {
     vlim_ = settings.velocity_fraction * robot_.velocity_limits() * dt_;
+    // a fixed end closer to an obstacle than the safety distance caps the bounds near it: the
+    // cap starts kEndSlack below the end's own clearance and grows by kEndRamp per waypoint
+    start_cap_ = checker_.MinDistance(q_.front(), query_) - kEndSlack;
+    goal_cap_ = checker_.MinDistance(q_.back(), query_) - kEndSlack;
     for (int a = 1; a + 1 < T_; ++a) states_.push_back({a, 0.0});
     for (int a = 0; a + 1 < T_; ++a) states_.push_back({a, 0.5});
     mu_ = settings.initial_penalty;
@@ -221,8 +227,12 @@ class Solver {
  private:
   friend class WholeNlp;
   double Bound(const State& st) const {
-    return settings_.safety_distance + (1 - st.s) * hit_[st.a] +
-           (st.s > 0 ? st.s * hit_[st.a + 1] : 0.0);
+    double bound = settings_.safety_distance + (1 - st.s) * hit_[st.a] +
+                   (st.s > 0 ? st.s * hit_[st.a + 1] : 0.0);
+    const double u = st.a + st.s;  // position in waypoint steps from the start
+    bound = std::min(bound, std::max(0.0, start_cap_ + kEndRamp * u));
+    bound = std::min(bound, std::max(0.0, goal_cap_ + kEndRamp * (T_ - 1 - u)));
+    return bound;
   }
   double Merit(const Evaluation& e) const { return e.cost + mu_ * e.violation; }
   double Seconds() const {
@@ -249,6 +259,7 @@ class Solver {
   const std::vector<double> hit_;
   const double query_;
   const Clock::time_point start_time_;
+  double start_cap_ = 0, goal_cap_ = 0;  // bounds near the fixed ends (m), see the constructor
   Eigen::VectorXd vlim_;  // (dof) largest change per step (rad)
   std::vector<State> states_;
   Path q_;

@@ -71,7 +71,9 @@ struct TrajOptResult {
 // Optimizes the waypoints: minimizes sum_t |q_{t+1} - q_t|^2 plus the penalty terms, subject to
 // joint limits, |q_{t+1} - q_t| <= velocity_fraction * vmax * dt per joint, and the signed
 // distance >= safety_distance + hit_in[t] at each interior waypoint and at interpolated states
-// between waypoints, by sequential convex optimization (TrajOpt, Schulman et al. 2014): the
+// between waypoints (near a fixed start or goal that is itself closer than that, the bound is
+// capped at the end's clearance less 5 mm, growing by 5 mm per waypoint away from it), by
+// sequential convex optimization (TrajOpt, Schulman et al. 2014): the
 // distances are linearized with the collision checker's exact gradients, each convex
 // subproblem (quadratic cost, linear constraints, l1 penalty on distance violations, box trust
 // region) is solved with Ipopt, and the step is accepted by the ratio of true to predicted merit
