@@ -17,21 +17,6 @@ double Since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// "" when q is a valid collision-free configuration, else why not
-std::string Invalid(const CollisionChecker& checker, const Eigen::VectorXd& q,
-                    const std::string& what) {
-  try {
-    checker.robot().CheckConfiguration(q, what);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  const auto pairs = checker.CollidingPairs(q);
-  if (pairs.empty()) return "";
-  std::string message = what + " is in collision:";
-  for (const auto& p : pairs) message += " " + p.first + "--" + p.second;
-  return message;
-}
-
 }  // namespace
 
 RrtConnectResult PlanRrtConnect(const CollisionChecker& checker, const Eigen::VectorXd& start,
@@ -58,8 +43,8 @@ RrtConnectResult PlanRrtConnect(const CollisionChecker& checker, const Eigen::Ve
     return finish(false, "PlanRrtConnect: edge_resolution must be > 0 m, got " +
                              std::to_string(settings.edge_resolution));
   }
-  if (std::string why = Invalid(checker, start, "start"); !why.empty()) return finish(false, why);
-  if (std::string why = Invalid(checker, goal, "goal"); !why.empty()) return finish(false, why);
+  if (std::string why = checker.WhyInvalid(start, "start"); !why.empty()) return finish(false, why);
+  if (std::string why = checker.WhyInvalid(goal, "goal"); !why.empty()) return finish(false, why);
 
   // plan and simplify
   internal::RrtConnectRun run =

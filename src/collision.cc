@@ -145,6 +145,19 @@ std::string CollisionChecker::GeomName(int geom) const {
   return name ? std::string(name) : "geom" + std::to_string(geom);
 }
 
+std::string CollisionChecker::WhyInvalid(const Eigen::VectorXd& q, const std::string& what) const {
+  try {
+    robot_.CheckConfiguration(q, what);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  const auto pairs = CollidingPairs(q);
+  if (pairs.empty()) return "";
+  std::string message = what + " is in collision:";
+  for (const auto& p : pairs) message += " " + p.first + "--" + p.second;
+  return message;
+}
+
 std::vector<std::pair<std::string, std::string>> CollisionChecker::CollidingPairs(
     const Eigen::VectorXd& q) const {
   const mjModel* m = robot_.model();

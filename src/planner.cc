@@ -15,21 +15,6 @@ double Since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// "" when q is a valid collision-free configuration, else why not
-std::string Invalid(const CollisionChecker& checker, const Eigen::VectorXd& q,
-                    const std::string& what) {
-  try {
-    checker.robot().CheckConfiguration(q, what);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  const auto pairs = checker.CollidingPairs(q);
-  if (pairs.empty()) return "";
-  std::string message = what + " is in collision:";
-  for (const auto& p : pairs) message += " " + p.first + "--" + p.second;
-  return message;
-}
-
 }  // namespace
 
 std::string ToString(PlanStatus status) {
@@ -63,11 +48,11 @@ PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goa
   };
 
   // validation
-  if (std::string why = Invalid(checker_, start, "start"); !why.empty()) {
+  if (std::string why = checker_.WhyInvalid(start, "start"); !why.empty()) {
     result.timings.validation = Since(t0);
     return finish(PlanStatus::kInvalidStart, why);
   }
-  if (std::string why = Invalid(checker_, goal, "goal"); !why.empty()) {
+  if (std::string why = checker_.WhyInvalid(goal, "goal"); !why.empty()) {
     result.timings.validation = Since(t0);
     return finish(PlanStatus::kInvalidGoal, why);
   }

@@ -51,6 +51,10 @@ class CollisionChecker {
   // The same on a caller-owned mjData made by robot().MakeData(); the fastest form.
   bool InCollision(mjData* d, const Eigen::VectorXd& q) const;
 
+  // "" when q is a valid (right size, finite, within limits) collision-free configuration, else
+  // a one-line reason that starts with `what` and names the offending joint or geom pairs.
+  std::string WhyInvalid(const Eigen::VectorXd& q, const std::string& what) const;
+
   // Names of the geom pairs in contact at q (margin 0), arm geom first; empty when free.
   std::vector<std::pair<std::string, std::string>> CollidingPairs(const Eigen::VectorXd& q) const;
 
