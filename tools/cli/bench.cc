@@ -17,7 +17,7 @@ namespace {
 struct CollisionBenchOptions {
   std::string scene = "pole";
   int configs = 20000;  // random configurations per measurement
-  int repeats = 5;      // measurements per figure; the median is reported
+  int repeats = 9;      // measurements per figure; the median is reported
   int threads = std::max(1u, std::thread::hardware_concurrency());
   unsigned seed = 1;
   bool json = false;
@@ -70,15 +70,20 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
   };
   auto indicator = [&](int i, int) { colliding += checker.InCollision(configs[i]); };
 
-  std::vector<double> raw1, c1, raw_all, c_all;
+  // the ratios are medians of per-repeat ratios of back-to-back runs, so that a load spike on
+  // this shared machine hits both sides of a ratio or neither
+  std::vector<double> raw1, c1, raw_all, c_all, ratio, speedup;
   for (int r = 0; r < o.repeats; ++r) {
     colliding = 0;
     raw1.push_back(Rate(o.configs, 1, raw));
     c1.push_back(Rate(o.configs, 1, indicator));
     raw_all.push_back(Rate(o.configs, o.threads, raw));
     c_all.push_back(Rate(o.configs, o.threads, indicator));
+    ratio.push_back(c1.back() / raw1.back());
+    speedup.push_back(c_all.back() / c1.back());
   }
   const double r1 = Median(raw1), i1 = Median(c1), rall = Median(raw_all), iall = Median(c_all);
+  const double c_over_raw = Median(ratio), thread_speedup = Median(speedup);
   const double fraction = static_cast<double>(colliding) / o.configs / 2;
 
   if (o.json) {
@@ -92,20 +97,20 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
                           {"c_per_s_1_thread", i1},
                           {"raw_per_s_all_threads", rall},
                           {"c_per_s_all_threads", iall},
-                          {"c_over_raw_1_thread", i1 / r1},
-                          {"c_thread_speedup", iall / i1}};
+                          {"c_over_raw_1_thread", c_over_raw},
+                          {"c_thread_speedup", thread_speedup}};
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
   std::printf("collision benchmark: %s\n", robot.scene_path().c_str());
-  std::printf("  %d random arm configurations within limits (%.1f%% in collision), median of %d "
-              "runs, %u cores\n",
+  std::printf("  %d random arm configurations within limits (%.1f%% in collision), medians of %d "
+              "runs (ratios: of per-run ratios), %u cores\n",
               o.configs, 100 * fraction, o.repeats, std::thread::hardware_concurrency());
   std::printf("  %-44s %12s %12s\n", "", "1 thread", std::to_string(o.threads).append(" threads").c_str());
   std::printf("  %-44s %10.0f/s %10.0f/s\n", "raw mj_kinematics + mj_collision", r1, rall);
   std::printf("  %-44s %10.0f/s %10.0f/s\n", "c(q) = CollisionChecker::InCollision", i1, iall);
-  std::printf("  %-44s %11.3f\n", "c(q) / raw, 1 thread (goal >= 0.90)", i1 / r1);
-  std::printf("  %-44s %11.3f\n", "c(q) all threads / 1 thread (goal >= 1.8)", iall / i1);
+  std::printf("  %-44s %11.3f\n", "c(q) / raw, 1 thread (goal >= 0.90)", c_over_raw);
+  std::printf("  %-44s %11.3f\n", "c(q) all threads / 1 thread (goal >= 1.8)", thread_speedup);
   std::printf("  %-44s %10.2f us\n", "time per c(q), 1 thread", 1e6 / i1);
   return 0;
 }
