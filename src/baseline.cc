@@ -7,17 +7,9 @@
 
 #include "ompl_roadmap.h"
 #include "pchekov/error.h"
+#include "timing.h"
 
 namespace pchekov {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-}  // namespace
 
 RrtConnectResult PlanRrtConnect(const CollisionChecker& checker, const Eigen::VectorXd& start,
                                 const Eigen::VectorXd& goal, const RrtConnectSettings& settings) {

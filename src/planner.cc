@@ -5,17 +5,9 @@
 #include <chrono>
 
 #include "pchekov/error.h"
+#include "timing.h"
 
 namespace pchekov {
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-}  // namespace
 
 std::string ToString(PlanStatus status) {
   switch (status) {
