@@ -120,7 +120,7 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
 
 CollisionChecker::~CollisionChecker() = default;
 
-bool CollisionChecker::ArmContact(const mjModel*, const mjContact& c) const {
+bool CollisionChecker::ArmContact(const mjContact& c) const {
   return arm_geom_[c.geom1] || arm_geom_[c.geom2];
 }
 
@@ -130,7 +130,7 @@ bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
   mj_kinematics(m, d);
   mj_collision(m, d);
   for (int i = 0; i < d->ncon; ++i) {
-    if (ArmContact(m, d->contact[i])) return true;
+    if (ArmContact(d->contact[i])) return true;
   }
   return false;
 }
@@ -169,7 +169,7 @@ std::vector<std::pair<std::string, std::string>> CollisionChecker::CollidingPair
   std::vector<std::pair<std::string, std::string>> pairs;
   for (int i = 0; i < d->ncon; ++i) {
     const mjContact& c = d->contact[i];
-    if (!ArmContact(m, c)) continue;
+    if (!ArmContact(c)) continue;
     const bool swap = !arm_geom_[c.geom1];
     auto pair = std::make_pair(GeomName(swap ? c.geom2 : c.geom1), GeomName(swap ? c.geom1 : c.geom2));
     if (std::find(pairs.begin(), pairs.end(), pair) == pairs.end()) pairs.push_back(pair);
@@ -195,7 +195,7 @@ std::vector<Proximity> CollisionChecker::Proximities(const Eigen::VectorXd& q,
   std::map<std::pair<int, int>, int> closest;
   for (int i = 0; i < d->ncon; ++i) {
     const mjContact& c = d->contact[i];
-    if (!ArmContact(m, c) || c.dist >= query_distance) continue;
+    if (!ArmContact(c) || c.dist >= query_distance) continue;
     const auto key = std::make_pair(std::min(c.geom1, c.geom2), std::max(c.geom1, c.geom2));
     auto it = closest.find(key);
     if (it == closest.end() || c.dist < d->contact[it->second].dist) closest[key] = i;

@@ -87,7 +87,7 @@ class CollisionChecker {
  private:
   class DataPool;
 
-  bool ArmContact(const mjModel* m, const mjContact& c) const;
+  bool ArmContact(const mjContact& c) const;  // c involves a planning-arm geom
 
   const Robot& robot_;
   CollisionSettings settings_;
