@@ -4,15 +4,17 @@
 #include <string>
 #include <vector>
 
+#include "pchekov/lqg.h"
 #include "pchekov/path.h"
+#include "pchekov/pchekov.h"
 #include "pchekov/planner.h"
 #include "pchekov/robot.h"
 
 namespace pchekov {
 
-// The saved form of a plan (format version 1). README.md documents every field.
+// The saved form of a plan (format version 2). README.md documents every field.
 struct PlanFile {
-  int version = 1;
+  int version = 2;
   std::string scene;                    // scene file the plan was made in
   std::string model_hash;               // Robot::model_hash() of that scene
   std::string arm;                      // "right"
@@ -26,6 +28,23 @@ struct PlanFile {
   PlanTimings timings;
   Trajectory trajectory;                // waypoints (empty unless status is success)
   std::vector<double> clearance;        // (T) minimum signed distance per waypoint (m)
+
+  // Uncertainty, in every successful plan (deterministic ones too, so that their risk is known).
+  NoiseModel noise;
+  LqgSettings lqg;
+  std::vector<Eigen::MatrixXd> lqr_gains;     // (T - 1) L_t (dof x 2dof)
+  std::vector<Eigen::MatrixXd> kalman_gains;  // (T) K_t (2dof x m)
+  std::vector<Eigen::MatrixXd> covariance;    // (T) joint-position covariance of the true state
+  std::vector<double> risk;                   // (T) estimated collision probability per waypoint
+  std::vector<double> bound;                  // (T) allocated risk per waypoint (discrete mode)
+  std::vector<double> segment_risk;           // (T - 1) per segment (continuous mode)
+  std::vector<double> segment_bound;          // (T - 1) allocated risk per segment (continuous)
+  RiskSettings risk_settings;                 // estimator, nodes, samples, seed, mode
+  double chance = 0;                          // Delta (0 for a deterministic plan)
+  double total_risk = 0;                      // estimated total (sum) risk in risk_settings.mode
+  bool chance_constraint_met = false;         // total_risk <= chance (p-Chekov plans)
+  std::string pchekov_status;                 // ToString(PChekovStatus); "" when deterministic
+  std::vector<PChekovIteration> iterations;   // p-Chekov's iteration log
 };
 
 // The saved form of a Chekov result for `robot`'s scene.

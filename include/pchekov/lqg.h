@@ -1,0 +1,78 @@
+// Noise model and LQG-MP (van den Berg, Abbeel, Goldberg, IJRR 2011): the distribution of the
+// true arm state along a nominal trajectory executed by an LQR controller on a Kalman filter.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "pchekov/path.h"
+#include "pchekov/robot.h"
+
+namespace pchekov {
+
+// Gaussian uncertainty of the execution. The process noise is continuous-time white noise on
+// each joint's acceleration (the executor injects it at every physics step as the generalized
+// force M(q) w); over one waypoint interval dT it adds to the deviation [q; qd] of a joint the
+// covariance psd * [[dT^3/3, dT^2/2], [dT^2/2, dT]]. Observations arrive at every waypoint after
+// the first: the end-effector site pose seen by a camera (world-frame position, and orientation
+// as a world-frame rotation vector of R_obs R_nominal^T), each component with independent noise,
+// and, when encoder_std > 0, the joint positions.
+struct NoiseModel {
+  Eigen::VectorXd initial_position_std;  // (dof) std of the initial joint positions (rad)
+  Eigen::VectorXd initial_velocity_std;  // (dof) std of the initial joint velocities (rad/s)
+  Eigen::VectorXd acceleration_psd;      // (dof) acceleration noise density (rad^2/s^3)
+  double camera_position_std = 0.01;     // end-effector position observation noise (m)
+  double camera_orientation_std = 0.05;  // end-effector orientation observation noise (rad)
+  double encoder_std = 0;                // joint encoder noise (rad); 0 = no encoders
+
+  // The documented defaults (README.md, "Noise model") for an arm with `dof` joints.
+  static NoiseModel Default(int dof);
+  // Number of observation components: 6, plus dof with encoders.
+  int observation_size(int dof) const { return encoder_std > 0 ? 6 + dof : 6; }
+  // Throws pchekov::Error naming the field when a size is not `dof`, a value is negative or
+  // non-finite, or a camera std is zero (the observation covariance must be positive definite).
+  void Validate(int dof) const;
+};
+
+// LQR cost weights: sum_t xb_t^T Q xb_t + ub_t^T R ub_t with Q = diag(position_weight I,
+// velocity_weight I), R = control_weight I, and final_weight * Q at the last waypoint.
+struct LqgSettings {
+  double position_weight = 1.0;  // on joint position deviation (1/rad^2)
+  double velocity_weight = 0.1;  // on joint velocity deviation (s^2/rad^2)
+  double control_weight = 1e-4;  // on feedback acceleration (s^4/rad^2)
+  double final_weight = 10.0;    // multiplies Q at the last waypoint
+};
+
+// The linear deviation model and its LQG-MP solution along a trajectory of T waypoints. States
+// are stacked by kind: xb = [dq (dof); dqd (dof)] (2 dof x 1).
+struct LqgResult {
+  double dt = 0;                   // waypoint spacing dT (s)
+  Eigen::MatrixXd A;               // (2dof x 2dof) [[I, dT I], [0, I]]
+  Eigen::MatrixXd B;               // (2dof x dof) [[dT^2/2 I], [dT I]]
+  Eigen::MatrixXd M;               // (2dof x 2dof) process noise covariance per interval
+  Eigen::MatrixXd N;               // (m x m) observation noise covariance
+  std::vector<Eigen::MatrixXd> H;  // (T) observation matrices (m x 2dof) at the nominal states
+  std::vector<Eigen::MatrixXd> L;  // (T - 1) LQR gains (dof x 2dof): ub_t = L_t xh_t
+  std::vector<Eigen::MatrixXd> K;  // (T) Kalman gains (2dof x m); K_0 = 0 (no observation)
+  std::vector<Eigen::MatrixXd> P;  // (T) Kalman filter error covariances after the update
+  std::vector<Eigen::MatrixXd> R;  // (T) covariances (4dof x 4dof) of [xb_t; xh_t]
+
+  int size() const { return static_cast<int>(R.size()); }
+  // Covariance of the true state deviation xb_t (2dof x 2dof): the top-left block of R_t.
+  Eigen::MatrixXd StateCovariance(int t) const;
+  // Its joint-position block (dof x dof), the covariance that the risk estimate integrates over.
+  Eigen::MatrixXd PositionCovariance(int t) const;
+};
+
+// LQG-MP along `trajectory` (T >= 2 waypoints of robot's arm): H_t from the end-effector
+// Jacobian at q*_t (zero velocity columns; identity rows for encoders), L_t by the backward
+// Riccati recursion, K_t and P_t by the Kalman filter (predict xh- = A xh + B u, update with
+// z_t at t >= 1), and R_t = F_t R_{t-1} F_t^T + G_t diag(M, N) G_t^T with
+// F_t = [[A, B L], [K H A, A + B L - K H A]], G_t = [[I, 0], [K H, K]], R_0 = diag(Sigma_0, 0).
+// The true state at waypoint t is N([q*_t; qd*_t], StateCovariance(t)). Throws pchekov::Error
+// for an invalid noise model, negative weights, or a trajectory of the wrong shape.
+LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const NoiseModel& noise,
+                       const LqgSettings& settings = {});
+
+}  // namespace pchekov

@@ -1,0 +1,83 @@
+// p-Chekov (Dai et al., ICRA 2019): deterministic Chekov in a loop with LQG-MP, collision risk
+// estimation and risk reallocation, until the estimated risk meets a chance constraint.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "pchekov/lqg.h"
+#include "pchekov/planner.h"
+#include "pchekov/risk.h"
+
+namespace pchekov {
+
+struct PChekovSettings {
+  ChekovSettings chekov;       // the deterministic planner called at every iteration
+  NoiseModel noise;            // empty vectors = NoiseModel::Default(dof)
+  LqgSettings lqg;
+  RiskSettings risk;
+  double chance = 0.1;         // Delta: bound on the total collision risk, in (0, 1)
+  double alpha = 0.7;          // Algorithm 1: inactive bounds shrink to alpha d + (1 - alpha) r
+  double eta = 1e-3;           // Algorithm 1: a bound is inactive when d - r > eta
+  double d_step = 0.02;        // hit-in distance increase per violation (m)
+  int max_iterations = 10;     // planning iterations (Algorithm 2)
+  double time_limit = 60.0;    // wall-clock limit of one Plan() call (s)
+};
+
+// Risk reallocation (Algorithm 1). bounds and risks have one entry per waypoint (discrete
+// mode) or per segment (continuous mode); returns the new bounds, which sum to chance. Inactive
+// entries (bound - risk > eta) shrink to alpha bound + (1 - alpha) risk; active and violated
+// entries keep their bound; the residual goes to violated entries in proportion to their
+// excess (risk - bound). Throws pchekov::Error for mismatched sizes or parameters out of range.
+std::vector<double> ReallocateRisk(const std::vector<double>& bounds,
+                                   const std::vector<double>& risks, double chance,
+                                   double alpha, double eta);
+
+// One planning iteration of the loop, as logged in the result and the plan file.
+struct PChekovIteration {
+  std::vector<double> risk;     // per waypoint (discrete) or segment (continuous)
+  std::vector<double> bound;    // allocation the risk was tested against
+  std::vector<double> hit_in;   // (T) hit-in distances TrajOpt used (m)
+  int penalties = 0;            // size of the penalty list TrajOpt used
+  double total_risk = 0;
+  double planning_seconds = 0;  // Chekov
+  double risk_seconds = 0;      // LQG-MP and risk estimation
+};
+
+enum class PChekovStatus {
+  kSuccess,            // every bound holds: the estimated total risk is within chance
+  kRiskNotMet,         // a plan exists but the iteration or time limit came first
+  kStartOrGoalTooRisky,  // the start's or goal's own risk exceeds its share of chance
+  kPlanningFailure,    // deterministic Chekov failed (see the plan status)
+};
+std::string ToString(PChekovStatus status);
+
+struct PChekovResult {
+  PChekovStatus status = PChekovStatus::kPlanningFailure;
+  std::string message;
+  PlanResult plan;             // the last deterministic plan (trajectory, timings, ...)
+  LqgResult lqg;               // LQG-MP along plan.trajectory
+  TrajectoryRisk risk;         // its risks
+  std::vector<double> bound;   // the final allocation (same indexing as iterations' risk)
+  std::vector<PChekovIteration> iterations;
+  double seconds = 0;          // total wall-clock time
+};
+
+class PChekov {
+ public:
+  // The checker and roadmap must outlive the planner. Throws pchekov::Error for invalid
+  // settings (chance outside (0, 1), a bad noise model, ...).
+  PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PChekovSettings settings = {});
+
+  PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal) const;
+
+  const PChekovSettings& settings() const { return settings_; }
+
+ private:
+  const CollisionChecker& checker_;
+  const Roadmap& roadmap_;
+  PChekovSettings settings_;
+};
+
+}  // namespace pchekov

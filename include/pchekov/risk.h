@@ -1,0 +1,63 @@
+// Collision risk of a trajectory under Gaussian state uncertainty: the probability that the
+// collision indicator c(q) of the CollisionChecker is 1, per waypoint and per segment.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pchekov/collision.h"
+#include "pchekov/path.h"
+
+namespace pchekov {
+
+enum class RiskEstimator {
+  kGaussHermite,     // tensor Gauss-Hermite quadrature, `nodes` per dimension (nodes^dof checks)
+  kMonteCarlo,       // plain Monte Carlo, seeded
+  kQuasiMonteCarlo,  // scrambled/shifted Sobol points through the inverse normal CDF
+};
+std::string ToString(RiskEstimator estimator);  // "gh", "mc", "qmc"
+RiskEstimator RiskEstimatorFromString(const std::string& name);  // throws pchekov::Error
+
+enum class RiskMode {
+  kDiscrete,    // the paper: the chance constraint bounds the sum of waypoint risks
+  kContinuous,  // the sum of segment risks (motion between waypoints included)
+};
+std::string ToString(RiskMode mode);  // "discrete", "continuous"
+RiskMode RiskModeFromString(const std::string& name);  // throws pchekov::Error
+
+struct RiskSettings {
+  RiskEstimator estimator = RiskEstimator::kGaussHermite;
+  int nodes = 3;              // Gauss-Hermite nodes per dimension, 1..20
+  int samples = 0;            // MC/QMC collision checks per waypoint; 0 = nodes^dof
+  std::uint64_t seed = 1;     // MC/QMC seed
+  RiskMode mode = RiskMode::kContinuous;
+  double edge_resolution = 0.01;  // segment risk: CheckEdge resolution (m)
+  int threads = 0;            // 0 = hardware concurrency
+};
+
+// Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of
+// P(c(q) = 1), integrated in the Cholesky basis of the covariance. Throws pchekov::Error for
+// wrong sizes, a covariance that is not symmetric positive semi-definite, or bad settings.
+double WaypointRisk(const CollisionChecker& checker, const Eigen::VectorXd& mean,
+                    const Eigen::MatrixXd& covariance, const RiskSettings& settings);
+
+struct TrajectoryRisk {
+  std::vector<double> waypoint;  // (T) estimated collision probability at each waypoint
+  std::vector<double> segment;   // (T - 1) of the motion from waypoint t to t + 1 (continuous
+                                 // mode only; empty in discrete mode)
+  double total = 0;              // sum of waypoint (discrete) or segment (continuous) risks
+  long collision_checks = 0;     // c(q) evaluations made
+  double seconds = 0;
+};
+
+// Risks of every waypoint (and segment) of `trajectory`, with position covariances
+// `covariances` (T, each dof x dof). Parallel over waypoints and nodes; the result does not
+// depend on the thread count.
+TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
+                                      const Trajectory& trajectory,
+                                      const std::vector<Eigen::MatrixXd>& covariances,
+                                      const RiskSettings& settings);
+
+}  // namespace pchekov
