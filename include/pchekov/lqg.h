@@ -26,7 +26,15 @@ struct NoiseModel {
   double camera_orientation_std = 0.05;  // end-effector orientation observation noise (rad)
   double encoder_std = 0;                // joint encoder noise (rad); 0 = no encoders
 
-  // The documented defaults (README.md, "Noise model") for an arm with `dof` joints.
+  // The documented defaults (README.md, "Noise model") for an arm with `dof` joints:
+  // initial_position_std 0.01 rad, initial_velocity_std 0.01 rad/s, acceleration_psd
+  // 5e-4 rad^2/s^3 on every joint, camera_position_std 0.01 m, camera_orientation_std 0.05 rad
+  // and encoder_std 0.02 rad. Along Baxter trajectories of T = 20 waypoints with the default
+  // LqgSettings they give a steady per-joint position std of about 0.011, 0.015 and 0.018 rad
+  // for dT = 0.1, 0.2 and 0.3 s (end-effector spread sqrt(trace) of 1.1, 1.6 and 1.9 cm).
+  // Encoders are on because the 6-d camera alone cannot observe the 7-dof arm's self-motion,
+  // whose uncertainty then grows without bound (double-integrated random walk). Throws
+  // pchekov::Error when dof <= 0.
   static NoiseModel Default(int dof);
   // Number of observation components: 6, plus dof with encoders.
   int observation_size(int dof) const { return encoder_std > 0 ? 6 + dof : 6; }
@@ -35,8 +43,16 @@ struct NoiseModel {
   void Validate(int dof) const;
 };
 
-// LQR cost weights: sum_t xb_t^T Q xb_t + ub_t^T R ub_t with Q = diag(position_weight I,
-// velocity_weight I), R = control_weight I, and final_weight * Q at the last waypoint.
+// The process noise covariance M (2dof x 2dof) of one interval of dt seconds: per joint i,
+// acceleration_psd[i] * [[dt^3/3, dt^2/2], [dt^2/2, dt]] on (dq_i, dqd_i). No validation.
+Eigen::MatrixXd ProcessNoiseCovariance(const NoiseModel& noise, double dt);
+// The observation noise covariance N (m x m, diagonal): camera_position_std^2 (3 rows),
+// camera_orientation_std^2 (3 rows), then encoder_std^2 (dof rows, with encoders). No validation.
+Eigen::MatrixXd ObservationNoiseCovariance(const NoiseModel& noise, int dof);
+
+// LQR cost weights: sum_{t < T-1} (xb_t^T Q xb_t + ub_t^T R ub_t) + xb_{T-1}^T Q_f xb_{T-1} with
+// Q = diag(position_weight I, velocity_weight I), R = control_weight I and
+// Q_f = final_weight * Q. control_weight must be > 0, the others >= 0.
 struct LqgSettings {
   double position_weight = 1.0;  // on joint position deviation (1/rad^2)
   double velocity_weight = 0.1;  // on joint velocity deviation (s^2/rad^2)
@@ -71,7 +87,8 @@ struct LqgResult {
 // z_t at t >= 1), and R_t = F_t R_{t-1} F_t^T + G_t diag(M, N) G_t^T with
 // F_t = [[A, B L], [K H A, A + B L - K H A]], G_t = [[I, 0], [K H, K]], R_0 = diag(Sigma_0, 0).
 // The true state at waypoint t is N([q*_t; qd*_t], StateCovariance(t)). Throws pchekov::Error
-// for an invalid noise model, negative weights, or a trajectory of the wrong shape.
+// for an invalid noise model, negative weights (or control_weight 0), or a trajectory of the
+// wrong shape (T < 2, dt not > 0, sizes). A few ms for T <= 50 and 7 dof.
 LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const NoiseModel& noise,
                        const LqgSettings& settings = {});
 

@@ -1,0 +1,246 @@
+#include "pchekov/lqg.h"
+
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <cmath>
+#include <sstream>
+
+#include "pchekov/error.h"
+
+namespace pchekov {
+namespace {
+
+std::string FormatValue(double v) {
+  std::ostringstream out;
+  out.precision(6);
+  out << v;
+  return out.str();
+}
+
+// throws unless `v` has `dof` finite entries >= 0
+void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof) {
+  if (v.size() != dof) {
+    throw Error("NoiseModel::Validate: field " + field + " has " + std::to_string(v.size()) +
+                " values, expected " + std::to_string(dof));
+  }
+  for (int i = 0; i < dof; ++i) {
+    if (!std::isfinite(v[i]) || v[i] < 0) {
+      throw Error("NoiseModel::Validate: field " + field + "[" + std::to_string(i) + "] = " +
+                  FormatValue(v[i]) + " must be finite and >= 0");
+    }
+  }
+}
+
+void CheckWeight(double w, const std::string& field, bool positive) {
+  if (!std::isfinite(w) || w < 0 || (positive && w == 0)) {
+    throw Error("ComputeLqgMp: field LqgSettings::" + field + " = " + FormatValue(w) +
+                (positive ? " must be finite and > 0" : " must be finite and >= 0"));
+  }
+}
+
+void CheckTrajectory(const Trajectory& trajectory, int dof) {
+  const int T = trajectory.size();
+  if (T < 2) {
+    throw Error("ComputeLqgMp: trajectory has " + std::to_string(T) +
+                " waypoints, needs at least 2");
+  }
+  if (!(trajectory.dt > 0) || !std::isfinite(trajectory.dt)) {
+    throw Error("ComputeLqgMp: trajectory dt = " + FormatValue(trajectory.dt) +
+                " s must be finite and > 0");
+  }
+  if (static_cast<int>(trajectory.qd.size()) != T || static_cast<int>(trajectory.qdd.size()) != T) {
+    throw Error("ComputeLqgMp: trajectory has " + std::to_string(T) + " positions but " +
+                std::to_string(trajectory.qd.size()) + " velocities and " +
+                std::to_string(trajectory.qdd.size()) + " accelerations");
+  }
+  for (int t = 0; t < T; ++t) {
+    if (trajectory.q[t].size() != dof || !trajectory.q[t].allFinite()) {
+      throw Error("ComputeLqgMp: trajectory waypoint " + std::to_string(t) + " has " +
+                  std::to_string(trajectory.q[t].size()) +
+                  " positions (expected " + std::to_string(dof) + " finite values)");
+    }
+  }
+}
+
+Eigen::MatrixXd Symmetrized(const Eigen::MatrixXd& X) { return 0.5 * (X + X.transpose()); }
+
+}  // namespace
+
+NoiseModel NoiseModel::Default(int dof) {
+  if (dof <= 0) throw Error("NoiseModel::Default: dof = " + std::to_string(dof) + " must be > 0");
+  NoiseModel noise;
+  noise.initial_position_std = Eigen::VectorXd::Constant(dof, 0.01);
+  noise.initial_velocity_std = Eigen::VectorXd::Constant(dof, 0.01);
+  noise.acceleration_psd = Eigen::VectorXd::Constant(dof, 5e-4);
+  noise.camera_position_std = 0.01;
+  noise.camera_orientation_std = 0.05;
+  noise.encoder_std = 0.02;
+  return noise;
+}
+
+void NoiseModel::Validate(int dof) const {
+  if (dof <= 0) throw Error("NoiseModel::Validate: dof = " + std::to_string(dof) + " must be > 0");
+  CheckStdVector(initial_position_std, "initial_position_std", dof);
+  CheckStdVector(initial_velocity_std, "initial_velocity_std", dof);
+  CheckStdVector(acceleration_psd, "acceleration_psd", dof);
+  if (!std::isfinite(camera_position_std) || !(camera_position_std > 0)) {
+    throw Error("NoiseModel::Validate: field camera_position_std = " +
+                FormatValue(camera_position_std) + " m must be finite and > 0");
+  }
+  if (!std::isfinite(camera_orientation_std) || !(camera_orientation_std > 0)) {
+    throw Error("NoiseModel::Validate: field camera_orientation_std = " +
+                FormatValue(camera_orientation_std) + " rad must be finite and > 0");
+  }
+  if (!std::isfinite(encoder_std) || encoder_std < 0) {
+    throw Error("NoiseModel::Validate: field encoder_std = " + FormatValue(encoder_std) +
+                " rad must be finite and >= 0");
+  }
+}
+
+Eigen::MatrixXd ProcessNoiseCovariance(const NoiseModel& noise, double dt) {
+  const int dof = static_cast<int>(noise.acceleration_psd.size());
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(2 * dof, 2 * dof);
+  for (int i = 0; i < dof; ++i) {
+    const double s = noise.acceleration_psd[i];
+    M(i, i) = s * dt * dt * dt / 3;
+    M(i, dof + i) = M(dof + i, i) = s * dt * dt / 2;
+    M(dof + i, dof + i) = s * dt;
+  }
+  return M;
+}
+
+Eigen::MatrixXd ObservationNoiseCovariance(const NoiseModel& noise, int dof) {
+  const int m = noise.observation_size(dof);
+  Eigen::VectorXd variance(m);
+  variance.head(3).setConstant(noise.camera_position_std * noise.camera_position_std);
+  variance.segment(3, 3).setConstant(noise.camera_orientation_std * noise.camera_orientation_std);
+  if (m > 6) variance.tail(dof).setConstant(noise.encoder_std * noise.encoder_std);
+  return variance.asDiagonal();
+}
+
+Eigen::MatrixXd LqgResult::StateCovariance(int t) const {
+  if (t < 0 || t >= size()) {
+    throw Error("LqgResult::StateCovariance: waypoint " + std::to_string(t) + " outside [0, " +
+                std::to_string(size()) + ")");
+  }
+  const Eigen::Index n = A.rows();
+  return R[t].topLeftCorner(n, n);
+}
+
+Eigen::MatrixXd LqgResult::PositionCovariance(int t) const {
+  if (t < 0 || t >= size()) {
+    throw Error("LqgResult::PositionCovariance: waypoint " + std::to_string(t) + " outside [0, " +
+                std::to_string(size()) + ")");
+  }
+  const Eigen::Index dof = B.cols();
+  return R[t].topLeftCorner(dof, dof);
+}
+
+LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const NoiseModel& noise,
+                       const LqgSettings& settings) {
+  const int dof = robot.dof();
+  noise.Validate(dof);
+  CheckWeight(settings.position_weight, "position_weight", false);
+  CheckWeight(settings.velocity_weight, "velocity_weight", false);
+  CheckWeight(settings.control_weight, "control_weight", true);
+  CheckWeight(settings.final_weight, "final_weight", false);
+  CheckTrajectory(trajectory, dof);
+
+  const int T = trajectory.size();
+  const int n = 2 * dof;
+  const int m = noise.observation_size(dof);
+  const double dt = trajectory.dt;
+  const Eigen::MatrixXd I_dof = Eigen::MatrixXd::Identity(dof, dof);
+  const Eigen::MatrixXd I_n = Eigen::MatrixXd::Identity(n, n);
+
+  LqgResult out;
+  out.dt = dt;
+  // double integrator per joint: [[I, dT I], [0, I]], [[dT^2/2 I], [dT I]]
+  out.A = I_n;
+  out.A.topRightCorner(dof, dof) = dt * I_dof;
+  out.B.resize(n, dof);
+  out.B << 0.5 * dt * dt * I_dof, dt * I_dof;
+  out.M = ProcessNoiseCovariance(noise, dt);
+  out.N = ObservationNoiseCovariance(noise, dof);
+  const Eigen::MatrixXd& A = out.A;
+  const Eigen::MatrixXd& B = out.B;
+
+  // observation matrices: end-effector jacobian on the position columns, encoders below
+  DataPtr data = robot.MakeData();
+  out.H.reserve(T);
+  for (int t = 0; t < T; ++t) {
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, n);
+    H.topLeftCorner(6, dof) = robot.EndEffectorJacobian(data.get(), trajectory.q[t]);
+    if (m > 6) H.bottomLeftCorner(dof, dof) = I_dof;
+    out.H.push_back(std::move(H));
+  }
+
+  // lqr: backward riccati recursion from the final cost
+  Eigen::VectorXd q_diag(n);
+  q_diag << Eigen::VectorXd::Constant(dof, settings.position_weight),
+      Eigen::VectorXd::Constant(dof, settings.velocity_weight);
+  const Eigen::MatrixXd Q = q_diag.asDiagonal();
+  const Eigen::MatrixXd Rc = settings.control_weight * I_dof;
+  Eigen::MatrixXd S = settings.final_weight * Q;
+  out.L.assign(T - 1, Eigen::MatrixXd());
+  for (int t = T - 2; t >= 0; --t) {
+    const Eigen::MatrixXd BtS = B.transpose() * S;
+    out.L[t] = -(Rc + BtS * B).ldlt().solve(BtS * A);
+    S = Symmetrized(Q + A.transpose() * S * (A + B * out.L[t]));
+  }
+
+  // kalman filter: error covariance after each update (no observation at t = 0)
+  Eigen::VectorXd sigma0(n);
+  sigma0 << noise.initial_position_std.array().square().matrix(),
+      noise.initial_velocity_std.array().square().matrix();
+  out.P.reserve(T);
+  out.K.reserve(T);
+  out.P.push_back(sigma0.asDiagonal());
+  out.K.push_back(Eigen::MatrixXd::Zero(n, m));
+  for (int t = 1; t < T; ++t) {
+    const Eigen::MatrixXd& H = out.H[t];
+    const Eigen::MatrixXd P_prior = Symmetrized(A * out.P[t - 1] * A.transpose() + out.M);
+    const Eigen::MatrixXd S_innov = H * P_prior * H.transpose() + out.N;  // (m x m)
+    // K = P- H^T S^-1, solved as S K^T = H P-
+    const Eigen::MatrixXd K = S_innov.ldlt().solve(H * P_prior).transpose();
+    // joseph form keeps P symmetric positive semi-definite
+    const Eigen::MatrixXd IKH = I_n - K * H;
+    out.P.push_back(Symmetrized(IKH * P_prior * IKH.transpose() + K * out.N * K.transpose()));
+    out.K.push_back(K);
+  }
+
+  // lqg-mp: covariance of [xb; xh] through the closed loop
+  Eigen::MatrixXd R0 = Eigen::MatrixXd::Zero(2 * n, 2 * n);
+  R0.topLeftCorner(n, n) = out.P[0];
+  out.R.reserve(T);
+  out.R.push_back(R0);
+  Eigen::MatrixXd noise_cov = Eigen::MatrixXd::Zero(n + m, n + m);  // diag(M, N)
+  noise_cov.topLeftCorner(n, n) = out.M;
+  noise_cov.bottomRightCorner(m, m) = out.N;
+  for (int t = 1; t < T; ++t) {
+    const Eigen::MatrixXd& K = out.K[t];
+    const Eigen::MatrixXd KHA = K * out.H[t] * A;
+    const Eigen::MatrixXd BL = B * out.L[t - 1];
+    Eigen::MatrixXd F(2 * n, 2 * n);
+    F << A, BL, KHA, A + BL - KHA;
+    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(2 * n, n + m);
+    G.topLeftCorner(n, n) = I_n;
+    G.bottomLeftCorner(n, n) = K * out.H[t];
+    G.bottomRightCorner(n, m) = K;
+    out.R.push_back(
+        Symmetrized(F * out.R[t - 1] * F.transpose() + G * noise_cov * G.transpose()));
+  }
+
+  double max_std = 0;
+  for (int t = 0; t < T; ++t) {
+    max_std = std::max(max_std, out.R[t].diagonal().head(dof).cwiseSqrt().maxCoeff());
+  }
+  spdlog::debug("LQG-MP: {} waypoints, dt {:.3f} s, {} observations, max joint position std "
+                "{:.4f} rad",
+                T, dt, m, max_std);
+  return out;
+}
+
+}  // namespace pchekov
