@@ -35,6 +35,7 @@ struct RiskSettings {
   RiskMode mode = RiskMode::kContinuous;
   double edge_resolution = 0.01;  // segment risk: CheckEdge resolution (m)
   int threads = 0;            // 0 = hardware concurrency
+  bool shortcut = true;       // skip c(q) where the clearance bound proves q free (exact)
 };
 
 // Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of
@@ -49,12 +50,22 @@ struct TrajectoryRisk {
                                  // mode only; empty in discrete mode)
   double total = 0;              // sum of waypoint (discrete) or segment (continuous) risks
   long collision_checks = 0;     // c(q) evaluations made
+  long skipped_checks = 0;       // c(q) evaluations the clearance bound made unnecessary
+  long distance_queries = 0;     // CollisionChecker::MinDistance calls (the bound's centres)
   double seconds = 0;
 };
 
 // Risks of every waypoint (and segment) of `trajectory`, with position covariances
 // `covariances` (T, each dof x dof). Parallel over waypoints and nodes; the result does not
-// depend on the thread count.
+// depend on the thread count. Every waypoint uses the same standard normal points y (nodes or
+// samples), mapped through the unpivoted (semi-definite) Cholesky factor L_t, which is
+// continuous in the covariance. Segment t -> t + 1 (continuous mode) collides for point y when
+// any state of the polyline n(s) + (1 - s) L_t y + s L_{t+1} y collides, with n(s) the nominal
+// cubic spline split into the fewest straight pieces within edge_resolution / 2 of it (sweep
+// bound) and each piece checked at CheckEdge's states: the comonotone coupling of consecutive
+// deviations, an approximation of their strong LQG-MP correlation. Both ends are checked, so
+// segment[t] >= max(waypoint[t], waypoint[t + 1]). Continuous mode needs qd and dt > 0; with
+// T = 1 there is no segment and total is the waypoint risk.
 TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
                                       const Trajectory& trajectory,
                                       const std::vector<Eigen::MatrixXd>& covariances,

@@ -1,0 +1,576 @@
+#include "pchekov/risk.h"
+
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <string>
+#include <thread>
+
+#include "pchekov/error.h"
+#include "pchekov/quadrature.h"
+#include "timing.h"
+
+namespace pchekov {
+namespace {
+
+// a state counts as proven free only when its displacement bound is this far below the
+// clearance (m): guards against rounding differences between the margin and margin-0 models
+constexpr double kClearanceSafety = 1e-6;
+// largest point set (nodes or samples) one estimate may use
+constexpr long kMaxPoints = 1000000;
+// nominal sweep (m) between consecutive clearance centres along a segment
+constexpr double kCenterSpacing = 0.02;
+// most straight pieces a segment's spline is split into
+constexpr int kMaxPieces = 16;
+
+std::string Num(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.6g", x);
+  return buffer;
+}
+
+// sigma = L L^T with L lower triangular; columns of zero-variance directions are zero
+struct Factor {
+  Eigen::MatrixXd L;  // (dof x dof)
+  unsigned mask = 0;  // bit k set: column k of L is nonzero
+};
+
+// validates a covariance and factors it by an unpivoted semi-definite cholesky, which (unlike
+// an eigen-decomposition or a pivoted LDLT) is continuous in the covariance: consecutive
+// waypoints' factors map the same standard normal point to nearby deviations
+Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::string& what) {
+  if (covariance.rows() != dof || covariance.cols() != dof) {
+    throw Error(what + " must be " + std::to_string(dof) + " x " + std::to_string(dof) +
+                ", got " + std::to_string(covariance.rows()) + " x " +
+                std::to_string(covariance.cols()));
+  }
+  if (!covariance.allFinite()) throw Error(what + " has a non-finite entry");
+  const double largest = covariance.cwiseAbs().maxCoeff();
+  const double asymmetry = (covariance - covariance.transpose()).cwiseAbs().maxCoeff();
+  if (asymmetry > 1e-9 * largest) {
+    throw Error(what + " is not symmetric: largest |S - S^T| entry " + Num(asymmetry) +
+                " against largest |S| entry " + Num(largest));
+  }
+  const Eigen::MatrixXd s = 0.5 * (covariance + covariance.transpose());
+  Factor f;
+  f.L = Eigen::MatrixXd::Zero(dof, dof);
+  const double scale = s.diagonal().maxCoeff();
+  if (largest == 0) return f;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(s, Eigen::EigenvaluesOnly);
+  const double lowest = eigen.eigenvalues()[0];
+  const double highest = eigen.eigenvalues()[dof - 1];
+  if (!(scale > 0) || lowest < -1e-9 * highest) {
+    throw Error(what + " is not positive semi-definite: smallest eigenvalue " + Num(lowest) +
+                ", largest " + Num(highest));
+  }
+  // semi-definite cholesky: a pivot at rounding level makes a zero column
+  for (int k = 0; k < dof; ++k) {
+    const double pivot = s(k, k) - f.L.row(k).head(k).squaredNorm();
+    if (pivot <= 1e-13 * scale) continue;
+    f.L(k, k) = std::sqrt(pivot);
+    for (int i = k + 1; i < dof; ++i) {
+      f.L(i, k) = (s(i, k) - f.L.row(i).head(k).dot(f.L.row(k).head(k))) / f.L(k, k);
+    }
+    f.mask |= 1u << k;
+  }
+  const double residual = (f.L * f.L.transpose() - s).cwiseAbs().maxCoeff();
+  if (residual > 1e-6 * scale) {
+    throw Error(what + " is not positive semi-definite: its cholesky factor misses it by " +
+                Num(residual) + " (largest variance " + Num(scale) + ")");
+  }
+  return f;
+}
+
+void ValidateSettings(const RiskSettings& s, int dof, const std::string& caller) {
+  if (s.nodes < 1 || s.nodes > 20) {
+    throw Error(caller + ": settings.nodes must be in 1..20, got " + std::to_string(s.nodes));
+  }
+  if (s.samples < 0 || s.samples > kMaxPoints) {
+    throw Error(caller + ": settings.samples must be in 0.." + std::to_string(kMaxPoints) +
+                ", got " + std::to_string(s.samples));
+  }
+  if (!(s.edge_resolution > 0) || !std::isfinite(s.edge_resolution)) {
+    throw Error(caller + ": settings.edge_resolution must be finite and > 0 m, got " +
+                Num(s.edge_resolution));
+  }
+  if (s.threads < 0 || s.threads > 1024) {
+    throw Error(caller + ": settings.threads must be in 0..1024, got " +
+                std::to_string(s.threads));
+  }
+  if (dof > 30) throw Error(caller + ": at most 30 joints, got " + std::to_string(dof));
+  if (s.estimator != RiskEstimator::kGaussHermite && s.samples == 0 &&
+      std::pow(static_cast<double>(s.nodes), dof) > kMaxPoints) {
+    throw Error(caller + ": settings.samples = 0 means nodes^dof = " + std::to_string(s.nodes) +
+                "^" + std::to_string(dof) + " samples, more than " + std::to_string(kMaxPoints));
+  }
+}
+
+int Popcount(unsigned mask) { return __builtin_popcount(mask); }
+
+// standard normal points with weights for the directions in `mask` (the others are 0 for
+// gauss-hermite; for monte carlo every point is a full draw, since zero columns of L ignore
+// them)
+struct PointSet {
+  unsigned mask = 0;
+  Eigen::MatrixXd y;      // (dof x N)
+  std::vector<double> w;  // (N), summing to 1
+  int size() const { return static_cast<int>(w.size()); }
+};
+
+class PointCache {
+ public:
+  PointCache(const RiskSettings& s, int dof, const std::string& caller)
+      : settings_(s), dof_(dof), caller_(caller) {
+    if (s.estimator == RiskEstimator::kGaussHermite) rule_ = GaussHermite(s.nodes);
+  }
+
+  const PointSet& Get(unsigned mask) {
+    // monte carlo: one set for every non-empty mask
+    const bool grid = settings_.estimator == RiskEstimator::kGaussHermite;
+    const unsigned key = grid || mask == 0 ? mask : ~0u;
+    auto it = sets_.find(key);
+    if (it != sets_.end()) return it->second;
+    PointSet& p = sets_[key];
+    p.mask = mask;
+    if (key == 0) {
+      p.y = Eigen::MatrixXd::Zero(dof_, 1);
+      p.w = {1.0};
+    } else if (grid) {
+      const int n = settings_.nodes, dims = Popcount(mask);
+      if (std::pow(static_cast<double>(n), dims) > kMaxPoints) {
+        throw Error(caller_ + ": the Gauss-Hermite grid of " + std::to_string(n) + "^" +
+                    std::to_string(dims) + " nodes exceeds " + std::to_string(kMaxPoints));
+      }
+      long count = 1;
+      for (int k = 0; k < dims; ++k) count *= n;
+      p.y = Eigen::MatrixXd::Zero(dof_, count);
+      p.w.assign(count, 1.0);
+      // index j: digits over the mask's directions in ascending order, the first fastest
+      for (long j = 0; j < count; ++j) {
+        long rest = j;
+        for (int k = 0; k < dof_; ++k) {
+          if (!(mask >> k & 1u)) continue;
+          const int digit = static_cast<int>(rest % n);
+          rest /= n;
+          p.y(k, j) = rule_.nodes[digit];
+          p.w[j] *= rule_.weights[digit];
+        }
+      }
+    } else {
+      const long count = settings_.samples > 0
+                             ? settings_.samples
+                             : std::lround(std::pow(static_cast<double>(settings_.nodes), dof_));
+      p.y = settings_.estimator == RiskEstimator::kMonteCarlo
+                ? RandomNormalPoints(dof_, static_cast<int>(count), settings_.seed)
+                : SobolNormalPoints(dof_, static_cast<int>(count), settings_.seed);
+      p.w.assign(count, 1.0 / count);
+    }
+    return p;
+  }
+
+  // index in Get(to) of the point of Get(from) with the same deviation; `to` is a subset of
+  // `from`
+  long Project(long j, unsigned from, unsigned to) const {
+    if (to == 0) return 0;
+    if (settings_.estimator != RiskEstimator::kGaussHermite) return j;
+    const int n = settings_.nodes;
+    long out = 0, stride = 1;
+    for (int k = 0; k < dof_; ++k) {
+      if (!(from >> k & 1u)) continue;
+      const long digit = j % n;
+      j /= n;
+      if (to >> k & 1u) {
+        out += digit * stride;
+        stride *= n;
+      }
+    }
+    return out;
+  }
+
+ private:
+  const RiskSettings& settings_;
+  int dof_;
+  std::string caller_;
+  GaussHermiteRule rule_;
+  std::map<unsigned, PointSet> sets_;
+};
+
+int ThreadCount(const RiskSettings& s) {
+  if (s.threads > 0) return s.threads;
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+// per-thread scratch: an mjData and configuration buffers
+struct Worker {
+  DataPtr d;
+  Eigen::VectorXd q, a, b;
+};
+
+// runs body(i, worker) for i in [0, count) on `threads` threads, handing out chunks in order;
+// the result must not depend on which thread runs which i
+template <typename Body>
+void ParallelFor(const CollisionChecker& checker, long count, int threads, long chunk,
+                 Body body) {
+  if (count <= 0) return;
+  const int dof = checker.robot().dof();
+  const long chunks = (count + chunk - 1) / chunk;
+  threads = static_cast<int>(std::min<long>(threads, chunks));
+  std::atomic<long> next{0};
+  auto work = [&] {
+    Worker w{checker.robot().MakeData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
+             Eigen::VectorXd(dof)};
+    for (long c = next++; c < chunks; c = next++) {
+      for (long i = c * chunk; i < std::min(count, (c + 1) * chunk); ++i) body(i, w);
+    }
+  };
+  if (threads <= 1) {
+    work();
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::vector<std::exception_ptr> errors(threads);
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&, t] {
+      try {
+        work();
+      } catch (...) {
+        errors[t] = std::current_exception();
+        next = chunks;
+      }
+    });
+  }
+  for (auto& th : pool) th.join();
+  for (auto& e : errors) {
+    if (e) std::rethrow_exception(e);
+  }
+}
+
+// a configuration with its clearance: every state q with
+// sweep_radii . |q - q_center| < clearance - kClearanceSafety is collision-free
+struct Center {
+  Eigen::VectorXd q;       // (dof)
+  double query = 0;        // distance query bound (m)
+  double clearance = -1;   // signed minimum distance at q, capped at `query` (m)
+};
+
+bool ProvenFree(const Eigen::VectorXd& radii, const std::vector<const Center*>& centers,
+                const Eigen::VectorXd& q) {
+  for (const Center* c : centers) {
+    const double limit = c->clearance - kClearanceSafety;
+    if (limit <= 0) continue;
+    if (radii.dot((q - c->q).cwiseAbs()) < limit) return true;
+  }
+  return false;
+}
+
+// the nominal spline of one segment as straight pieces, and the clearance centres along it
+struct Segment {
+  int t = 0;                       // from waypoint t to t + 1
+  unsigned mask = 0;               // union of both waypoints' masks
+  std::vector<double> s;           // (P + 1) piece boundaries in [0, 1]
+  std::vector<Eigen::VectorXd> n;  // (P + 1) nominal configurations at s
+  std::vector<int> centers;        // indices into the centre list
+};
+
+Segment MakeSegment(const CollisionChecker& checker, const Trajectory& trajectory, int t,
+                    double resolution) {
+  const Eigen::VectorXd& radii = checker.sweep_radii();
+  Segment seg;
+  seg.t = t;
+  auto nominal = [&](double s) -> Eigen::VectorXd {
+    if (s <= 0) return trajectory.q[t];
+    if (s >= 1) return trajectory.q[t + 1];
+    return Sample(trajectory, (t + s) * trajectory.dt).q;
+  };
+  // fewest pieces whose chords stay within half the edge resolution of the spline (sweep
+  // bound, checked at interior samples of each piece)
+  for (int pieces = 1;; ++pieces) {
+    seg.s.clear();
+    seg.n.clear();
+    for (int k = 0; k <= pieces; ++k) {
+      seg.s.push_back(static_cast<double>(k) / pieces);
+      seg.n.push_back(nominal(seg.s.back()));
+    }
+    double deviation = 0;
+    for (int k = 0; k < pieces; ++k) {
+      for (int i = 1; i < 8; ++i) {
+        const double u = i / 8.0;
+        const Eigen::VectorXd chord = seg.n[k] + u * (seg.n[k + 1] - seg.n[k]);
+        const Eigen::VectorXd spline = nominal(seg.s[k] + u / pieces);
+        deviation = std::max(deviation, radii.dot((spline - chord).cwiseAbs()));
+      }
+    }
+    if (deviation <= 0.5 * resolution || pieces == kMaxPieces) break;
+  }
+  return seg;
+}
+
+}  // namespace
+
+std::string ToString(RiskEstimator estimator) {
+  switch (estimator) {
+    case RiskEstimator::kGaussHermite:
+      return "gh";
+    case RiskEstimator::kMonteCarlo:
+      return "mc";
+    case RiskEstimator::kQuasiMonteCarlo:
+      return "qmc";
+  }
+  return "unknown";
+}
+
+RiskEstimator RiskEstimatorFromString(const std::string& name) {
+  if (name == "gh") return RiskEstimator::kGaussHermite;
+  if (name == "mc") return RiskEstimator::kMonteCarlo;
+  if (name == "qmc") return RiskEstimator::kQuasiMonteCarlo;
+  throw Error("RiskEstimatorFromString: unknown estimator '" + name + "' (gh, mc or qmc)");
+}
+
+std::string ToString(RiskMode mode) {
+  switch (mode) {
+    case RiskMode::kDiscrete:
+      return "discrete";
+    case RiskMode::kContinuous:
+      return "continuous";
+  }
+  return "unknown";
+}
+
+RiskMode RiskModeFromString(const std::string& name) {
+  if (name == "discrete") return RiskMode::kDiscrete;
+  if (name == "continuous") return RiskMode::kContinuous;
+  throw Error("RiskModeFromString: unknown mode '" + name + "' (discrete or continuous)");
+}
+
+namespace {
+
+// the whole estimate: waypoint risks for every waypoint, segment risks when `segments`
+TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& trajectory,
+                        const std::vector<Eigen::MatrixXd>& covariances,
+                        const RiskSettings& settings, bool segments, const std::string& caller) {
+  const auto start = Clock::now();
+  const Robot& robot = checker.robot();
+  const int dof = robot.dof();
+  const int T = trajectory.size();
+  ValidateSettings(settings, dof, caller);
+  if (T < 1) throw Error(caller + ": trajectory has no waypoints");
+  if (static_cast<int>(covariances.size()) != T) {
+    throw Error(caller + ": " + std::to_string(T) + " waypoints but " +
+                std::to_string(covariances.size()) + " covariances");
+  }
+  for (int t = 0; t < T; ++t) {
+    if (trajectory.q[t].size() != dof || !trajectory.q[t].allFinite()) {
+      throw Error(caller + ": waypoint " + std::to_string(t) + " must be " +
+                  std::to_string(dof) + " finite joint positions, got size " +
+                  std::to_string(trajectory.q[t].size()));
+    }
+  }
+  if (segments && T >= 2) {
+    if (static_cast<int>(trajectory.qd.size()) != T || !(trajectory.dt > 0) ||
+        !std::isfinite(trajectory.dt)) {
+      throw Error(caller + ": continuous mode needs the trajectory's velocities (" +
+                  std::to_string(trajectory.qd.size()) + " for " + std::to_string(T) +
+                  " waypoints) and dt > 0 (got " + Num(trajectory.dt) + ")");
+    }
+  }
+  std::vector<Factor> factors;
+  for (int t = 0; t < T; ++t) {
+    factors.push_back(FactorCovariance(
+        covariances[t], dof, caller + ": covariance " + std::to_string(t)));
+  }
+  PointCache points(settings, dof, caller);
+  std::vector<const PointSet*> wp_points(T);
+  for (int t = 0; t < T; ++t) wp_points[t] = &points.Get(factors[t].mask);
+  std::vector<Segment> segs;
+  if (segments) {
+    for (int t = 0; t + 1 < T; ++t) {
+      segs.push_back(MakeSegment(checker, trajectory, t, settings.edge_resolution));
+      segs.back().mask = factors[t].mask | factors[t + 1].mask;
+    }
+  }
+  std::vector<const PointSet*> seg_points(segs.size());
+  for (size_t k = 0; k < segs.size(); ++k) seg_points[k] = &points.Get(segs[k].mask);
+
+  const Eigen::VectorXd& radii = checker.sweep_radii();
+  const double max_query = checker.settings().max_query_distance;
+  const int threads = ThreadCount(settings);
+  const bool shortcut = settings.shortcut;
+
+  // clearance centres: every waypoint mean, and nominal states along each segment
+  std::vector<Center> centers;
+  if (shortcut) {
+    for (int t = 0; t < T; ++t) {
+      const PointSet& p = *wp_points[t];
+      double reach = (radii.asDiagonal() * (factors[t].L * p.y).cwiseAbs()).colwise().sum().maxCoeff();
+      centers.push_back({trajectory.q[t], std::min(max_query, reach + kClearanceSafety), -1});
+    }
+    for (Segment& seg : segs) {
+      const int P = static_cast<int>(seg.s.size()) - 1;
+      // centres spaced at most kCenterSpacing of nominal sweep apart along the pieces
+      seg.centers = {seg.t, seg.t + 1};
+      for (int k = 0; k < P; ++k) {
+        const double sweep = radii.dot((seg.n[k + 1] - seg.n[k]).cwiseAbs());
+        const int parts = std::max(1, static_cast<int>(std::ceil(sweep / kCenterSpacing)));
+        for (int i = (k == 0 ? 1 : 0); i < parts; ++i) {
+          const double u = static_cast<double>(i) / parts;
+          seg.centers.push_back(static_cast<int>(centers.size()));
+          centers.push_back({seg.n[k] + u * (seg.n[k + 1] - seg.n[k]), max_query, -1});
+        }
+      }
+    }
+    ParallelFor(checker, static_cast<long>(centers.size()), threads, 1, [&](long i, Worker&) {
+      centers[i].clearance = checker.MinDistance(centers[i].q, centers[i].query);
+    });
+  }
+
+  // waypoint nodes
+  std::vector<long> wp_offset(T + 1, 0);
+  for (int t = 0; t < T; ++t) wp_offset[t + 1] = wp_offset[t] + wp_points[t]->size();
+  std::vector<char> wp_hit(wp_offset[T], 0);
+  std::atomic<long> checks{0}, skipped{0};
+  ParallelFor(checker, wp_offset[T], threads, 16, [&](long i, Worker& w) {
+    const int t = static_cast<int>(std::upper_bound(wp_offset.begin(), wp_offset.end(), i) -
+                                   wp_offset.begin()) - 1;
+    const long j = i - wp_offset[t];
+    w.q.noalias() = factors[t].L * wp_points[t]->y.col(j);
+    if (shortcut) {
+      const Center& c = centers[t];
+      if (radii.dot(w.q.cwiseAbs()) < c.clearance - kClearanceSafety) {
+        ++skipped;
+        return;
+      }
+    }
+    w.q += trajectory.q[t];
+    ++checks;
+    wp_hit[i] = checker.InCollision(w.d.get(), w.q);
+  });
+
+  // segment nodes: the polyline through the pieces, each piece checked at CheckEdge's states
+  std::vector<long> seg_offset(segs.size() + 1, 0);
+  for (size_t k = 0; k < segs.size(); ++k) seg_offset[k + 1] = seg_offset[k] + seg_points[k]->size();
+  std::vector<char> seg_hit(seg_offset.back(), 0);
+  ParallelFor(checker, seg_offset.back(), threads, 4, [&](long i, Worker& w) {
+    const int k = static_cast<int>(std::upper_bound(seg_offset.begin(), seg_offset.end(), i) -
+                                   seg_offset.begin()) - 1;
+    const Segment& seg = segs[k];
+    const long j = i - seg_offset[k];
+    const int t = seg.t;
+    const Eigen::VectorXd y = seg_points[k]->y.col(j);
+    const Eigen::VectorXd dev0 = factors[t].L * y, dev1 = factors[t + 1].L * y;
+    const int P = static_cast<int>(seg.s.size()) - 1;
+    auto state = [&](int b) -> Eigen::VectorXd {
+      return seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
+    };
+    if (!shortcut) {
+      for (int b = 0; b < P; ++b) {
+        const EdgeCheck e = checker.CheckEdge(state(b), state(b + 1), settings.edge_resolution);
+        checks += e.states_checked;
+        if (!e.valid) {
+          seg_hit[i] = 1;
+          return;
+        }
+      }
+      return;
+    }
+    // both end states are waypoint nodes, already known
+    const long j0 = points.Project(j, seg.mask, factors[t].mask);
+    const long j1 = points.Project(j, seg.mask, factors[t + 1].mask);
+    if (wp_hit[wp_offset[t] + j0] || wp_hit[wp_offset[t + 1] + j1]) {
+      seg_hit[i] = 1;
+      return;
+    }
+    std::vector<const Center*> near;
+    for (int c : seg.centers) near.push_back(&centers[c]);
+    auto check = [&](const Eigen::VectorXd& q) {
+      if (ProvenFree(radii, near, q)) {
+        ++skipped;
+        return false;
+      }
+      ++checks;
+      return checker.InCollision(w.d.get(), q);
+    };
+    // interior piece boundaries first, then each piece's interior states in CheckEdge's order
+    std::vector<Eigen::VectorXd> boundary(P + 1);
+    for (int b = 0; b <= P; ++b) boundary[b] = state(b);
+    for (int b = 1; b < P; ++b) {
+      if (check(boundary[b])) {
+        seg_hit[i] = 1;
+        return;
+      }
+    }
+    for (int b = 0; b < P; ++b) {
+      const Eigen::VectorXd& q0 = boundary[b];
+      const Eigen::VectorXd& q1 = boundary[b + 1];
+      const int count = checker.EdgeStates(q0, q1, settings.edge_resolution) - 1;
+      int stride = 1;
+      while (stride < count) stride *= 2;
+      for (; stride > 1; stride /= 2) {
+        for (int m = stride / 2; m < count; m += stride) {
+          const double s = static_cast<double>(m) / count;
+          w.q = q0 + s * (q1 - q0);
+          if (check(w.q)) {
+            seg_hit[i] = 1;
+            return;
+          }
+        }
+      }
+    }
+  });
+
+  // sums in a fixed order
+  TrajectoryRisk risk;
+  risk.waypoint.assign(T, 0.0);
+  for (int t = 0; t < T; ++t) {
+    const PointSet& p = *wp_points[t];
+    double sum = 0;
+    for (long j = 0; j < p.size(); ++j) sum += wp_hit[wp_offset[t] + j] ? p.w[j] : 0.0;
+    risk.waypoint[t] = sum;
+  }
+  for (size_t k = 0; k < segs.size(); ++k) {
+    const PointSet& p = *seg_points[k];
+    double sum = 0;
+    for (long j = 0; j < p.size(); ++j) sum += seg_hit[seg_offset[k] + j] ? p.w[j] : 0.0;
+    risk.segment.push_back(sum);
+  }
+  const std::vector<double>& terms = segments && T >= 2 ? risk.segment : risk.waypoint;
+  for (double r : terms) risk.total += r;
+  risk.collision_checks = checks;
+  risk.skipped_checks = skipped;
+  risk.distance_queries = static_cast<long>(centers.size());
+  risk.seconds = Since(start);
+  return risk;
+}
+
+}  // namespace
+
+double WaypointRisk(const CollisionChecker& checker, const Eigen::VectorXd& mean,
+                    const Eigen::MatrixXd& covariance, const RiskSettings& settings) {
+  const int dof = checker.robot().dof();
+  if (mean.size() != dof || !mean.allFinite()) {
+    throw Error("WaypointRisk: mean must be " + std::to_string(dof) +
+                " finite joint positions, got size " + std::to_string(mean.size()));
+  }
+  Trajectory one;
+  one.q = {mean};
+  return Estimate(checker, one, {covariance}, settings, false, "WaypointRisk").total;
+}
+
+TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
+                                      const Trajectory& trajectory,
+                                      const std::vector<Eigen::MatrixXd>& covariances,
+                                      const RiskSettings& settings) {
+  TrajectoryRisk risk = Estimate(checker, trajectory, covariances, settings,
+                                 settings.mode == RiskMode::kContinuous, "EstimateTrajectoryRisk");
+  spdlog::debug(
+      "risk: {} waypoints, {} {} mode, total {:.4g}, {} collision checks ({} skipped by the "
+      "clearance bound), {} distance queries, {:.3f} s",
+      trajectory.size(), ToString(settings.estimator), ToString(settings.mode), risk.total,
+      risk.collision_checks, risk.skipped_checks, risk.distance_queries, risk.seconds);
+  return risk;
+}
+
+}  // namespace pchekov
