@@ -14,6 +14,29 @@ using nlohmann::json;
 
 json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
+// a matrix as an array of rows
+json ToJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (int i = 0; i < m.rows(); ++i) rows.push_back(ToJson(Eigen::VectorXd(m.row(i).transpose())));
+  return rows;
+}
+
+json ToJson(const std::vector<Eigen::MatrixXd>& ms) {
+  json out = json::array();
+  for (const auto& m : ms) out.push_back(ToJson(m));
+  return out;
+}
+
+json ToJson(const PChekovIteration& it) {
+  return {{"risk", it.risk},
+          {"bound", it.bound},
+          {"hit_in", it.hit_in},
+          {"penalties", it.penalties},
+          {"total_risk", it.total_risk},
+          {"planning_seconds", it.planning_seconds},
+          {"risk_seconds", it.risk_seconds}};
+}
+
 // typed field access that names the file and the field in every error
 class Reader {
  public:
@@ -37,20 +60,63 @@ class Reader {
     if (!v.is_string()) throw Error(source_ + ": field '" + where + name + "' is not a string");
     return v.get<std::string>();
   }
+  bool Bool(const json& object, const std::string& name, const std::string& where = "") const {
+    const json& v = Field(object, name, where);
+    if (!v.is_boolean()) throw Error(source_ + ": field '" + where + name + "' is not a boolean");
+    return v.get<bool>();
+  }
+  int Integer(const json& object, const std::string& name, const std::string& where = "") const {
+    const double x = Number(object, name, where);
+    if (x != std::floor(x) || std::abs(x) > 1e9) {
+      throw Error(source_ + ": field '" + where + name + "' is not an integer");
+    }
+    return static_cast<int>(x);
+  }
+  // size < 0: any size
   Eigen::VectorXd Vector(const json& object, const std::string& name, int size,
                          const std::string& where = "") const {
     const json& v = Field(object, name, where);
-    if (!v.is_array() || static_cast<int>(v.size()) != size) {
+    if (!v.is_array() || (size >= 0 && static_cast<int>(v.size()) != size)) {
       throw Error(source_ + ": field '" + where + name + "' must be an array of " +
-                  std::to_string(size) + " numbers");
+                  (size >= 0 ? std::to_string(size) + " " : "") + "numbers");
     }
-    Eigen::VectorXd out(size);
-    for (int i = 0; i < size; ++i) {
+    Eigen::VectorXd out(v.size());
+    for (int i = 0; i < static_cast<int>(v.size()); ++i) {
       if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
         throw Error(source_ + ": field '" + where + name + "[" + std::to_string(i) +
                     "]' is not a finite number");
       }
       out[i] = v[i].get<double>();
+    }
+    return out;
+  }
+  std::vector<double> Numbers(const json& object, const std::string& name,
+                              const std::string& where = "") const {
+    const Eigen::VectorXd v = Vector(object, name, -1, where);
+    return std::vector<double>(v.data(), v.data() + v.size());
+  }
+  Eigen::MatrixXd Matrix(const json& v, int rows, int cols, const std::string& where) const {
+    if (!v.is_array() || static_cast<int>(v.size()) != rows) {
+      throw Error(source_ + ": field '" + where + "' must be a " + std::to_string(rows) + " x " +
+                  std::to_string(cols) + " matrix (an array of rows)");
+    }
+    Eigen::MatrixXd out(rows, cols);
+    for (int i = 0; i < rows; ++i) {
+      const json row = json{{"row", v[i]}};
+      out.row(i) = Vector(row, "row", cols, where + "[" + std::to_string(i) + "].").transpose();
+    }
+    return out;
+  }
+  std::vector<Eigen::MatrixXd> Matrices(const json& object, const std::string& name, int count,
+                                        int rows, int cols) const {
+    const json& v = Field(object, name, "");
+    if (!v.is_array() || static_cast<int>(v.size()) != count) {
+      throw Error(source_ + ": field '" + name + "' must hold " + std::to_string(count) +
+                  " matrices");
+    }
+    std::vector<Eigen::MatrixXd> out;
+    for (int k = 0; k < count; ++k) {
+      out.push_back(Matrix(v[k], rows, cols, name + "[" + std::to_string(k) + "]"));
     }
     return out;
   }
@@ -76,6 +142,33 @@ PlanFile MakePlanFile(const Robot& robot, const PlanResult& result) {
   plan.timings = result.timings;
   plan.trajectory = result.trajectory;
   plan.clearance = result.clearance;
+  return plan;
+}
+
+PlanFile MakePlanFile(const Robot& robot, const PChekovResult& result,
+                      const PChekovSettings& settings, const std::string& planner) {
+  PlanFile plan = MakePlanFile(robot, result.plan);
+  plan.planner = planner;
+  plan.pchekov_status = ToString(result.status);
+  plan.message = result.message;
+  plan.chance = settings.chance;
+  plan.risk_settings = settings.risk;
+  plan.iterations = result.iterations;
+  if (result.plan.status != PlanStatus::kSuccess || result.lqg.size() == 0) return plan;
+  plan.noise = result.noise;
+  plan.lqg = settings.lqg;
+  plan.lqr_gains = result.lqg.L;
+  plan.kalman_gains = result.lqg.K;
+  for (int t = 0; t < result.lqg.size(); ++t) plan.covariance.push_back(result.lqg.PositionCovariance(t));
+  plan.risk = result.risk.waypoint;
+  plan.segment_risk = result.risk.segment;
+  if (settings.risk.mode == RiskMode::kDiscrete) {
+    plan.bound = result.bound;
+  } else {
+    plan.segment_bound = result.bound;
+  }
+  plan.total_risk = result.risk.total;
+  plan.chance_constraint_met = result.status == PChekovStatus::kSuccess;
   return plan;
 }
 
@@ -106,9 +199,47 @@ std::string PlanToJson(const PlanFile& plan) {
     w["qd"] = ToJson(plan.trajectory.qd[t]);
     w["qdd"] = ToJson(plan.trajectory.qdd[t]);
     if (t < static_cast<int>(plan.clearance.size())) w["clearance"] = plan.clearance[t];
+    if (t < static_cast<int>(plan.covariance.size())) w["covariance"] = ToJson(plan.covariance[t]);
+    if (t < static_cast<int>(plan.risk.size())) w["risk"] = plan.risk[t];
+    if (t < static_cast<int>(plan.bound.size())) w["bound"] = plan.bound[t];
     waypoints.push_back(std::move(w));
   }
   out["waypoints"] = std::move(waypoints);
+  if (!plan.segment_risk.empty()) {
+    json segments = json::array();
+    for (size_t i = 0; i < plan.segment_risk.size(); ++i) {
+      json g{{"from", i}, {"risk", plan.segment_risk[i]}};
+      if (i < plan.segment_bound.size()) g["bound"] = plan.segment_bound[i];
+      segments.push_back(std::move(g));
+    }
+    out["segments"] = std::move(segments);
+  }
+  out["chance"] = plan.chance;
+  out["pchekov_status"] = plan.pchekov_status;
+  const RiskSettings& rs = plan.risk_settings;
+  out["risk_settings"] = {{"estimator", ToString(rs.estimator)}, {"nodes", rs.nodes},
+                          {"samples", rs.samples}, {"seed", rs.seed},
+                          {"mode", ToString(rs.mode)}, {"edge_resolution", rs.edge_resolution}};
+  json iterations = json::array();
+  for (const auto& it : plan.iterations) iterations.push_back(ToJson(it));
+  out["iterations"] = std::move(iterations);
+  if (!plan.covariance.empty()) {
+    out["total_risk"] = plan.total_risk;
+    out["chance_constraint_met"] = plan.chance_constraint_met;
+    const NoiseModel& n = plan.noise;
+    out["noise"] = {{"initial_position_std", ToJson(n.initial_position_std)},
+                    {"initial_velocity_std", ToJson(n.initial_velocity_std)},
+                    {"acceleration_psd", ToJson(n.acceleration_psd)},
+                    {"camera_position_std", n.camera_position_std},
+                    {"camera_orientation_std", n.camera_orientation_std},
+                    {"encoder_std", n.encoder_std}};
+    out["lqg"] = {{"position_weight", plan.lqg.position_weight},
+                  {"velocity_weight", plan.lqg.velocity_weight},
+                  {"control_weight", plan.lqg.control_weight},
+                  {"final_weight", plan.lqg.final_weight}};
+    out["lqr_gains"] = ToJson(plan.lqr_gains);
+    out["kalman_gains"] = ToJson(plan.kalman_gains);
+  }
   return out.dump(1) + "\n";
 }
 
@@ -123,8 +254,8 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   const Reader r(source);
   PlanFile plan;
   const double version = r.Number(in, "version");
-  if (version != 1) {
-    throw Error(source + ": unsupported plan version " + in["version"].dump() + " (this build reads 1)");
+  if (version != 2) {
+    throw Error(source + ": unsupported plan version " + in["version"].dump() + " (this build reads 2)");
   }
   plan.scene = r.String(in, "scene");
   plan.model_hash = r.String(in, "model_hash");
@@ -160,6 +291,83 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
     plan.trajectory.qdd.push_back(r.Vector(waypoints[t], "qdd", dof, where));
     if (waypoints[t].contains("clearance")) {
       plan.clearance.push_back(r.Number(waypoints[t], "clearance", where));
+    }
+  }
+  const int T = plan.trajectory.size();
+  plan.chance = r.Number(in, "chance");
+  plan.pchekov_status = r.String(in, "pchekov_status");
+  const json& rs = r.Field(in, "risk_settings", "");
+  plan.risk_settings.estimator =
+      RiskEstimatorFromString(r.String(rs, "estimator", "risk_settings."));
+  plan.risk_settings.nodes = r.Integer(rs, "nodes", "risk_settings.");
+  plan.risk_settings.samples = r.Integer(rs, "samples", "risk_settings.");
+  plan.risk_settings.seed = static_cast<std::uint64_t>(r.Number(rs, "seed", "risk_settings."));
+  plan.risk_settings.mode = RiskModeFromString(r.String(rs, "mode", "risk_settings."));
+  plan.risk_settings.edge_resolution = r.Number(rs, "edge_resolution", "risk_settings.");
+  const json& iterations = r.Field(in, "iterations", "");
+  if (!iterations.is_array()) throw Error(source + ": field 'iterations' must be an array");
+  for (size_t k = 0; k < iterations.size(); ++k) {
+    const std::string where = "iterations[" + std::to_string(k) + "].";
+    PChekovIteration it;
+    it.risk = r.Numbers(iterations[k], "risk", where);
+    it.bound = r.Numbers(iterations[k], "bound", where);
+    it.hit_in = r.Numbers(iterations[k], "hit_in", where);
+    it.penalties = r.Integer(iterations[k], "penalties", where);
+    it.total_risk = r.Number(iterations[k], "total_risk", where);
+    it.planning_seconds = r.Number(iterations[k], "planning_seconds", where);
+    it.risk_seconds = r.Number(iterations[k], "risk_seconds", where);
+    plan.iterations.push_back(std::move(it));
+  }
+  if (!in.contains("noise")) return plan;  // written without uncertainty
+
+  // uncertainty: all or nothing
+  const json& n = r.Field(in, "noise", "");
+  plan.noise.initial_position_std = r.Vector(n, "initial_position_std", dof, "noise.");
+  plan.noise.initial_velocity_std = r.Vector(n, "initial_velocity_std", dof, "noise.");
+  plan.noise.acceleration_psd = r.Vector(n, "acceleration_psd", dof, "noise.");
+  plan.noise.camera_position_std = r.Number(n, "camera_position_std", "noise.");
+  plan.noise.camera_orientation_std = r.Number(n, "camera_orientation_std", "noise.");
+  plan.noise.encoder_std = r.Number(n, "encoder_std", "noise.");
+  try {
+    plan.noise.Validate(dof);
+  } catch (const Error& e) {
+    throw Error(source + ": field 'noise': " + e.what());
+  }
+  const json& lqg = r.Field(in, "lqg", "");
+  plan.lqg.position_weight = r.Number(lqg, "position_weight", "lqg.");
+  plan.lqg.velocity_weight = r.Number(lqg, "velocity_weight", "lqg.");
+  plan.lqg.control_weight = r.Number(lqg, "control_weight", "lqg.");
+  plan.lqg.final_weight = r.Number(lqg, "final_weight", "lqg.");
+  plan.total_risk = r.Number(in, "total_risk");
+  plan.chance_constraint_met = r.Bool(in, "chance_constraint_met");
+  const int m = plan.noise.observation_size(dof);
+  plan.lqr_gains = r.Matrices(in, "lqr_gains", std::max(T - 1, 0), dof, 2 * dof);
+  plan.kalman_gains = r.Matrices(in, "kalman_gains", T, 2 * dof, m);
+  for (int t = 0; t < T; ++t) {
+    const std::string where = "waypoints[" + std::to_string(t) + "].";
+    plan.covariance.push_back(r.Matrix(r.Field(waypoints[t], "covariance", where), dof, dof,
+                                       where + "covariance"));
+    plan.risk.push_back(r.Number(waypoints[t], "risk", where));
+    if (waypoints[t].contains("bound")) plan.bound.push_back(r.Number(waypoints[t], "bound", where));
+  }
+  if (!plan.bound.empty() && static_cast<int>(plan.bound.size()) != T) {
+    throw Error(source + ": 'bound' must be given at every waypoint or at none");
+  }
+  if (in.contains("segments")) {
+    const json& segments = in["segments"];
+    if (!segments.is_array() || static_cast<int>(segments.size()) != T - 1) {
+      throw Error(source + ": field 'segments' must be an array of " + std::to_string(T - 1) +
+                  " objects");
+    }
+    for (int i = 0; i < T - 1; ++i) {
+      const std::string where = "segments[" + std::to_string(i) + "].";
+      plan.segment_risk.push_back(r.Number(segments[i], "risk", where));
+      if (segments[i].contains("bound")) {
+        plan.segment_bound.push_back(r.Number(segments[i], "bound", where));
+      }
+    }
+    if (!plan.segment_bound.empty() && static_cast<int>(plan.segment_bound.size()) != T - 1) {
+      throw Error(source + ": 'bound' must be given in every segment or in none");
     }
   }
   return plan;

@@ -3,41 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
-#include <map>
-#include <memory>
 #include <limits>
 
 #include "pchekov/error.h"
 #include "pchekov/plan_io.h"
 #include "pchekov/queries.h"
+#include "planning_scene.h"
 #include "test_util.h"
 
 namespace pchekov {
 namespace {
 
+using test::Scene;
 using test::SourcePath;
-
-// a scene with its checker and a small roadmap, built once per test program
-struct PlanningScene {
-  explicit PlanningScene(const std::string& scene)
-      : robot(Robot::Load(SourcePath(scene))), checker(robot),
-        roadmap(Roadmap::LoadOrBuild(checker, Settings(), "/tmp/pchekov_test_cache")) {}
-  static RoadmapSettings Settings() {
-    RoadmapSettings settings;
-    settings.nodes = 300;
-    return settings;
-  }
-  Robot robot;
-  CollisionChecker checker;
-  Roadmap roadmap;
-};
-
-PlanningScene& Scene(const std::string& scene) {
-  static std::map<std::string, std::unique_ptr<PlanningScene>> scenes;
-  auto& slot = scenes[scene];
-  if (!slot) slot = std::make_unique<PlanningScene>(scene);
-  return *slot;
-}
 
 void ExpectValidTrajectory(const CollisionChecker& checker, const PlanResult& r,
                            const Eigen::VectorXd& start, const Eigen::VectorXd& goal) {
@@ -62,7 +40,7 @@ void ExpectValidTrajectory(const CollisionChecker& checker, const PlanResult& r,
 class ScenePlanning : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(ScenePlanning, PlansFixedQueriesSafely) {
-  const PlanningScene& scene = Scene(GetParam());
+  const test::PlanningScene& scene = Scene(GetParam());
   const CollisionChecker& checker = scene.checker;
   const Chekov planner(checker, scene.roadmap);
   const auto queries = SampleQueries(checker, 4, 2019);
@@ -85,7 +63,7 @@ INSTANTIATE_TEST_SUITE_P(BothScenes, ScenePlanning,
                          });
 
 TEST(Chekov, InvalidStartAndGoalAreStatusesNamingTheProblem) {
-  const PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   const Robot& robot = scene.robot;
   const CollisionChecker& checker = scene.checker;
   const Chekov planner(checker, scene.roadmap);
@@ -113,7 +91,7 @@ TEST(Chekov, InvalidStartAndGoalAreStatusesNamingTheProblem) {
 }
 
 TEST(PlanIo, JsonRoundTripAndMismatchedScene) {
-  const PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   const Robot& robot = scene.robot;
   const CollisionChecker& checker = scene.checker;
   const Chekov planner(checker, scene.roadmap);
@@ -150,8 +128,9 @@ TEST(PlanIo, MalformedPlansNameTheField) {
   };
   EXPECT_NE(message("{").find("p.json: not valid JSON"), std::string::npos);
   EXPECT_EQ(message("[]"), "p.json: expected a JSON object (a plan)");
-  EXPECT_EQ(message(R"({"version": 7})"), "p.json: unsupported plan version 7 (this build reads 1)");
-  EXPECT_EQ(message(R"({"version": 1})"), "p.json: missing field 'scene'");
+  EXPECT_EQ(message(R"({"version": 7})"), "p.json: unsupported plan version 7 (this build reads 2)");
+  EXPECT_EQ(message(R"({"version": 1})"), "p.json: unsupported plan version 1 (this build reads 2)");
+  EXPECT_EQ(message(R"({"version": 2})"), "p.json: missing field 'scene'");
 }
 
 }  // namespace

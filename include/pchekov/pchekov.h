@@ -14,7 +14,7 @@ namespace pchekov {
 
 struct PChekovSettings {
   ChekovSettings chekov;       // the deterministic planner called at every iteration
-  NoiseModel noise;            // empty vectors = NoiseModel::Default(dof)
+  NoiseModel noise;            // all vectors empty: NoiseModel::Default(dof) entirely
   LqgSettings lqg;
   RiskSettings risk;
   double chance = 0.1;         // Delta: bound on the total collision risk, in (0, 1)
@@ -57,6 +57,7 @@ struct PChekovResult {
   PChekovStatus status = PChekovStatus::kPlanningFailure;
   std::string message;
   PlanResult plan;             // the last deterministic plan (trajectory, timings, ...)
+  NoiseModel noise;            // the noise model used (settings.noise, or the default)
   LqgResult lqg;               // LQG-MP along plan.trajectory
   TrajectoryRisk risk;         // its risks
   std::vector<double> bound;   // the final allocation (same indexing as iterations' risk)
@@ -64,12 +65,26 @@ struct PChekovResult {
   double seconds = 0;          // total wall-clock time
 };
 
+// LQG-MP and the risk estimate of a deterministic plan against a uniform allocation of
+// settings.chance: a PChekovResult with one iteration (status kSuccess when its total risk is
+// within chance, kRiskNotMet otherwise, kPlanningFailure when the plan failed). Lets a
+// deterministic plan be saved and executed with the same uncertainty fields as p-Chekov's.
+PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
+                               const PChekovSettings& settings);
+
 class PChekov {
  public:
   // The checker and roadmap must outlive the planner. Throws pchekov::Error for invalid
   // settings (chance outside (0, 1), a bad noise model, ...).
   PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PChekovSettings settings = {});
 
+  // Algorithm 2: plans with Chekov, runs LQG-MP and the risk estimate on the trajectory, and
+  // while a risk exceeds its bound, raises the hit-in distance of the offending waypoints by
+  // d_step, adds their configurations to the penalty list, reallocates (Algorithm 1) and
+  // re-plans (TrajOpt from the previous solution first, which keeps the waypoint numbering that
+  // hit-in distances and penalties refer to; Chekov's seeds when that fails). A start or goal
+  // whose own risk (waypoint 0 or T - 1) exceeds chance ends the loop at once
+  // (kStartOrGoalTooRisky). Thread-safe.
   PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal) const;
 
   const PChekovSettings& settings() const { return settings_; }

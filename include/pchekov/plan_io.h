@@ -40,15 +40,20 @@ struct PlanFile {
   std::vector<double> segment_risk;           // (T - 1) per segment (continuous mode)
   std::vector<double> segment_bound;          // (T - 1) allocated risk per segment (continuous)
   RiskSettings risk_settings;                 // estimator, nodes, samples, seed, mode
-  double chance = 0;                          // Delta (0 for a deterministic plan)
+  double chance = 0;                          // Delta the risk was assessed against
   double total_risk = 0;                      // estimated total (sum) risk in risk_settings.mode
-  bool chance_constraint_met = false;         // total_risk <= chance (p-Chekov plans)
-  std::string pchekov_status;                 // ToString(PChekovStatus); "" when deterministic
+  bool chance_constraint_met = false;         // every risk within its bound (so total <= chance)
+  std::string pchekov_status;                 // ToString(PChekovStatus) of the risk assessment
   std::vector<PChekovIteration> iterations;   // p-Chekov's iteration log
 };
 
-// The saved form of a Chekov result for `robot`'s scene.
+// The saved form of a Chekov result for `robot`'s scene (no uncertainty fields).
 PlanFile MakePlanFile(const Robot& robot, const PlanResult& result);
+
+// The saved form of a p-Chekov result, or of a deterministic plan's EvaluatePlanRisk, with the
+// noise model, gains, covariances, risks and allocation. `planner` is "p-chekov" or "chekov".
+PlanFile MakePlanFile(const Robot& robot, const PChekovResult& result,
+                      const PChekovSettings& settings, const std::string& planner);
 
 std::string PlanToJson(const PlanFile& plan);
 

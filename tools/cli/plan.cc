@@ -1,4 +1,5 @@
 // pchekov plan: plan a motion from a start to a goal configuration.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -6,6 +7,7 @@
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 #include "pchekov/io.h"
+#include "pchekov/pchekov.h"
 #include "pchekov/plan_io.h"
 #include "pchekov/planner.h"
 #include "pchekov/roadmap.h"
@@ -20,12 +22,26 @@ struct PlanOptions {
   std::string out = "plan.json";
   std::string cache_dir;     // empty: DefaultCacheDir()
   RoadmapSettings roadmap;
-  ChekovSettings chekov;
+  PChekovSettings pchekov;
+  std::string estimator = "gh";
+  std::string mode = "continuous";
+  double noise_scale = 1;  // multiplies every noise std of the default model
 };
 
-int RunPlan(const PlanOptions& o) {
-  if (!o.deterministic) {
-    throw Error("plan: only deterministic Chekov is implemented so far; pass --deterministic");
+void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
+  std::printf("risk (%s, %s): estimated total %.4f against chance %.3f: %s; %zu iteration%s, "
+              "%.3f s in all\n",
+              ToString(s.risk.mode).c_str(), ToString(s.risk.estimator).c_str(), r.risk.total,
+              s.chance, r.status == PChekovStatus::kSuccess ? "met" : "NOT met",
+              r.iterations.size(), r.iterations.size() == 1 ? "" : "s", r.seconds);
+}
+
+int RunPlan(PlanOptions o) {
+  o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
+  o.pchekov.risk.mode = RiskModeFromString(o.mode);
+  o.pchekov.chekov.time_limit = o.pchekov.time_limit;
+  if (!(o.noise_scale > 0) || !std::isfinite(o.noise_scale)) {
+    throw Error("--noise-scale must be a positive number, got " + std::to_string(o.noise_scale));
   }
   const Robot robot = Robot::Load(ResolveScene(o.scene));
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
@@ -33,6 +49,14 @@ int RunPlan(const PlanOptions& o) {
   robot.CheckConfiguration(start, "--start");
   robot.CheckConfiguration(goal, "--goal");
   const CollisionChecker checker(robot);
+  NoiseModel& noise = o.pchekov.noise;
+  noise = NoiseModel::Default(robot.dof());
+  noise.initial_position_std *= o.noise_scale;
+  noise.initial_velocity_std *= o.noise_scale;
+  noise.acceleration_psd *= o.noise_scale * o.noise_scale;
+  noise.camera_position_std *= o.noise_scale;
+  noise.camera_orientation_std *= o.noise_scale;
+  noise.encoder_std *= o.noise_scale;
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
   if (!std::ifstream(cache).good()) {
@@ -40,9 +64,16 @@ int RunPlan(const PlanOptions& o) {
                  "in %s\n", o.roadmap.nodes, cache.c_str());
   }
   const Roadmap roadmap = Roadmap::LoadOrBuild(checker, o.roadmap, cache_dir);
-  const Chekov planner(checker, roadmap, o.chekov);
-  const PlanResult result = planner.Plan(start, goal);
-  WriteFileAtomic(o.out, PlanToJson(MakePlanFile(robot, result)));
+  PChekovResult assessed;
+  if (o.deterministic) {
+    const Chekov planner(checker, roadmap, o.pchekov.chekov);
+    assessed = EvaluatePlanRisk(checker, planner.Plan(start, goal), o.pchekov);
+  } else {
+    assessed = PChekov(checker, roadmap, o.pchekov).Plan(start, goal);
+  }
+  const PlanResult& result = assessed.plan;
+  WriteFileAtomic(o.out, PlanToJson(MakePlanFile(robot, assessed, o.pchekov,
+                                                 o.deterministic ? "chekov" : "p-chekov")));
   if (result.status != PlanStatus::kSuccess) {
     std::printf("%s: %s (%.3f s); wrote %s\n", ToString(result.status).c_str(),
                 result.message.c_str(), result.timings.total, o.out.c_str());
@@ -56,6 +87,11 @@ int RunPlan(const PlanOptions& o) {
               result.trajectory.duration(), PathLength(result.trajectory.q), min_clearance,
               result.timings.total, result.timings.roadmap_query, result.timings.trajopt,
               o.out.c_str());
+  PrintRisk(assessed, o.pchekov);
+  if (!o.deterministic && assessed.status != PChekovStatus::kSuccess) {
+    std::printf("%s: %s\n", ToString(assessed.status).c_str(), assessed.message.c_str());
+    return 5;
+  }
   return 0;
 }
 
@@ -64,23 +100,54 @@ int RunPlan(const PlanOptions& o) {
 void AddPlanCommand(CLI::App& app, Run& run) {
   auto o = std::make_shared<PlanOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "plan", "Plan a trajectory from --start to --goal and write it as JSON. Exit status: 0 "
-              "planned, 4 no plan found (the file still records why), 1 error.");
+      "plan", "Plan a trajectory from --start to --goal with p-Chekov (or deterministic Chekov) "
+              "and write it as JSON with its noise model, covariances and risks. Exit status: 0 "
+              "planned (p-Chekov: estimated risk within --chance), 4 no plan found, 5 p-Chekov "
+              "plan whose estimated risk exceeds --chance (the file still records why), 1 error.");
   AddSceneOption(*cmd, o->scene);
   cmd->add_option("--start", o->start, "start configuration, 7 values in rad (default: home)");
   cmd->add_option("--goal", o->goal, "goal configuration, 7 values in rad")->required();
   cmd->add_flag("--deterministic", o->deterministic,
-                "deterministic Chekov (roadmap + TrajOpt), no chance constraint");
+                "deterministic Chekov (roadmap + TrajOpt); its risk is still estimated and saved");
+  cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta on the total collision risk")
+      ->capture_default_str();
+  cmd->add_option("--estimator", o->estimator, "risk estimator: gh (Gauss-Hermite), mc, qmc")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
+  cmd->add_option("--nodes", o->pchekov.risk.nodes, "Gauss-Hermite nodes per dimension (1-20)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20));
+  cmd->add_option("--samples", o->pchekov.risk.samples,
+                  "MC/QMC collision checks per waypoint (0: nodes^7)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--mode", o->mode,
+                  "continuous: bound the risk of the whole motion; discrete: waypoints only (the paper)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"discrete", "continuous"}));
+  cmd->add_option("--noise-scale", o->noise_scale,
+                  "multiplies every std of the default noise model (README, Noise model)")
+      ->capture_default_str();
+  cmd->add_option("--risk-seed", o->pchekov.risk.seed, "MC/QMC seed")->capture_default_str();
+  cmd->add_option("--max-iterations", o->pchekov.max_iterations, "p-Chekov iterations")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--d-step", o->pchekov.d_step, "hit-in distance increase per violation (m)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", o->pchekov.risk.threads, "risk estimation threads (0: all cores)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", o->out, "output plan JSON")->capture_default_str();
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source tree)");
   cmd->add_option("--roadmap-nodes", o->roadmap.nodes, "roadmap milestones")
       ->capture_default_str()
       ->check(CLI::Range(10, 1000000));
-  cmd->add_option("--waypoints", o->chekov.trajopt.waypoints, "TrajOpt waypoints T")
+  cmd->add_option("--waypoints", o->pchekov.chekov.trajopt.waypoints, "TrajOpt waypoints T")
       ->capture_default_str()
       ->check(CLI::Range(3, 1000));
-  cmd->add_option("--time-limit", o->chekov.time_limit, "planning time limit (s)")
+  cmd->add_option("--time-limit", o->pchekov.time_limit, "planning time limit (s)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->callback([&run, o] { run = [o] { return RunPlan(*o); }; });

@@ -1,0 +1,291 @@
+#include "pchekov/pchekov.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "pchekov/error.h"
+#include "timing.h"
+
+namespace pchekov {
+namespace {
+
+bool Discrete(const PChekovSettings& s) { return s.risk.mode == RiskMode::kDiscrete; }
+
+// the risks the chance constraint sums: waypoints (discrete) or segments (continuous)
+const std::vector<double>& TestedRisks(const TrajectoryRisk& risk, const PChekovSettings& s) {
+  return Discrete(s) ? risk.waypoint : risk.segment;
+}
+
+double Sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+
+// settings.noise, or the documented default when its vectors are empty
+NoiseModel ResolvedNoise(const PChekovSettings& s, int dof) {
+  const NoiseModel& n = s.noise;
+  const bool empty = n.initial_position_std.size() == 0 && n.initial_velocity_std.size() == 0 &&
+                     n.acceleration_psd.size() == 0;
+  return empty ? NoiseModel::Default(dof) : n;
+}
+
+void CheckSettings(const PChekovSettings& s, int dof) {
+  auto fail = [](const std::string& what, double v) {
+    throw Error("PChekov: " + what + " " + std::to_string(v));
+  };
+  if (!(s.chance > 0 && s.chance < 1)) fail("chance must be in (0, 1), got", s.chance);
+  if (!(s.alpha >= 0 && s.alpha <= 1)) fail("alpha must be in [0, 1], got", s.alpha);
+  if (!(s.eta >= 0) || !std::isfinite(s.eta)) fail("eta must be >= 0, got", s.eta);
+  if (!(s.d_step > 0) || !std::isfinite(s.d_step)) fail("d_step must be > 0 (m), got", s.d_step);
+  if (s.max_iterations < 1) fail("max_iterations must be >= 1, got", s.max_iterations);
+  if (!(s.time_limit > 0)) fail("time_limit must be > 0 (s), got", s.time_limit);
+  ResolvedNoise(s, dof).Validate(dof);
+}
+
+struct Assessment {
+  LqgResult lqg;
+  TrajectoryRisk risk;
+};
+
+Assessment Assess(const CollisionChecker& checker, const Trajectory& trajectory,
+                  const NoiseModel& noise, const PChekovSettings& s) {
+  Assessment a;
+  a.lqg = ComputeLqgMp(checker.robot(), trajectory, noise, s.lqg);
+  std::vector<Eigen::MatrixXd> covariances;
+  for (int t = 0; t < a.lqg.size(); ++t) covariances.push_back(a.lqg.PositionCovariance(t));
+  a.risk = EstimateTrajectoryRisk(checker, trajectory, covariances, s.risk);
+  return a;
+}
+
+std::string FormatRisks(const std::vector<double>& v) {
+  std::string out;
+  for (double x : v) out += fmt::format("{}{:.4f}", out.empty() ? "" : " ", x);
+  return out;
+}
+
+}  // namespace
+
+std::string ToString(PChekovStatus status) {
+  switch (status) {
+    case PChekovStatus::kSuccess: return "success";
+    case PChekovStatus::kRiskNotMet: return "risk not met";
+    case PChekovStatus::kStartOrGoalTooRisky: return "start or goal too risky";
+    case PChekovStatus::kPlanningFailure: return "planning failure";
+  }
+  return "unknown";
+}
+
+std::vector<double> ReallocateRisk(const std::vector<double>& bounds,
+                                   const std::vector<double>& risks, double chance, double alpha,
+                                   double eta) {
+  if (bounds.size() != risks.size() || bounds.empty()) {
+    throw Error("ReallocateRisk: " + std::to_string(bounds.size()) + " bounds and " +
+                std::to_string(risks.size()) + " risks (need equal, non-zero sizes)");
+  }
+  if (!(chance > 0 && chance < 1)) {
+    throw Error("ReallocateRisk: chance must be in (0, 1), got " + std::to_string(chance));
+  }
+  if (!(alpha >= 0 && alpha <= 1)) {
+    throw Error("ReallocateRisk: alpha must be in [0, 1], got " + std::to_string(alpha));
+  }
+  if (!(eta >= 0)) throw Error("ReallocateRisk: eta must be >= 0, got " + std::to_string(eta));
+  const size_t n = bounds.size();
+  std::vector<double> out(bounds);
+  double total_violation = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(bounds[i]) || !std::isfinite(risks[i]) || bounds[i] < 0 || risks[i] < 0) {
+      throw Error("ReallocateRisk: entry " + std::to_string(i) + " has bound " +
+                  std::to_string(bounds[i]) + " and risk " + std::to_string(risks[i]) +
+                  " (need finite, >= 0)");
+    }
+    if (bounds[i] - risks[i] > eta) {
+      out[i] = alpha * bounds[i] + (1 - alpha) * risks[i];  // inactive: shrink toward the risk
+    } else if (risks[i] > bounds[i]) {
+      total_violation += risks[i] - bounds[i];  // violated
+    }
+  }
+  const double residual = chance - Sum(out);
+  if (total_violation > 0) {
+    for (size_t i = 0; i < n; ++i) {
+      if (risks[i] > bounds[i]) out[i] += residual * (risks[i] - bounds[i]) / total_violation;
+    }
+  }
+  return out;
+}
+
+PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
+                               const PChekovSettings& settings) {
+  const auto t0 = Clock::now();
+  const int dof = checker.robot().dof();
+  CheckSettings(settings, dof);
+  PChekovResult result;
+  result.plan = plan;
+  result.noise = ResolvedNoise(settings, dof);
+  if (plan.status != PlanStatus::kSuccess) {
+    result.status = PChekovStatus::kPlanningFailure;
+    result.message = "deterministic Chekov: " + ToString(plan.status) + " (" + plan.message + ")";
+    result.seconds = Since(t0);
+    return result;
+  }
+  Assessment a = Assess(checker, plan.trajectory, result.noise, settings);
+  const std::vector<double>& risks = TestedRisks(a.risk, settings);
+  result.bound.assign(risks.size(), settings.chance / risks.size());
+  PChekovIteration it;
+  it.risk = risks;
+  it.bound = result.bound;
+  it.hit_in.assign(plan.trajectory.size(), 0.0);
+  it.total_risk = a.risk.total;
+  it.planning_seconds = plan.timings.total;
+  it.risk_seconds = Since(t0);
+  result.iterations.push_back(std::move(it));
+  // a deterministic plan has no allocation to respect: the chance constraint is on the sum
+  result.status =
+      a.risk.total <= settings.chance ? PChekovStatus::kSuccess : PChekovStatus::kRiskNotMet;
+  result.message = fmt::format("estimated {} risk {:.4f} against chance {}",
+                               ToString(settings.risk.mode), a.risk.total, settings.chance);
+  result.lqg = std::move(a.lqg);
+  result.risk = std::move(a.risk);
+  result.seconds = Since(t0);
+  return result;
+}
+
+PChekov::PChekov(const CollisionChecker& checker, const Roadmap& roadmap,
+                 PChekovSettings settings)
+    : checker_(checker), roadmap_(roadmap), settings_(std::move(settings)) {
+  CheckSettings(settings_, checker_.robot().dof());
+}
+
+PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal) const {
+  const auto t0 = Clock::now();
+  const PChekovSettings& s = settings_;
+  const NoiseModel noise = ResolvedNoise(s, checker_.robot().dof());
+  const int T = s.chekov.trajopt.waypoints;
+  PChekovResult result;
+  result.noise = noise;
+  auto finish = [&](PChekovStatus status, std::string message) {
+    result.status = status;
+    result.message = std::move(message);
+    result.seconds = Since(t0);
+    spdlog::info("p-chekov: {} ({}) after {} iterations in {:.3f} s", ToString(status),
+                 result.message, result.iterations.size(), result.seconds);
+    return std::move(result);
+  };
+
+  std::vector<double> hit_in(T, 0.0);
+  std::vector<ConfigurationPenalty> penalties;
+  const int n = Discrete(s) ? T : T - 1;  // entries of the allocation
+  std::vector<double> bound(n, s.chance / n);
+
+  for (int iteration = 0; iteration < s.max_iterations; ++iteration) {
+    const double left = s.time_limit - Since(t0);
+    if (left <= 0 && iteration > 0) {
+      return finish(PChekovStatus::kRiskNotMet,
+                    fmt::format("time limit after {} iterations; estimated risk {:.4f} > chance {}",
+                                iteration, result.risk.total, s.chance));
+    }
+
+    // plan: the previous solution as the seed first, then Chekov's own seeds
+    const auto t_plan = Clock::now();
+    PlanResult plan;
+    if (iteration > 0) {
+      TrajOptProblem problem;
+      problem.start = start;
+      problem.goal = goal;
+      problem.seed = result.plan.trajectory.q;
+      problem.hit_in = hit_in;
+      problem.penalties = penalties;
+      TrajOptSettings trajopt = s.chekov.trajopt;
+      trajopt.time_limit = std::min(trajopt.time_limit, std::max(left, 0.1));
+      TrajOptResult solved = SolveTrajOpt(checker_, problem, trajopt);
+      if (solved.status == TrajOptStatus::kSuccess) {
+        plan.status = PlanStatus::kSuccess;
+        plan.message = "from the previous solution";
+        plan.seed = "previous solution";
+        plan.seeds_tried = 1;
+        plan.trajopt_iterations = solved.iterations;
+        plan.trajectory = std::move(solved.trajectory);
+        plan.clearance = std::move(solved.clearance);
+        plan.cost = solved.cost;
+        plan.timings.trajopt = solved.seconds;
+        plan.timings.total = Since(t_plan);
+      }
+    }
+    if (plan.status != PlanStatus::kSuccess) {
+      ChekovSettings chekov_settings = s.chekov;
+      chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(left, 0.1));
+      plan = Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
+    }
+    const double planning_seconds = Since(t_plan);
+    if (plan.status != PlanStatus::kSuccess) {
+      if (iteration == 0) {
+        result.plan = std::move(plan);
+        return finish(PChekovStatus::kPlanningFailure,
+                      "deterministic Chekov: " + ToString(result.plan.status) + " (" +
+                          result.plan.message + ")");
+      }
+      return finish(PChekovStatus::kRiskNotMet,
+                    fmt::format("re-planning with larger hit-in distances failed at iteration {} "
+                                "({}); the last plan's estimated risk is {:.4f} > chance {}",
+                                iteration + 1, plan.message, result.risk.total, s.chance));
+    }
+
+    // LQG-MP and the risk of the new trajectory
+    const auto t_risk = Clock::now();
+    Assessment a = Assess(checker_, plan.trajectory, noise, s);
+    const std::vector<double> risks = TestedRisks(a.risk, s);
+    result.plan = std::move(plan);
+    result.lqg = std::move(a.lqg);
+    result.risk = std::move(a.risk);
+    result.bound = bound;
+    PChekovIteration it;
+    it.risk = risks;
+    it.bound = bound;
+    it.hit_in = hit_in;
+    it.penalties = static_cast<int>(penalties.size());
+    it.total_risk = result.risk.total;
+    it.planning_seconds = planning_seconds;
+    it.risk_seconds = Since(t_risk);
+    result.iterations.push_back(it);
+    spdlog::debug("p-chekov iteration {}: total risk {:.4f}; risks {}; bounds {}", iteration + 1,
+                  result.risk.total, FormatRisks(risks), FormatRisks(bound));
+
+    // the start and goal are fixed: their own risk cannot be planned away
+    const double endpoint_risk = std::max(result.risk.waypoint.front(), result.risk.waypoint.back());
+    if (endpoint_risk > s.chance) {
+      return finish(PChekovStatus::kStartOrGoalTooRisky,
+                    fmt::format("the {} alone has estimated risk {:.4f} > chance {}",
+                                result.risk.waypoint.front() >= result.risk.waypoint.back()
+                                    ? "start" : "goal",
+                                endpoint_risk, s.chance));
+    }
+
+    // risk test
+    std::vector<int> violated;
+    for (int i = 0; i < n; ++i) {
+      if (risks[i] > bound[i]) violated.push_back(i);
+    }
+    if (violated.empty()) {
+      return finish(PChekovStatus::kSuccess,
+                    fmt::format("estimated {} risk {:.4f} <= chance {}", ToString(s.risk.mode),
+                                result.risk.total, s.chance));
+    }
+
+    // hit-in distances and penalties at the offending interior waypoints; reallocation
+    std::vector<bool> offending(T, false);
+    for (int i : violated) {
+      offending[i] = true;
+      if (!Discrete(s)) offending[i + 1] = true;  // a segment's both ends
+    }
+    for (int w = 1; w + 1 < T; ++w) {
+      if (!offending[w]) continue;
+      hit_in[w] += s.d_step;
+      penalties.push_back({w, result.plan.trajectory.q[w]});
+    }
+    bound = ReallocateRisk(bound, risks, s.chance, s.alpha, s.eta);
+  }
+  return finish(PChekovStatus::kRiskNotMet,
+                fmt::format("iteration limit {}; estimated risk {:.4f} > chance {}",
+                            s.max_iterations, result.risk.total, s.chance));
+}
+
+}  // namespace pchekov

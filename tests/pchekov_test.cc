@@ -1,0 +1,186 @@
+#include "pchekov/pchekov.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <numeric>
+
+#include "pchekov/error.h"
+#include "pchekov/plan_io.h"
+#include "pchekov/queries.h"
+#include "planning_scene.h"
+
+namespace pchekov {
+namespace {
+
+using test::Scene;
+
+double Sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+
+TEST(ReallocateRisk, SumsToChanceShrinksInactiveAndFeedsViolatedByExcess) {
+  // waypoint 0 inactive, 1 active (within eta), 2 and 3 violated with excess 0.01 and 0.03
+  const std::vector<double> bounds = {0.025, 0.025, 0.025, 0.025};
+  const std::vector<double> risks = {0.005, 0.0245, 0.035, 0.055};
+  const double alpha = 0.6, eta = 1e-3;
+  const std::vector<double> out = ReallocateRisk(bounds, risks, 0.1, alpha, eta);
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_NEAR(Sum(out), 0.1, 1e-15);
+  EXPECT_NEAR(out[0], alpha * 0.025 + (1 - alpha) * 0.005, 1e-15);  // inactive shrinks
+  EXPECT_EQ(out[1], 0.025);                                          // active keeps its bound
+  const double residual = 0.1 - (out[0] + 0.025 + 0.025 + 0.025);
+  EXPECT_NEAR(out[2] - 0.025, residual * 0.01 / 0.04, 1e-15);        // by excess
+  EXPECT_NEAR(out[3] - 0.025, residual * 0.03 / 0.04, 1e-15);
+  EXPECT_NEAR((out[3] - 0.025) / (out[2] - 0.025), 3.0, 1e-12);
+}
+
+TEST(ReallocateRisk, WithoutViolationsOnlyShrinks) {
+  const std::vector<double> bounds = {0.05, 0.05};
+  const std::vector<double> risks = {0.01, 0.0};
+  const std::vector<double> out = ReallocateRisk(bounds, risks, 0.1, 0.5, 1e-3);
+  EXPECT_DOUBLE_EQ(out[0], 0.03);
+  EXPECT_DOUBLE_EQ(out[1], 0.025);
+}
+
+TEST(ReallocateRisk, BadInputNamesTheProblem) {
+  auto message = [](const std::vector<double>& b, const std::vector<double>& r, double chance,
+                    double alpha) {
+    try {
+      ReallocateRisk(b, r, chance, alpha, 1e-3);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message({0.1}, {0.1, 0.2}, 0.1, 0.5).find("1 bounds and 2 risks"), std::string::npos);
+  EXPECT_NE(message({0.1}, {0.1}, 1.5, 0.5).find("chance must be in (0, 1)"), std::string::npos);
+  EXPECT_NE(message({0.1}, {0.1}, 0.1, 2).find("alpha must be in [0, 1]"), std::string::npos);
+  EXPECT_NE(message({0.1}, {-0.1}, 0.1, 0.5).find("entry 0"), std::string::npos);
+}
+
+TEST(PChekov, RejectsBadSettings) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  for (double chance : {0.0, 1.0, -0.5, 2.0}) {
+    PChekovSettings s;
+    s.chance = chance;
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+      FAIL() << "accepted chance " << chance;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("chance must be in (0, 1)"), std::string::npos)
+          << e.what();
+    }
+  }
+  PChekovSettings s;
+  s.noise = NoiseModel::Default(7);
+  s.noise.acceleration_psd[2] = -1;
+  EXPECT_THROW(PChekov(scene.checker, scene.roadmap, s), Error);
+}
+
+// risk settings that keep the tests quick: 2^7 Gauss-Hermite nodes
+PChekovSettings QuickSettings(RiskMode mode) {
+  PChekovSettings s;
+  s.risk.nodes = 2;
+  s.risk.mode = mode;
+  return s;
+}
+
+class PChekovScenes : public ::testing::TestWithParam<const char*> {};
+
+// On sampled queries, wherever deterministic Chekov's estimated risk exceeds Delta, p-Chekov's
+// plan must meet it (or say why not), and its log must be consistent.
+TEST_P(PChekovScenes, MeetsTheChanceConstraintWhereDeterministicChekovDoesNot) {
+  const test::PlanningScene& scene = Scene(GetParam());
+  const CollisionChecker& checker = scene.checker;
+  const PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  const PChekov pchekov(checker, scene.roadmap, settings);
+  int risky = 0, met = 0;
+  for (const Query& q : SampleQueries(checker, 12, 7)) {
+    const PChekovResult det = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);
+    if (det.plan.status != PlanStatus::kSuccess || det.risk.total <= settings.chance) continue;
+    EXPECT_EQ(det.status, PChekovStatus::kRiskNotMet);
+    const PChekovResult r = pchekov.Plan(q.start, q.goal);
+    // the experiment filters these too: no trajectory can lower a fixed end's own risk
+    if (r.status == PChekovStatus::kStartOrGoalTooRisky) {
+      EXPECT_GT(std::max(r.risk.waypoint.front(), r.risk.waypoint.back()), settings.chance);
+      continue;
+    }
+    ++risky;
+    ASSERT_FALSE(r.iterations.empty());
+    for (const PChekovIteration& it : r.iterations) {
+      EXPECT_NEAR(Sum(it.bound), settings.chance, 1e-12);
+      EXPECT_EQ(it.risk.size(), static_cast<size_t>(r.plan.trajectory.size() - 1));
+    }
+    std::printf("deterministic risk %.4f; p-chekov: %s, risk %.4f after %zu iterations, %.2f s\n",
+                det.risk.total, ToString(r.status).c_str(), r.risk.total, r.iterations.size(),
+                r.seconds);
+    if (r.status == PChekovStatus::kSuccess) {
+      ++met;
+      EXPECT_LE(r.risk.total, settings.chance);
+      for (size_t i = 0; i < r.bound.size(); ++i) EXPECT_LE(r.risk.segment[i], r.bound[i]);
+      EXPECT_GT(r.iterations.size(), 1u);  // deterministic Chekov's plan was not enough
+    } else {
+      EXPECT_FALSE(r.message.empty());
+    }
+    if (risky == 2) break;
+  }
+  ASSERT_GE(risky, 1) << "no sampled query was risky for deterministic Chekov";
+  EXPECT_GE(met, 1);
+}
+
+INSTANTIATE_TEST_SUITE_P(BothScenes, PChekovScenes,
+                         ::testing::Values("scenes/tabletop_pole.xml",
+                                           "scenes/tabletop_container.xml"),
+                         [](const auto& info) {
+                           return std::string(info.param).find("pole") != std::string::npos
+                                      ? "pole" : "container";
+                         });
+
+TEST(PlanIo, UncertaintyFieldsRoundTrip) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  const Query q = SampleQueries(checker, 1, 5)[0];
+  const PChekovResult r = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);
+  ASSERT_EQ(r.plan.status, PlanStatus::kSuccess) << r.plan.message;
+  const PlanFile plan = MakePlanFile(scene.robot, r, settings, "chekov");
+  const PlanFile back = PlanFromJson(PlanToJson(plan), "plan.json");
+  const int T = plan.trajectory.size();
+  ASSERT_EQ(back.covariance.size(), static_cast<size_t>(T));
+  ASSERT_EQ(back.lqr_gains.size(), static_cast<size_t>(T - 1));
+  ASSERT_EQ(back.kalman_gains.size(), static_cast<size_t>(T));
+  for (int t = 0; t < T; ++t) {
+    EXPECT_EQ(back.covariance[t], r.lqg.PositionCovariance(t));
+    EXPECT_EQ(back.kalman_gains[t], r.lqg.K[t]);
+    EXPECT_EQ(back.risk[t], r.risk.waypoint[t]);
+  }
+  EXPECT_EQ(back.lqr_gains[3], r.lqg.L[3]);
+  EXPECT_EQ(back.segment_risk, r.risk.segment);
+  EXPECT_EQ(back.segment_bound, r.bound);
+  EXPECT_TRUE(back.bound.empty());
+  EXPECT_EQ(back.noise.acceleration_psd, r.noise.acceleration_psd);
+  EXPECT_EQ(back.chance, settings.chance);
+  EXPECT_EQ(back.total_risk, r.risk.total);
+  EXPECT_EQ(back.risk_settings.mode, RiskMode::kContinuous);
+  EXPECT_EQ(back.risk_settings.nodes, 2);
+  ASSERT_EQ(back.iterations.size(), 1u);
+  EXPECT_EQ(back.iterations[0].risk, r.risk.segment);
+
+  // a covariance of the wrong shape names its field
+  std::string text = PlanToJson(plan);
+  const size_t at = text.find("\"covariance\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 12, "\"covariance\": [[1]], \"x\"");
+  try {
+    PlanFromJson(text, "plan.json");
+    FAIL() << "accepted a 1 x 1 covariance";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("waypoints[0].covariance"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace pchekov
