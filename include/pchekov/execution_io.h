@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -28,11 +29,16 @@ struct ExecutionRun {
   std::vector<std::string> first_collision_geoms;  // the two geoms of the first contact
   bool collided_discrete = false;     // a contact at a waypoint time
   int first_collision_waypoint = -1;  // first waypoint in contact, -1 when none
+  std::vector<int> colliding_waypoints;  // every waypoint in contact (discrete time)
   double max_position_error = 0;      // max over time of |q - q*| (rad, Euclidean, arm joints)
   double max_end_effector_error = 0;  // max over time of the site's position error (m)
   std::vector<std::string> warnings;  // MuJoCo warnings raised during the run (instability...)
+  int saturated_steps = 0;            // physics steps where a planning-arm motor hit its limit
+  double end_time = 0;                // (s) when the run ended: the duration unless it stopped
   std::vector<Eigen::Vector3d> end_effector_trace;  // site position every trace_dt (m, world)
-  std::vector<Eigen::VectorXd> waypoint_deviation;  // (T) true [q - q*; qd - qd*] at waypoints
+  // (T; fewer when the run stopped early) true [q - q*; qd - qd*] at waypoints (2 dof)
+  std::vector<Eigen::VectorXd> waypoint_deviation;
+  std::vector<Eigen::VectorXd> waypoint_estimate;   // (same) the Kalman filter's xh_t (2 dof)
 };
 
 // The saved form of a batch (format version 1). README.md documents every field.
@@ -46,7 +52,10 @@ struct ExecutionFile {
   std::uint64_t seed = 0;     // batch seed
   double physics_timestep = 0;  // (s)
   double trace_dt = 0;        // spacing of end_effector_trace samples (s)
+  double dt = 0;              // waypoint spacing dT of the plan (s)
   bool stop_at_first_collision = false;
+  bool contact_forces = false;  // contacts simulated (true) or only detected (false)
+  std::string gains;          // where the LQR and Kalman gains came from: "plan" or "recomputed"
   CollisionRate continuous_collision_rate;
   CollisionRate discrete_collision_rate;
   bool satisfies_continuous = false;  // continuous rate <= 1.5 chance (the paper's rule)

@@ -1,0 +1,123 @@
+// The executor: noisy executions of a nominal trajectory in MuJoCo's full dynamics, driven by
+// computed torque plus LQR feedback on a Kalman filter's estimate, with collisions counted in
+// continuous time (every physics step) and discrete time (at waypoints). This is the ground
+// truth that the planner's risk estimates are measured against.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pchekov/execution_io.h"
+#include "pchekov/lqg.h"
+#include "pchekov/path.h"
+#include "pchekov/robot.h"
+
+namespace pchekov {
+
+struct ExecutionSettings {
+  int runs = 100;                        // noisy executions in the batch (>= 1)
+  std::uint64_t seed = 1;                // batch seed; run i draws from RunSeed(seed, i)
+  int threads = 0;                       // worker threads; 0 = hardware concurrency
+  bool stop_at_first_collision = false;  // end a run at its first contact (else run to the end)
+  double trace_dt = 0;                   // end-effector trace spacing (s); 0 = dT / 4
+  double chance = 0.1;                   // Delta of the paper's rule: rate <= 1.5 Delta
+  bool contact_forces = false;           // contacts push the arm (else detected, not simulated)
+  bool skip_free_steps = true;           // skip contact checks that a distance bound rules out
+  double skip_distance = 0.1;            // query distance of that bound (m), > 0
+  double hold_stiffness = 400;           // PD law holding the other joints at home (1/s^2)
+  double hold_damping = 40;              // (1/s)
+};
+
+// Called on the thread that called Execute() after each finished run (in completion order).
+using ExecutionProgress = std::function<void(int done, int total)>;
+
+// The seed of run `index` of a batch: the index-th output of a SplitMix64 stream started at
+// `batch_seed`, so that every run has its own std::mt19937_64 stream whatever thread runs it.
+std::uint64_t RunSeed(std::uint64_t batch_seed, int index);
+
+// Clopper-Pearson (exact binomial) interval of `collisions` out of `runs` at `confidence`
+// (0.95: 2.5% in each tail; lower = 0 when collisions = 0, upper = 1 when collisions = runs).
+// Throws pchekov::Error unless 0 <= collisions <= runs, runs >= 1, confidence in (0, 1).
+CollisionRate ClopperPearson(int collisions, int runs, double confidence = 0.95);
+
+// Executes a nominal trajectory of `robot`'s arm under `noise`, with the controller and filter
+// of `lqg` (LQG-MP along the same trajectory, usually ComputeLqgMp(robot, nominal, noise)).
+//
+// Simulation. A copy of the robot's model is stepped with mj_step1 / mj_step2 at a physics
+// timestep h <= the model's timestep that divides dT (h = dT / ceil(dT / timestep)). At every
+// step the arm's desired acceleration is a_ref + u with a_ref the second difference of the
+// spline reference Sample(nominal, t) at the step times (so that without noise the simulated
+// positions equal the spline at every step, and the velocity, a backward difference, lags qd*
+// by h/2 qdd* + O(h^2)) and u = L_t xh_t held from waypoint t to t + 1; the
+// other joints (the second arm, the head) get a PD law toward their home pose. Computed torque
+// tau = (M(q) + h D) a + c(q, qd) - passive(q, qd), the same as mj_inverse's qfrc_inverse without
+// contacts plus the term h D a that Euler's implicit joint damping D takes back, is applied
+// through the joint motors (ctrl = tau / gear, clamped to ctrlrange; the steps where a planning
+// joint saturates are counted); joints without a motor get no torque. The arm joints must each
+// have one joint motor.
+//
+// Noise, drawn from the run's own stream: initial state q*_0 + N(0, initial_position_std^2),
+// qd*_0 + N(0, initial_velocity_std^2); at every step the generalized force (M + h D) w with
+// w ~ N(0, acceleration_psd / h) per arm joint, so the realized acceleration noise is w and
+// one waypoint interval adds the covariance LqgResult::M assumes (up to the O(h / dT) error of
+// semi-implicit Euler); at each waypoint t >= 1 the observation of the true simulated state:
+// site position and world-frame rotation vector of R R*_t^T, with N(0, camera_*_std^2) noise,
+// then joint positions with N(0, encoder_std^2) noise when lqg has 6 + dof observation rows.
+// The Kalman filter (xh_0 = 0, xh- = A xh + B u, xh = xh- + K_t (zb - H_t xh-)) sees only
+// those observations. Zero noise values are allowed (the noise model need not be valid for
+// LQG-MP: the filter's gains come from `lqg`).
+//
+// Collisions: a run collides (continuous time) when, at any physics step, the model's contacts
+// at margin 0 include one with a planning-arm geom; discrete time checks the waypoint times
+// only. With contact_forces false (the default) the physics model has contacts disabled: the
+// arm passes through what it touches and keeps following its controller, so the discrete counts
+// measure the controlled states alone; contacts are still detected at every step by
+// mj_collision on the true state. skip_free_steps skips the check at steps that cannot be in
+// contact: after a signed-distance query (margin skip_distance) finds arm geom g at least d_g
+// from everything, g cannot touch anything until the arm joints have moved so far that
+// sum_i reach_{g,i} |dq_i| >= d_g (reach_{g,i}: a bound on g's distance from joint i's axis;
+// for two arm geoms, the sum of both bounds); a check within 1 mm of contact is decided by the
+// margin-0 collision pass. Results are the same as without skipping. By default a run continues to the end after a collision, so the discrete
+// counts are complete; stop_at_first_collision ends it at the first contact.
+//
+// A run also ends early when MuJoCo flags the state as bad (non-finite qpos, qvel or qacc):
+// its warnings list says so. Results depend only on the inputs and settings.seed, not on the
+// thread count. Throws pchekov::Error for runs < 1, threads < 0, an lqg that does not match
+// the trajectory (size, dt, dimensions), a nominal trajectory with fewer than 2 waypoints or
+// the wrong joint count, a noise model of the wrong size or with negative values, and a model
+// whose arm joints lack motors.
+ExecutionFile Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
+                      const LqgResult& lqg, const ExecutionSettings& settings = {},
+                      const ExecutionProgress& progress = nullptr);
+
+// The same, one run at a time: precomputes the reference once, then RunOne() executes run
+// `index` (seed RunSeed(settings.seed, index)) on a caller-owned mjData made by MakeData().
+// Thread-safe for distinct mjData. Copies its arguments except the robot, which must outlive it.
+class Executor {
+ public:
+  Executor(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
+           const LqgResult& lqg, const ExecutionSettings& settings = {});
+  ~Executor();
+  Executor(const Executor&) = delete;
+  Executor& operator=(const Executor&) = delete;
+
+  // An mjData for the physics model (all joints at home).
+  DataPtr MakeData() const;
+  ExecutionRun RunOne(int index, mjData* d) const;
+  // All settings.runs runs on settings.threads threads, with the summary.
+  ExecutionFile RunBatch(const ExecutionProgress& progress = nullptr) const;
+
+  const mjModel* physics_model() const;  // the model stepped (contacts off unless contact_forces)
+  double physics_timestep() const;       // h (s)
+  int steps_per_waypoint() const;        // dT / h
+  double trace_dt() const;               // the trace spacing used (s), a multiple of h
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace pchekov

@@ -1,0 +1,314 @@
+#include "pchekov/execution_io.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "pchekov/error.h"
+
+namespace pchekov {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+Json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+Json ToJson(const CollisionRate& r) {
+  return {{"collisions", r.collisions},
+          {"runs", r.runs},
+          {"rate", r.rate},
+          {"lower", r.lower},
+          {"upper", r.upper}};
+}
+
+Json ToJson(const ExecutionRun& r) {
+  Json out;
+  out["index"] = r.index;
+  out["seed"] = r.seed;
+  out["collided"] = r.collided;
+  out["first_collision_time"] = r.first_collision_time;
+  out["first_collision_geoms"] = r.first_collision_geoms;
+  out["collided_discrete"] = r.collided_discrete;
+  out["first_collision_waypoint"] = r.first_collision_waypoint;
+  out["colliding_waypoints"] = r.colliding_waypoints;
+  out["max_position_error"] = r.max_position_error;
+  out["max_end_effector_error"] = r.max_end_effector_error;
+  out["saturated_steps"] = r.saturated_steps;
+  out["end_time"] = r.end_time;
+  out["warnings"] = r.warnings;
+  Json trace = Json::array();
+  for (const auto& p : r.end_effector_trace) trace.push_back({p.x(), p.y(), p.z()});
+  out["end_effector_trace"] = std::move(trace);
+  Json deviation = Json::array();
+  for (const auto& x : r.waypoint_deviation) deviation.push_back(ToJson(x));
+  out["waypoint_deviation"] = std::move(deviation);
+  Json estimate = Json::array();
+  for (const auto& x : r.waypoint_estimate) estimate.push_back(ToJson(x));
+  out["waypoint_estimate"] = std::move(estimate);
+  return out;
+}
+
+// typed field access that names the file and the field in every error
+class Reader {
+ public:
+  explicit Reader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void Fail(const std::string& where, const std::string& what) const {
+    throw Error(source_ + ": field '" + where + "' " + what);
+  }
+  const Json& Field(const Json& object, const std::string& name, const std::string& where) const {
+    if (!object.is_object() || !object.contains(name)) {
+      throw Error(source_ + ": missing field '" + where + name + "'");
+    }
+    return object.at(name);
+  }
+  double Number(const Json& object, const std::string& name, const std::string& where = "") const {
+    const Json& v = Field(object, name, where);
+    if (!v.is_number()) Fail(where + name, "is not a number");
+    const double x = v.get<double>();
+    if (!std::isfinite(x)) Fail(where + name, "is not finite");
+    return x;
+  }
+  int Integer(const Json& object, const std::string& name, const std::string& where = "") const {
+    const double x = Number(object, name, where);
+    if (x != std::floor(x) || std::abs(x) > 2e9) Fail(where + name, "is not an integer");
+    return static_cast<int>(x);
+  }
+  std::uint64_t Unsigned(const Json& object, const std::string& name,
+                         const std::string& where = "") const {
+    const Json& v = Field(object, name, where);
+    if (v.is_number_unsigned()) return v.get<std::uint64_t>();
+    if (v.is_number_integer() && v.get<std::int64_t>() >= 0) return v.get<std::uint64_t>();
+    Fail(where + name, "is not a non-negative integer");
+  }
+  bool Bool(const Json& object, const std::string& name, const std::string& where = "") const {
+    const Json& v = Field(object, name, where);
+    if (!v.is_boolean()) Fail(where + name, "is not a boolean");
+    return v.get<bool>();
+  }
+  std::string String(const Json& object, const std::string& name,
+                     const std::string& where = "") const {
+    const Json& v = Field(object, name, where);
+    if (!v.is_string()) Fail(where + name, "is not a string");
+    return v.get<std::string>();
+  }
+  const Json& Array(const Json& object, const std::string& name, const std::string& where) const {
+    const Json& v = Field(object, name, where);
+    if (!v.is_array()) Fail(where + name, "is not an array");
+    return v;
+  }
+  std::vector<std::string> Strings(const Json& object, const std::string& name,
+                                   const std::string& where) const {
+    std::vector<std::string> out;
+    for (const Json& s : Array(object, name, where)) {
+      if (!s.is_string()) Fail(where + name, "must hold strings");
+      out.push_back(s.get<std::string>());
+    }
+    return out;
+  }
+  // an array of numbers; size < 0: any size
+  Eigen::VectorXd Vector(const Json& v, int size, const std::string& where) const {
+    if (!v.is_array() || (size >= 0 && static_cast<int>(v.size()) != size)) {
+      Fail(where,
+           "must be an array of " + (size >= 0 ? std::to_string(size) + " " : "") + "numbers");
+    }
+    Eigen::VectorXd out(v.size());
+    for (int i = 0; i < static_cast<int>(v.size()); ++i) {
+      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
+        Fail(where + "[" + std::to_string(i) + "]", "is not a finite number");
+      }
+      out[i] = v[i].get<double>();
+    }
+    return out;
+  }
+  CollisionRate Rate(const Json& object, const std::string& name, const std::string& where) const {
+    const Json& v = Field(object, name, where);
+    const std::string w = where + name + ".";
+    CollisionRate r;
+    r.collisions = Integer(v, "collisions", w);
+    r.runs = Integer(v, "runs", w);
+    r.rate = Number(v, "rate", w);
+    r.lower = Number(v, "lower", w);
+    r.upper = Number(v, "upper", w);
+    if (r.runs < 1 || r.collisions < 0 || r.collisions > r.runs) {
+      Fail(where + name, "needs 0 <= collisions <= runs and runs >= 1");
+    }
+    if (!(0 <= r.lower && r.lower <= r.rate && r.rate <= r.upper && r.upper <= 1)) {
+      Fail(where + name, "needs 0 <= lower <= rate <= upper <= 1");
+    }
+    return r;
+  }
+
+ private:
+  std::string source_;
+};
+
+ExecutionRun RunFromJson(const Reader& r, const Json& in, const std::string& where) {
+  ExecutionRun run;
+  run.index = r.Integer(in, "index", where);
+  run.seed = r.Unsigned(in, "seed", where);
+  run.collided = r.Bool(in, "collided", where);
+  run.first_collision_time = r.Number(in, "first_collision_time", where);
+  run.first_collision_geoms = r.Strings(in, "first_collision_geoms", where);
+  if (run.collided != (run.first_collision_geoms.size() == 2) ||
+      run.collided != (run.first_collision_time >= 0)) {
+    r.Fail(where + "first_collision_geoms",
+           "must name two geoms, with first_collision_time >= 0, exactly when 'collided' is true");
+  }
+  run.collided_discrete = r.Bool(in, "collided_discrete", where);
+  run.first_collision_waypoint = r.Integer(in, "first_collision_waypoint", where);
+  for (const Json& t : r.Array(in, "colliding_waypoints", where)) {
+    if (!t.is_number_integer() || t.get<int>() < 0) {
+      r.Fail(where + "colliding_waypoints", "must hold waypoint indices >= 0");
+    }
+    run.colliding_waypoints.push_back(t.get<int>());
+  }
+  if (run.collided_discrete == run.colliding_waypoints.empty() ||
+      (run.collided_discrete && run.first_collision_waypoint != run.colliding_waypoints.front())) {
+    r.Fail(where + "colliding_waypoints",
+           "must be non-empty, starting at first_collision_waypoint, exactly when "
+           "'collided_discrete' is true");
+  }
+  run.max_position_error = r.Number(in, "max_position_error", where);
+  run.max_end_effector_error = r.Number(in, "max_end_effector_error", where);
+  run.saturated_steps = r.Integer(in, "saturated_steps", where);
+  run.end_time = r.Number(in, "end_time", where);
+  run.warnings = r.Strings(in, "warnings", where);
+  const Json& trace = r.Array(in, "end_effector_trace", where);
+  for (size_t i = 0; i < trace.size(); ++i) {
+    run.end_effector_trace.push_back(
+        r.Vector(trace[i], 3, where + "end_effector_trace[" + std::to_string(i) + "]"));
+  }
+  const Json& deviation = r.Array(in, "waypoint_deviation", where);
+  const Json& estimate = r.Array(in, "waypoint_estimate", where);
+  if (deviation.size() != estimate.size()) {
+    r.Fail(where + "waypoint_estimate", "must have as many entries as waypoint_deviation");
+  }
+  for (size_t t = 0; t < deviation.size(); ++t) {
+    const std::string i = "[" + std::to_string(t) + "]";
+    run.waypoint_deviation.push_back(r.Vector(deviation[t], -1, where + "waypoint_deviation" + i));
+    const int n = static_cast<int>(run.waypoint_deviation.back().size());
+    if (n == 0 || n % 2 != 0 || (t > 0 && n != run.waypoint_deviation.front().size())) {
+      r.Fail(where + "waypoint_deviation" + i, "must hold 2 dof numbers at every waypoint");
+    }
+    run.waypoint_estimate.push_back(r.Vector(estimate[t], n, where + "waypoint_estimate" + i));
+  }
+  return run;
+}
+
+}  // namespace
+
+std::string ExecutionToJson(const ExecutionFile& e) {
+  Json out;
+  out["version"] = e.version;
+  out["scene"] = e.scene;
+  out["model_hash"] = e.model_hash;
+  out["plan"] = e.plan;
+  out["planner"] = e.planner;
+  out["chance"] = e.chance;
+  out["seed"] = e.seed;
+  out["physics_timestep"] = e.physics_timestep;
+  out["trace_dt"] = e.trace_dt;
+  out["dt"] = e.dt;
+  out["stop_at_first_collision"] = e.stop_at_first_collision;
+  out["contact_forces"] = e.contact_forces;
+  out["gains"] = e.gains;
+  out["seconds"] = e.seconds;
+  out["summary"] = {{"runs", static_cast<int>(e.runs.size())},
+                    {"continuous_collision_rate", ToJson(e.continuous_collision_rate)},
+                    {"discrete_collision_rate", ToJson(e.discrete_collision_rate)},
+                    {"satisfies_continuous", e.satisfies_continuous},
+                    {"satisfies_discrete", e.satisfies_discrete}};
+  // one line per top-level field and per run, so the file stays readable and diffable
+  std::string text = "{\n";
+  bool first = true;
+  for (const auto& [key, value] : out.items()) {
+    text += (first ? " " : ",\n ") + Json(key).dump() + ": " + value.dump();
+    first = false;
+  }
+  text += ",\n \"runs\": [";
+  for (size_t i = 0; i < e.runs.size(); ++i) {
+    text += (i ? ",\n  " : "\n  ") + ToJson(e.runs[i]).dump();
+  }
+  text += e.runs.empty() ? "]\n}\n" : "\n ]\n}\n";
+  return text;
+}
+
+ExecutionFile ExecutionFromJson(const std::string& text, const std::string& source) {
+  Json in;
+  try {
+    in = Json::parse(text);
+  } catch (const Json::exception& e) {
+    throw Error(source + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!in.is_object()) throw Error(source + ": expected a JSON object (an execution)");
+  const Reader r(source);
+  ExecutionFile e;
+  const double version = r.Number(in, "version");
+  if (version != 1) {
+    throw Error(source + ": unsupported execution version " + in["version"].dump() +
+                " (this build reads 1)");
+  }
+  e.scene = r.String(in, "scene");
+  e.model_hash = r.String(in, "model_hash");
+  e.plan = r.String(in, "plan");
+  e.planner = r.String(in, "planner");
+  e.chance = r.Number(in, "chance");
+  if (!(e.chance > 0 && e.chance < 1)) r.Fail("chance", "must be in (0, 1)");
+  e.seed = r.Unsigned(in, "seed");
+  e.physics_timestep = r.Number(in, "physics_timestep");
+  e.trace_dt = r.Number(in, "trace_dt");
+  e.dt = r.Number(in, "dt");
+  if (!(e.physics_timestep > 0)) r.Fail("physics_timestep", "must be > 0");
+  if (!(e.trace_dt > 0)) r.Fail("trace_dt", "must be > 0");
+  if (!(e.dt > 0)) r.Fail("dt", "must be > 0");
+  e.stop_at_first_collision = r.Bool(in, "stop_at_first_collision");
+  e.contact_forces = r.Bool(in, "contact_forces");
+  e.gains = r.String(in, "gains");
+  e.seconds = r.Number(in, "seconds");
+  const Json& summary = r.Field(in, "summary", "");
+  const int runs = r.Integer(summary, "runs", "summary.");
+  e.continuous_collision_rate = r.Rate(summary, "continuous_collision_rate", "summary.");
+  e.discrete_collision_rate = r.Rate(summary, "discrete_collision_rate", "summary.");
+  e.satisfies_continuous = r.Bool(summary, "satisfies_continuous", "summary.");
+  e.satisfies_discrete = r.Bool(summary, "satisfies_discrete", "summary.");
+  const Json& list = r.Array(in, "runs", "");
+  if (static_cast<int>(list.size()) != runs || e.continuous_collision_rate.runs != runs ||
+      e.discrete_collision_rate.runs != runs) {
+    throw Error(source + ": 'runs' holds " + std::to_string(list.size()) +
+                " runs but the summary counts " + std::to_string(runs));
+  }
+  int continuous = 0, discrete = 0;
+  for (size_t i = 0; i < list.size(); ++i) {
+    e.runs.push_back(RunFromJson(r, list[i], "runs[" + std::to_string(i) + "]."));
+    continuous += e.runs.back().collided;
+    discrete += e.runs.back().collided_discrete;
+  }
+  if (continuous != e.continuous_collision_rate.collisions ||
+      discrete != e.discrete_collision_rate.collisions) {
+    throw Error(source + ": the summary counts " +
+                std::to_string(e.continuous_collision_rate.collisions) + " continuous and " +
+                std::to_string(e.discrete_collision_rate.collisions) +
+                " discrete collisions but the runs hold " + std::to_string(continuous) + " and " +
+                std::to_string(discrete));
+  }
+  return e;
+}
+
+void CheckExecutionMatches(const ExecutionFile& execution, const Robot& robot,
+                           const std::string& source) {
+  if (execution.model_hash != robot.model_hash()) {
+    throw Error(source + ": the execution was made in another scene ('" + execution.scene +
+                "', model " + execution.model_hash + "), not '" + robot.scene_path() + "' (model " +
+                robot.model_hash() + ")");
+  }
+  for (size_t i = 0; i < execution.runs.size(); ++i) {
+    const auto& dev = execution.runs[i].waypoint_deviation;
+    if (!dev.empty() && dev.front().size() != 2 * robot.dof()) {
+      throw Error(source + ": run " + std::to_string(i) + " has " +
+                  std::to_string(dev.front().size()) + " state components per waypoint, not " +
+                  std::to_string(2 * robot.dof()) + " (2 x the scene's arm joints)");
+    }
+  }
+}
+
+}  // namespace pchekov

@@ -1,0 +1,220 @@
+// pchekov execute: run a plan many times in MuJoCo's full dynamics with noise, a Kalman filter
+// and LQR feedback, and count its collisions.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "commands.h"
+#include "pchekov/error.h"
+#include "pchekov/execution_io.h"
+#include "pchekov/executor.h"
+#include "pchekov/io.h"
+#include "pchekov/lqg.h"
+#include "pchekov/plan_io.h"
+
+namespace pchekov::cli {
+namespace {
+
+struct ExecuteOptions {
+  std::string plan;
+  std::string scene;  // empty: the plan's scene
+  int runs = 100;
+  std::uint64_t seed = 1;
+  int threads = 0;  // 0: all cores
+  bool stop_at_first_collision = false;
+  bool contact_forces = false;
+  double chance = 0;  // 0: the plan's chance when > 0, else 0.1
+  std::string out = "exec.json";
+};
+
+// largest |a - b| / (1 + max |b|) over two lists of matrices; -1 for different shapes
+double GainDifference(const std::vector<Eigen::MatrixXd>& a, const std::vector<Eigen::MatrixXd>& b,
+                      int* where) {
+  if (a.size() != b.size()) return -1;
+  double worst = 0;
+  for (size_t t = 0; t < a.size(); ++t) {
+    if (a[t].rows() != b[t].rows() || a[t].cols() != b[t].cols()) return -1;
+    if (a[t].size() == 0) continue;
+    const double d = (a[t] - b[t]).cwiseAbs().maxCoeff() / (1 + b[t].cwiseAbs().maxCoeff());
+    if (d > worst) {
+      worst = d;
+      *where = static_cast<int>(t);
+    }
+  }
+  return worst;
+}
+
+// mujoco's warnings are counted in each run's record; keep them off the terminal
+void QuietMujocoWarning(const char*) {}
+
+std::string FormatRate(const CollisionRate& r) {
+  char text[128];
+  std::snprintf(text, sizeof(text), "%d/%d = %.3f [95%% CI %.3f, %.3f]", r.collisions, r.runs,
+                r.rate, r.lower, r.upper);
+  return text;
+}
+
+// a single updating line on a terminal, a plain line every ~10% otherwise
+class Progress {
+ public:
+  explicit Progress(int total)
+      : total_(total), tty_(isatty(fileno(stderr))), start_(std::chrono::steady_clock::now()) {}
+
+  void Update(int done) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double eta = done > 0 ? elapsed * (total_ - done) / done : 0;
+    if (tty_) {
+      const int width = 30;
+      const int filled = total_ > 0 ? width * done / total_ : width;
+      std::fprintf(stderr, "\rexecuting [%s%s] %d/%d runs, %.0f s elapsed, ETA %.0f s   ",
+                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), done,
+                   total_, elapsed, eta);
+      if (done == total_) std::fprintf(stderr, "\n");
+      std::fflush(stderr);
+      return;
+    }
+    const int decile = 10 * done / total_;
+    if (decile > last_decile_ || done == total_) {
+      last_decile_ = decile;
+      std::fprintf(stderr, "execute: %d/%d runs (%.1f s, ETA %.0f s)\n", done, total_, elapsed,
+                   eta);
+    }
+  }
+
+ private:
+  int total_;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_;
+  int last_decile_ = 0;
+};
+
+int RunExecute(const ExecuteOptions& o) {
+  if (o.runs < 1) throw Error("--runs: must be >= 1, got " + std::to_string(o.runs));
+  if (o.threads < 0) throw Error("--threads: must be >= 0, got " + std::to_string(o.threads));
+  if (o.chance != 0 && !(o.chance > 0 && o.chance < 1)) {
+    throw Error("--chance: must be in (0, 1), got " + std::to_string(o.chance));
+  }
+  const PlanFile plan = PlanFromJson(ReadFile(o.plan), o.plan);
+  if (plan.status != "success" || plan.trajectory.size() < 2) {
+    throw Error(o.plan + ": the plan has no trajectory to execute (status '" + plan.status + "'" +
+                (plan.message.empty() ? "" : ": " + plan.message) + ")");
+  }
+  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene));
+  CheckPlanMatches(plan, robot, o.plan);
+
+  // the controller and filter: LQG-MP recomputed, and the plan's own gains when it has them
+  const bool has_noise = plan.noise.acceleration_psd.size() > 0;
+  const NoiseModel noise = has_noise ? plan.noise : NoiseModel::Default(robot.dof());
+  const LqgSettings lqg_settings = has_noise ? plan.lqg : LqgSettings{};
+  LqgResult lqg = ComputeLqgMp(robot, plan.trajectory, noise, lqg_settings);
+  std::string gains = "recomputed";
+  if (has_noise && !plan.lqr_gains.empty()) {
+    int at_l = 0, at_k = 0;
+    const double dl = GainDifference(plan.lqr_gains, lqg.L, &at_l);
+    const double dk = GainDifference(plan.kalman_gains, lqg.K, &at_k);
+    if (dl < 0 || dk < 0 || dl > 1e-6 || dk > 1e-6) {
+      char text[200];
+      std::snprintf(text, sizeof(text),
+                    "relative difference %.3g (L_%d) and %.3g (K_%d), tolerance 1e-6", dl, at_l, dk,
+                    at_k);
+      throw Error(o.plan +
+                  ": the plan's LQR/Kalman gains do not match LQG-MP of its trajectory "
+                  "and noise model (" +
+                  text + "); re-plan with this build");
+    }
+    lqg.L = plan.lqr_gains;
+    lqg.K = plan.kalman_gains;
+    gains = "plan";
+  } else {
+    std::fprintf(stderr,
+                 "note: %s has no noise model or gains; executing with the default noise "
+                 "model and LQG-MP gains computed here\n",
+                 o.plan.c_str());
+  }
+
+  ExecutionSettings settings;
+  settings.runs = o.runs;
+  settings.seed = o.seed;
+  settings.threads = o.threads;
+  settings.stop_at_first_collision = o.stop_at_first_collision;
+  settings.contact_forces = o.contact_forces;
+  settings.chance =
+      o.chance > 0 ? o.chance : (plan.chance > 0 && plan.chance < 1 ? plan.chance : 0.1);
+
+  Progress progress(o.runs);
+  auto* previous_warning = mju_user_warning;
+  mju_user_warning = QuietMujocoWarning;
+  ExecutionFile file;
+  try {
+    file = Execute(robot, plan.trajectory, noise, lqg, settings, [&](int done, int total) {
+      (void)total;
+      progress.Update(done);
+    });
+  } catch (...) {
+    mju_user_warning = previous_warning;
+    throw;
+  }
+  mju_user_warning = previous_warning;
+  file.plan = o.plan;
+  file.planner = plan.planner;
+  file.gains = gains;
+  WriteFileAtomic(o.out, ExecutionToJson(file));
+
+  int warned = 0;
+  for (const ExecutionRun& r : file.runs) warned += !r.warnings.empty();
+  std::printf("executed %s (%s, %d waypoints, %.2f s) %d times in %.1f s, seed %llu\n",
+              o.plan.c_str(), plan.planner.c_str(), plan.trajectory.size(),
+              plan.trajectory.duration(), o.runs, file.seconds,
+              static_cast<unsigned long long>(o.seed));
+  std::printf("  continuous-time collisions: %s\n",
+              FormatRate(file.continuous_collision_rate).c_str());
+  std::printf("  discrete-time collisions:   %s\n",
+              FormatRate(file.discrete_collision_rate).c_str());
+  std::printf(
+      "  chance constraint %.3g (satisfied when the rate is at most %.3g): continuous %s, "
+      "discrete %s\n",
+      settings.chance, 1.5 * settings.chance,
+      file.satisfies_continuous ? "satisfied" : "NOT satisfied",
+      file.satisfies_discrete ? "satisfied" : "NOT satisfied");
+  if (warned > 0) {
+    std::printf("  %d runs raised MuJoCo warnings (see 'warnings' in the runs)\n", warned);
+  }
+  std::printf("wrote %s\n", o.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void AddExecuteCommand(CLI::App& app, Run& run) {
+  auto o = std::make_shared<ExecuteOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "execute",
+      "Execute a plan --runs times in full MuJoCo dynamics with process and "
+      "observation noise, a Kalman filter and LQR feedback; count continuous- and "
+      "discrete-time collisions and write them as JSON");
+  cmd->add_option("--plan", o->plan, "plan JSON (pchekov plan)")->required();
+  cmd->add_option("--scene", o->scene,
+                  "scene MJCF file, or 'pole' / 'container' (default: the plan's scene)");
+  cmd->add_option("--runs", o->runs, "noisy executions")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "batch seed (each run derives its own)")
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "worker threads (0: all cores)")->capture_default_str();
+  cmd->add_flag("--stop-at-first-collision", o->stop_at_first_collision,
+                "end each run at its first contact (default: run to the end, so that the "
+                "discrete-time count is complete)");
+  cmd->add_flag("--contact-forces", o->contact_forces,
+                "simulate contact forces (default: contacts are detected at every step, and the "
+                "arm passes through)");
+  cmd->add_option("--chance", o->chance,
+                  "chance constraint Delta for the satisfied test (default: the plan's, else 0.1)");
+  cmd->add_option("--out", o->out, "output execution JSON")->capture_default_str();
+  cmd->callback([&run, o] { run = [o] { return RunExecute(*o); }; });
+}
+
+}  // namespace pchekov::cli
