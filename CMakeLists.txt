@@ -21,6 +21,7 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(PNG REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
 file(GLOB PCHEKOV_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
@@ -32,7 +33,7 @@ target_compile_options(pchekov PRIVATE -Wall -Wextra)
 target_link_libraries(pchekov
   PUBLIC mujoco::mujoco Eigen3::Eigen Threads::Threads
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json ${OMPL_LIBRARIES}
-          PkgConfig::IPOPT PkgConfig::OSMESA)
+          PkgConfig::IPOPT PkgConfig::OSMESA PNG::PNG)
 target_compile_definitions(pchekov PUBLIC
   PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
