@@ -71,12 +71,15 @@ Eigen::MatrixXd Symmetrized(const Eigen::MatrixXd& X) { return 0.5 * (X + X.tran
 NoiseModel NoiseModel::Default(int dof) {
   if (dof <= 0) throw Error("NoiseModel::Default: dof = " + std::to_string(dof) + " must be > 0");
   NoiseModel noise;
-  noise.initial_position_std = Eigen::VectorXd::Constant(dof, 0.01);
-  noise.initial_velocity_std = Eigen::VectorXd::Constant(dof, 0.01);
-  noise.acceleration_psd = Eigen::VectorXd::Constant(dof, 5e-4);
-  noise.camera_position_std = 0.01;
-  noise.camera_orientation_std = 0.05;
-  noise.encoder_std = 0.02;
+  // calibrated (README, Noise model): 1.25 x the first guess of 0.01 rad, 0.01 rad/s,
+  // 5e-4 rad^2/s^3, 0.01 m, 0.05 rad, 0.02 rad, so that deterministic Chekov plans collide in
+  // 20-45% of noisy executions
+  noise.initial_position_std = Eigen::VectorXd::Constant(dof, 0.0125);
+  noise.initial_velocity_std = Eigen::VectorXd::Constant(dof, 0.0125);
+  noise.acceleration_psd = Eigen::VectorXd::Constant(dof, 7.8125e-4);
+  noise.camera_position_std = 0.0125;
+  noise.camera_orientation_std = 0.0625;
+  noise.encoder_std = 0.025;
   return noise;
 }
 

@@ -92,7 +92,10 @@ TEST(LqgModel, DoubleIntegratorAndNoiseMatrices) {
   EXPECT_NEAR(lqg.B.cwiseAbs().sum(), 7 * (dt * dt / 2 + dt), 1e-12);
   EXPECT_NEAR(lqg.M.cwiseAbs().sum(), 28 * (dt * dt * dt / 3 + dt * dt + dt), 1e-12);
   Eigen::VectorXd n_diag(13);
-  n_diag << 1e-4, 1e-4, 1e-4, 0.0025, 0.0025, 0.0025, Eigen::VectorXd::Constant(7, 4e-6);
+  const double cp = noise.camera_position_std, co = noise.camera_orientation_std;
+  const double ce = noise.encoder_std;
+  n_diag << cp * cp, cp * cp, cp * cp, co * co, co * co, co * co,
+      Eigen::VectorXd::Constant(7, ce * ce);
   EXPECT_LT(RelativeError(lqg.N, Eigen::MatrixXd(n_diag.asDiagonal())), 1e-12);
 }
 
@@ -439,12 +442,13 @@ TEST(LqgValidate, DefaultIsValidAndDocumented) {
   ASSERT_EQ(noise.initial_position_std.size(), 7);
   ASSERT_EQ(noise.initial_velocity_std.size(), 7);
   ASSERT_EQ(noise.acceleration_psd.size(), 7);
-  EXPECT_EQ(noise.initial_position_std, Eigen::VectorXd::Constant(7, 0.01));
-  EXPECT_EQ(noise.initial_velocity_std, Eigen::VectorXd::Constant(7, 0.01));
-  EXPECT_EQ(noise.acceleration_psd, Eigen::VectorXd::Constant(7, 5e-4));
-  EXPECT_EQ(noise.camera_position_std, 0.01);
-  EXPECT_EQ(noise.camera_orientation_std, 0.05);
-  EXPECT_EQ(noise.encoder_std, 0.02);
+  // the calibrated values documented in lqg.h and the README
+  EXPECT_EQ(noise.initial_position_std, Eigen::VectorXd::Constant(7, 0.0125));
+  EXPECT_EQ(noise.initial_velocity_std, Eigen::VectorXd::Constant(7, 0.0125));
+  EXPECT_EQ(noise.acceleration_psd, Eigen::VectorXd::Constant(7, 7.8125e-4));
+  EXPECT_EQ(noise.camera_position_std, 0.0125);
+  EXPECT_EQ(noise.camera_orientation_std, 0.0625);
+  EXPECT_EQ(noise.encoder_std, 0.025);
   ExpectErrorNaming([] { NoiseModel::Default(0); }, {"NoiseModel::Default", "dof"});
 }
 

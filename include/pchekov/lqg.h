@@ -26,12 +26,13 @@ struct NoiseModel {
   double camera_orientation_std = 0.05;  // end-effector orientation observation noise (rad)
   double encoder_std = 0;                // joint encoder noise (rad); 0 = no encoders
 
-  // The documented defaults (README.md, "Noise model") for an arm with `dof` joints:
-  // initial_position_std 0.01 rad, initial_velocity_std 0.01 rad/s, acceleration_psd
-  // 5e-4 rad^2/s^3 on every joint, camera_position_std 0.01 m, camera_orientation_std 0.05 rad
-  // and encoder_std 0.02 rad. Along Baxter trajectories of T = 20 waypoints with the default
-  // LqgSettings they give a steady per-joint position std of about 0.011, 0.015 and 0.018 rad
-  // for dT = 0.1, 0.2 and 0.3 s (end-effector spread sqrt(trace) of 1.1, 1.6 and 1.9 cm).
+  // The documented defaults (README.md, "Noise model") for an arm with `dof` joints, calibrated
+  // so that deterministic Chekov plans collide in 20-45% of noisy executions:
+  // initial_position_std 0.0125 rad, initial_velocity_std 0.0125 rad/s, acceleration_psd
+  // 7.8125e-4 rad^2/s^3 on every joint, camera_position_std 0.0125 m, camera_orientation_std
+  // 0.0625 rad and encoder_std 0.025 rad (1.25 x the first guess, which gave a steady per-joint
+  // position std of about 0.011, 0.015 and 0.018 rad for dT = 0.1, 0.2 and 0.3 s along Baxter
+  // trajectories of T = 20 waypoints).
   // Encoders are on because the 6-d camera alone cannot observe the 7-dof arm's self-motion,
   // whose uncertainty then grows without bound (double-integrated random walk). Throws
   // pchekov::Error when dof <= 0.
