@@ -139,6 +139,9 @@ void AddBenchCommand(CLI::App& app, Run& run) {
   collision->add_flag("--json", co->json, "print JSON instead of text");
   collision->callback([&run, co] { run = [co] { return RunCollisionBench(*co); }; });
   AddBenchPlanCommand(*bench, run);
+  AddBenchRiskCommand(*bench, run);
+  AddBenchExecuteCommand(*bench, run);
+  AddBenchRenderCommand(*bench, run);
 }
 
 }  // namespace pchekov::cli

@@ -14,9 +14,16 @@ using Run = std::function<int()>;
 void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
 void AddBenchPlanCommand(CLI::App& bench, Run& run);  // bench plan (tools/cli/bench_plan.cc)
+void AddBenchRiskCommand(CLI::App& bench, Run& run);  // bench risk (tools/cli/bench_risk.cc)
+void AddBenchRenderCommand(CLI::App& bench, Run& run);  // bench render (tools/cli/bench_render.cc)
 void AddQueriesCommand(CLI::App& app, Run& run);
 void AddRoadmapCommand(CLI::App& app, Run& run);
 void AddPlanCommand(CLI::App& app, Run& run);
+void AddExecuteCommand(CLI::App& app, Run& run);
+void AddBenchExecuteCommand(CLI::App& bench, Run& run);  // bench execute (tools/cli/bench_execute.cc)
+void AddRenderCommand(CLI::App& app, Run& run);
+void AddValidateCommand(CLI::App& app, Run& run);
+void AddSummaryCommand(CLI::App& app, Run& run);
 
 // A scene given as a path, or as a short name ("pole", "container") of a scene in scenes/.
 std::string ResolveScene(const std::string& scene);

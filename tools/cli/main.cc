@@ -43,8 +43,12 @@ int main(int argc, char** argv) {
   pchekov::cli::Run run;
   pchekov::cli::AddCheckCommand(app, run);
   pchekov::cli::AddPlanCommand(app, run);
+  pchekov::cli::AddExecuteCommand(app, run);
   pchekov::cli::AddQueriesCommand(app, run);
   pchekov::cli::AddRoadmapCommand(app, run);
+  pchekov::cli::AddRenderCommand(app, run);
+  pchekov::cli::AddValidateCommand(app, run);
+  pchekov::cli::AddSummaryCommand(app, run);
   pchekov::cli::AddBenchCommand(app, run);
   try {
     app.parse(argc, argv);
