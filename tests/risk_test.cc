@@ -14,6 +14,7 @@
 namespace pchekov {
 namespace {
 
+using test::ArmXmlOpening;
 using test::ProbeArmXml;
 using test::TempFile;
 
@@ -21,22 +22,8 @@ using test::TempFile;
 // axis) turns by phi = sum of the joint angles. A box fills y >= 0.25: the probe touches it when
 // 0.5 sin(phi) + 0.05 > 0.25, i.e. phi > asin(0.4), a half-space in joint space.
 std::string CoaxialArmXml() {
-  std::string xml = R"(
-<mujoco>
-  <compiler angle="radian" autolimits="true"/>
-  <custom>
-)";
   const char* joints[] = {"s0", "s1", "e0", "e1", "w0", "w1", "w2"};
-  for (const char* j : joints) {
-    xml += std::string("    <numeric name=\"velocity_limit_right_") + j + "\" data=\"1.5\"/>\n";
-  }
-  xml += R"(  </custom>
-  <default>
-    <geom contype="1" conaffinity="2"/>
-    <default class="arm"><geom contype="2" conaffinity="7"/></default>
-  </default>
-  <worldbody>
-    <geom name="wall" type="box" pos="0.5 0.75 0" size="0.5 0.5 0.5"/>
+  std::string xml = ArmXmlOpening() + R"(    <geom name="wall" type="box" pos="0.5 0.75 0" size="0.5 0.5 0.5"/>
 )";
   std::string close;
   for (const char* j : joints) {

@@ -29,17 +29,16 @@ inline std::string SourcePath(const std::string& relative) {
   return std::string(PCHEKOV_SOURCE_DIR) + "/" + relative;
 }
 
-// A 7-joint arm named like Baxter's right arm, made of a chain of hinges at the origin that ends
-// in a probe body carrying one geom (`probe`, XML attributes given), plus world obstacles
-// (`obstacles`, XML). Contype scheme as in the Baxter model: world 1/2, arm 2/7.
-inline std::string ProbeArmXml(const std::string& probe, const std::string& obstacles) {
+// The opening of an inline MJCF for a 7-joint arm named like Baxter's right arm: compiler
+// settings, each joint's velocity limit (1.5 rad/s) and the contype scheme of the Baxter model
+// (world 1/2, class "arm" 2/7), up to and including the opening <worldbody> line.
+inline std::string ArmXmlOpening() {
   std::string xml = R"(
 <mujoco>
   <compiler angle="radian" autolimits="true"/>
   <custom>
 )";
-  const char* joints[] = {"s0", "s1", "e0", "e1", "w0", "w1", "w2"};
-  for (const char* j : joints) {
+  for (const char* j : {"s0", "s1", "e0", "e1", "w0", "w1", "w2"}) {
     xml += std::string("    <numeric name=\"velocity_limit_right_") + j + "\" data=\"1.5\"/>\n";
   }
   xml += R"(  </custom>
@@ -48,7 +47,15 @@ inline std::string ProbeArmXml(const std::string& probe, const std::string& obst
     <default class="arm"><geom contype="2" conaffinity="7"/></default>
   </default>
   <worldbody>
-)" + obstacles + R"(
+)";
+  return xml;
+}
+
+// A 7-joint arm named like Baxter's right arm, made of a chain of hinges at the origin that ends
+// in a probe body carrying one geom (`probe`, XML attributes given), plus world obstacles
+// (`obstacles`, XML). Contype scheme as in the Baxter model: world 1/2, arm 2/7.
+inline std::string ProbeArmXml(const std::string& probe, const std::string& obstacles) {
+  std::string xml = ArmXmlOpening() + obstacles + R"(
     <body name="l1">
       <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
       <joint name="right_s0" axis="0 0 1" range="-3 3"/>
