@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -86,7 +87,77 @@ double SubtreeReach(const mjModel* m, int b, const Eigen::Vector3d& a) {
   return reach;
 }
 
+bool Excluded(const mjModel* m, int b1, int b2) {
+  if (b1 > b2) std::swap(b1, b2);
+  const int signature = ((b1 + 1) << 16) + b2 + 1;
+  return std::find(m->exclude_signature, m->exclude_signature + m->nexclude, signature) !=
+         m->exclude_signature + m->nexclude;
+}
+
+// true when mj_collision's filters let geoms g1 and g2 collide: contype/conaffinity, not on one
+// welded body, not welded parent and child (unless the model disables that filter), no
+// <exclude> of their bodies
+bool MayCollide(const mjModel* m, int g1, int g2) {
+  if (!(m->geom_contype[g1] & m->geom_conaffinity[g2]) &&
+      !(m->geom_contype[g2] & m->geom_conaffinity[g1])) {
+    return false;
+  }
+  const int b1 = m->geom_bodyid[g1], b2 = m->geom_bodyid[g2];
+  const int weld1 = m->body_weldid[b1], weld2 = m->body_weldid[b2];
+  if (weld1 == weld2) return false;
+  const int parent1 = m->body_weldid[m->body_parentid[weld1]];
+  const int parent2 = m->body_weldid[m->body_parentid[weld2]];
+  const bool filter_parent = !(m->opt.disableflags & mjDSBL_FILTERPARENT);
+  if (filter_parent && weld1 != 0 && weld2 != 0 && (weld1 == parent2 || weld2 == parent1)) {
+    return false;
+  }
+  return !Excluded(m, b1, b2);
+}
+
 }  // namespace
+
+// every pair with an arm geom that mj_collision would test (explicit <pair>s are refused at
+// construction, so the filters above are the whole story)
+std::vector<CollisionChecker::GeomPair> CollisionChecker::ArmPairs(
+    const mjModel* m, const std::vector<bool>& arm_geom) {
+  if (m->npair > 0) {
+    throw Error("CollisionChecker: the model defines " + std::to_string(m->npair) +
+                " explicit <pair> contacts, which c(q) does not support");
+  }
+  std::vector<GeomPair> pairs;
+  for (int a = 0; a < m->ngeom; ++a) {
+    if (!arm_geom[a]) continue;
+    for (int b = 0; b < m->ngeom; ++b) {
+      if (b == a || (arm_geom[b] && b < a) || !MayCollide(m, a, b)) continue;
+      GeomPair p;
+      p.g1 = m->geom_type[a] <= m->geom_type[b] ? a : b;
+      p.g2 = p.g1 == a ? b : a;
+      p.collide = mjCOLLISIONFUNC[m->geom_type[p.g1]][m->geom_type[p.g2]];
+      if (!p.collide) continue;
+      // mj_collideGeoms' margin, with the override of <option><flag override>
+      p.margin = (m->opt.enableflags & mjENBL_OVERRIDE)
+                     ? m->opt.o_margin
+                     : std::max(m->geom_margin[a], m->geom_margin[b]);
+      pairs.push_back(p);
+    }
+  }
+  return pairs;
+}
+
+int CollisionChecker::Collide(const mjData* d, const GeomPair& pair, double margin,
+                              mjContact* con) const {
+  const mjModel* m = robot_.model();
+  // mj_collideGeoms' bounding-sphere test (planes have no bounding sphere)
+  const double r1 = m->geom_rbound[pair.g1], r2 = m->geom_rbound[pair.g2];
+  if (r1 > 0 && r2 > 0) {
+    const mjtNum* p1 = d->geom_xpos + 3 * pair.g1;
+    const mjtNum* p2 = d->geom_xpos + 3 * pair.g2;
+    const double reach = r1 + r2 + margin;
+    const double dx = p1[0] - p2[0], dy = p1[1] - p2[1], dz = p1[2] - p2[2];
+    if (dx * dx + dy * dy + dz * dz > reach * reach) return 0;
+  }
+  return pair.collide(m, d, con, pair.g1, pair.g2, margin);
+}
 
 CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings settings)
     : robot_(robot), settings_(settings), distance_model_(nullptr, mj_deleteModel) {
@@ -106,13 +177,23 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
 
   arm_geom_.resize(m->ngeom);
   for (int g = 0; g < m->ngeom; ++g) arm_geom_[g] = robot.IsArmBody(m->geom_bodyid[g]);
+  pairs_ = ArmPairs(m, arm_geom_);
+  arm_index_.assign(m->ngeom, -1);
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (!arm_geom_[g] || !Collides(m, g)) continue;
+    arm_index_[g] = static_cast<int>(arm_geoms_.size());
+    arm_geoms_.push_back(g);
+  }
+  spdlog::debug("collision: {} arm geom pairs to test", pairs_.size());
 
   sweep_radii_.resize(robot.dof());
+  joints_.assign(robot.dof(), -1);
   for (int i = 0; i < robot.dof(); ++i) {
-    int joint = -1;
+    int& joint = joints_[i];
     for (int j = 0; j < m->njnt; ++j) {
       if (m->jnt_qposadr[j] == robot.qpos_address()[i]) joint = j;
     }
+
     const Eigen::Vector3d anchor = Eigen::Map<const Eigen::Vector3d>(m->jnt_pos + 3 * joint);
     sweep_radii_[i] = SubtreeReach(m, m->jnt_bodyid[joint], anchor);
   }
@@ -125,12 +206,11 @@ bool CollisionChecker::ArmContact(const mjContact& c) const {
 }
 
 bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
-  const mjModel* m = robot_.model();
   robot_.SetArm(d, q);
-  mj_kinematics(m, d);
-  mj_collision(m, d);
-  for (int i = 0; i < d->ncon; ++i) {
-    if (ArmContact(d->contact[i])) return true;
+  mj_kinematics(robot_.model(), d);
+  mjContact con[mjMAXCONPAIR];
+  for (const GeomPair& pair : pairs_) {
+    if (Collide(d, pair, pair.margin, con) > 0) return true;
   }
   return false;
 }
@@ -235,8 +315,103 @@ std::vector<Proximity> CollisionChecker::Proximities(const Eigen::VectorXd& q,
 }
 
 double CollisionChecker::MinDistance(const Eigen::VectorXd& q, double query_distance) const {
-  const auto proximities = Proximities(q, query_distance);
-  return proximities.empty() ? query_distance : proximities.front().distance;
+  if (!(query_distance >= 0) || query_distance > settings_.max_query_distance) {
+    throw Error("CollisionChecker::MinDistance: query distance " +
+                std::to_string(query_distance) + " m is outside [0, " +
+                std::to_string(settings_.max_query_distance) + "]");
+  }
+  auto lease = pool_->Borrow();
+  return MinDistance(lease.get(), q, query_distance);
+}
+
+double CollisionChecker::MinDistance(mjData* d, const Eigen::VectorXd& q,
+                                     double query_distance) const {
+  robot_.SetArm(d, q);
+  mj_kinematics(robot_.model(), d);
+  mjContact con[mjMAXCONPAIR];
+  double nearest = query_distance;
+  for (const GeomPair& pair : pairs_) {
+    const int n = Collide(d, pair, query_distance, con);
+    for (int i = 0; i < n; ++i) nearest = std::min(nearest, con[i].dist);
+  }
+  return nearest;
+}
+
+CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen::VectorXd& q,
+                                                        double query_distance) const {
+  const mjModel* m = robot_.model();
+  const int dof = robot_.dof();
+  robot_.SetArm(d, q);
+  mj_kinematics(m, d);
+  FreeRegion r;
+  r.q = q;
+  r.min_distance = query_distance;
+  r.budget = Eigen::VectorXd::Constant(arm_geoms_.size(), query_distance);
+  // pairs of two arm geoms (both move) are queried twice as far and split evenly
+  mjContact con[mjMAXCONPAIR];
+  for (const GeomPair& pair : pairs_) {
+    const bool both = arm_geom_[pair.g1] && arm_geom_[pair.g2];
+    const int n = Collide(d, pair, both ? 2 * query_distance : query_distance, con);
+    for (int i = 0; i < n; ++i) {
+      const double dist = con[i].dist;
+      r.min_distance = std::min(r.min_distance, dist);
+      for (int g : {pair.g1, pair.g2}) {
+        if (arm_index_[g] >= 0) {
+          double& b = r.budget[arm_index_[g]];
+          b = std::min(b, both ? 0.5 * dist : dist);
+        }
+      }
+    }
+  }
+  r.rho = Eigen::MatrixXd::Zero(arm_geoms_.size(), dof);
+  for (size_t k = 0; k < arm_geoms_.size(); ++k) {
+    const int g = arm_geoms_[k];
+    const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * g);
+    for (int i = 0; i < dof; ++i) {
+      const int j = joints_[i];
+      bool moved = false;
+      for (int b = m->geom_bodyid[g]; b > 0 && !moved; b = m->body_parentid[b]) {
+        moved = b == m->jnt_bodyid[j];
+      }
+      if (!moved) continue;
+      const Eigen::Vector3d a = Eigen::Map<const Eigen::Vector3d>(d->xanchor + 3 * j);
+      const Eigen::Vector3d axis = Eigen::Map<const Eigen::Vector3d>(d->xaxis + 3 * j);
+      r.rho(k, i) = (p - a).cross(axis).norm() + m->geom_rbound[g];
+    }
+  }
+  return r;
+}
+
+double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorXd& offset,
+                                  const Eigen::VectorXd& direction) const {
+  const int dof = robot_.dof();
+  // the bound is increasing in every |dq_i| and |offset + t direction| <= |offset| + t |direction|,
+  // so for each geom it is a quadratic c0 + c1 t + c2 t^2 in t
+  double tau = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < region.rho.rows(); ++k) {
+    double A0 = 0, A1 = 0, B00 = 0, B01 = 0, B11 = 0;
+    double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|
+    for (int i = dof - 1; i >= 0; --i) {
+      const double rho = region.rho(k, i);
+      if (rho == 0) continue;
+      const double a = std::abs(offset[i]), b = std::abs(direction[i]);
+      A0 += rho * a;
+      A1 += rho * b;
+      B00 += 0.5 * a * later0;
+      B01 += 0.5 * (a * later1 + b * later0);
+      B11 += 0.5 * b * later1;
+      later0 += sweep_radii_[i] * a;
+      later1 += sweep_radii_[i] * b;
+    }
+    const double c0 = region.budget[k] - A0 - B00;
+    if (!(c0 > 0)) return 0;
+    const double c1 = A1 + B01, c2 = B11;
+    // largest t with c1 t + c2 t^2 <= c0
+    const double t = c2 > 0 ? 2 * c0 / (c1 + std::sqrt(c1 * c1 + 4 * c2 * c0))
+                            : (c1 > 0 ? c0 / c1 : std::numeric_limits<double>::infinity());
+    tau = std::min(tau, t);
+  }
+  return tau;
 }
 
 int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,

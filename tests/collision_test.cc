@@ -283,5 +283,129 @@ TEST(CollisionChecker, SweepRadiusBoundsEveryPointsMotion) {
   for (int i = 1; i < 7; ++i) EXPECT_LE(checker.sweep_radii()[i], checker.sweep_radii()[i - 1] + 1e-12);
 }
 
+// c(q) tests only the arm's geom pairs with MuJoCo's narrow phase: it must give the same answer
+// as the full mj_collision, and MinDistance the same distance as Proximities (margin model)
+class SceneAgreement : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SceneAgreement, InCollisionAndMinDistanceMatchFullMujocoCollision) {
+  const Robot robot = Robot::Load(std::string(PCHEKOV_SOURCE_DIR) + "/scenes/" + GetParam());
+  const CollisionChecker checker(robot);
+  const mjModel* m = robot.model();
+  DataPtr d = robot.MakeData();
+  std::mt19937_64 rng(11);
+  int colliding = 0, near = 0;
+  const int count = 4000;
+  for (int k = 0; k < count; ++k) {
+    // half uniform over the limits, half close to the home pose where contacts are rarer
+    Eigen::VectorXd q = RandomConfiguration(robot, rng);
+    if (k % 2) q = robot.HomeArm() + 0.3 * (q - robot.HomeArm());
+    robot.SetArm(d.get(), q);
+    mj_kinematics(m, d.get());
+    mj_collision(m, d.get());
+    bool full = false;
+    for (int i = 0; i < d->ncon; ++i) {
+      const mjContact& c = d->contact[i];
+      full |= robot.IsArmBody(m->geom_bodyid[c.geom1]) || robot.IsArmBody(m->geom_bodyid[c.geom2]);
+    }
+    ASSERT_EQ(checker.InCollision(q), full) << "configuration " << k;
+    colliding += full;
+    const auto proximities = checker.Proximities(q, 0.1);
+    const double expected = proximities.empty() ? 0.1 : proximities.front().distance;
+    ASSERT_NEAR(checker.MinDistance(q, 0.1), expected, 1e-9) << "configuration " << k;
+    near += !proximities.empty();
+  }
+  // both outcomes were exercised
+  EXPECT_GT(colliding, count / 10);
+  EXPECT_LT(colliding, count - count / 10);
+  EXPECT_GT(near, colliding);
+  EXPECT_GT(checker.pair_count(), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, SceneAgreement,
+                         ::testing::Values("tabletop_pole.xml", "tabletop_container.xml"),
+                         [](const auto& info) {
+                           return info.param == "tabletop_pole.xml" ? "pole" : "container";
+                         });
+
+// one joint turning: the probe sphere's points are at most 0.4 m + r from the s0 axis, so the
+// free stretch is its clearance over that lever arm
+TEST(CollisionChecker, FreeStepOfOneJointIsClearanceOverLeverArm) {
+  const double r = 0.02;
+  TempFile file(ProbeArmXml(R"(type="sphere" size="0.02")",
+                            R"(<geom name="wall" type="box" pos="0.4 0.3 0.1" size="0.2 0.01 0.2"/>)"));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  DataPtr d = robot.MakeData();
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
+  const auto region = checker.Clearance(d.get(), q, 0.5);
+  const double clearance = 0.3 - 0.01 - r;  // wall face at y = 0.29, sphere centre at y = 0
+  EXPECT_NEAR(region.min_distance, clearance, 1e-9);
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(7);
+  u[0] = 1;
+  const double tau = checker.FreeStep(region, Eigen::VectorXd::Zero(7), u);
+  EXPECT_NEAR(tau, clearance / (0.4 + r), 1e-9);
+  // an offset already used up half the clearance: half the step is left
+  const double half = checker.FreeStep(region, 0.5 * tau * u, u);
+  EXPECT_NEAR(half, 0.5 * tau, 1e-9);
+  // covered states with no direction: an infinite step; uncovered: zero
+  EXPECT_TRUE(std::isinf(checker.FreeStep(region, 0.5 * tau * u, Eigen::VectorXd::Zero(7))));
+  EXPECT_EQ(checker.FreeStep(region, 2 * tau * u, Eigen::VectorXd::Zero(7)), 0.0);
+  // the swing does hit the wall: the bound is not vacuous
+  EXPECT_TRUE(checker.InCollision(q + 0.8 * u));
+}
+
+// the bound is exact: every state of a proven stretch is free, in the Baxter scenes, for
+// random starts, offsets and directions
+TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
+  const Robot robot = Robot::Load(std::string(PCHEKOV_SOURCE_DIR) + "/scenes/" + GetParam());
+  const CollisionChecker checker(robot);
+  DataPtr d = robot.MakeData();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  int stretches = 0;
+  double loose_sum = 0, tight_sum = 0;
+  for (int k = 0; k < 400; ++k) {
+    const Eigen::VectorXd q = robot.HomeArm() + 0.4 * (RandomConfiguration(robot, rng) - robot.HomeArm());
+    if (checker.InCollision(q)) continue;
+    Eigen::VectorXd u(7), offset(7);
+    for (int i = 0; i < 7; ++i) {
+      u[i] = 0.3 * normal(rng);
+      offset[i] = 0.01 * normal(rng);
+    }
+    const auto region = checker.Clearance(d.get(), q, 0.1);
+    ASSERT_NEAR(region.min_distance, checker.MinDistance(q, 0.1), 1e-12);
+    const double tau = std::min(1.0, checker.FreeStep(region, offset, u));
+    if (tau <= 0) continue;
+    ++stretches;
+    for (int i = 0; i <= 50; ++i) {
+      const Eigen::VectorXd x = q + offset + (tau * i / 50) * u;
+      ASSERT_FALSE(checker.InCollision(x)) << "configuration " << k << " at t = " << tau * i / 50;
+    }
+    // against the sweep-radius bound from q's own clearance
+    const double from_q = checker.FreeStep(region, Eigen::VectorXd::Zero(7), u);
+    loose_sum += region.min_distance / checker.sweep_radii().dot(u.cwiseAbs());
+    tight_sum += std::min(from_q, 10.0);
+  }
+  EXPECT_GT(stretches, 100);
+  // the per-geom bound is tighter on average than the whole-arm sweep bound
+  EXPECT_GT(tight_sum, loose_sum);
+}
+
+TEST(CollisionChecker, RefusesExplicitContactPairs) {
+  // an explicit <pair> between the probe and the ball
+  std::string xml = ProbeArmXml(R"(type="sphere" size="0.05")",
+                                R"(<geom name="ball" type="sphere" pos="1 1 1" size="0.1"/>)");
+  xml.replace(xml.rfind("</mujoco>"), 9,
+              R"(<contact><pair geom1="probe" geom2="ball"/></contact></mujoco>)");
+  TempFile with_pair(xml);
+  const Robot robot = Robot::Load(with_pair.path());
+  try {
+    const CollisionChecker checker(robot);
+    FAIL() << "expected pchekov::Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("<pair>"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace pchekov

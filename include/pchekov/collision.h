@@ -45,8 +45,10 @@ class CollisionChecker {
 
   const Robot& robot() const { return robot_; }
 
-  // c(q): true when the arm at q has a contact (margin 0) with anything it may hit. q is not
-  // validated here (hot path); use Robot::CheckConfiguration on user input.
+  // c(q): true when the arm at q has a contact (margin 0) with anything it may hit: the same
+  // answer as mj_collision, from mj_kinematics and MuJoCo's narrow phase on the arm's geom
+  // pairs only, stopping at the first contact. q is not validated here (hot path); use
+  // Robot::CheckConfiguration on user input.
   bool InCollision(const Eigen::VectorXd& q) const;
   // The same on a caller-owned mjData made by robot().MakeData(); the fastest form.
   bool InCollision(mjData* d, const Eigen::VectorXd& q) const;
@@ -64,7 +66,37 @@ class CollisionChecker {
   std::vector<Proximity> Proximities(const Eigen::VectorXd& q, double query_distance) const;
 
   // Minimum signed distance at q over all pairs (m), or query_distance when no pair is closer.
+  // Throws like Proximities() for a bad query_distance.
   double MinDistance(const Eigen::VectorXd& q, double query_distance) const;
+  // The same on a caller-owned mjData made by robot().MakeData(), for query_distance in
+  // [0, settings().max_query_distance] (not validated: hot path).
+  double MinDistance(mjData* d, const Eigen::VectorXd& q, double query_distance) const;
+
+  // What one distance query at q proves about the configurations around it (see FreeStep).
+  struct FreeRegion {
+    Eigen::VectorXd q;         // (dof) where it was measured
+    double min_distance = 0;   // minimum signed distance at q, capped at the query distance (m)
+    Eigen::VectorXd budget;    // (arm geoms) each arm geom's share of the clearance (m): its
+                               // distance to any other geom, half of it for two arm geoms
+    Eigen::MatrixXd rho;       // (arm geoms x dof) bound on the distance of the geom's points
+                               // from each joint's axis at q; 0 where the joint does not move it
+  };
+  // The query behind FreeStep: distances at q up to query_distance (m, > 0). On a caller-owned
+  // mjData made by robot().MakeData() (not validated: hot path).
+  FreeRegion Clearance(mjData* d, const Eigen::VectorXd& q, double query_distance) const;
+
+  // Largest tau >= 0 such that every state region.q + offset + t * direction with 0 <= t <= tau
+  // is collision-free by the region's proof (0 when region.q + offset itself is not covered;
+  // infinite when direction is zero and it is). Exact bound: a point of arm geom g moves at
+  // most sum_i |dq_i| rho_gi + 1/2 sum_i |dq_i| sum_{j > i} R_j |dq_j| on the straight motion
+  // from region.q to region.q + dq, with R the sweep radii (only later joints move a point
+  // relative to joint i's axis), and it is in collision only after moving budget_g.
+  double FreeStep(const FreeRegion& region, const Eigen::VectorXd& offset,
+                  const Eigen::VectorXd& direction) const;
+
+  // Number of geom pairs c(q) tests: every arm geom against every geom MuJoCo's filters
+  // (contype/conaffinity, same or parent body, <exclude>) let it collide with.
+  int pair_count() const { return static_cast<int>(pairs_.size()); }
 
   // Checks the straight joint-space segment q0 -> q1 at states spaced so that no point of the
   // arm's collision geometry moves more than `resolution` (m) between consecutive checked
@@ -87,7 +119,17 @@ class CollisionChecker {
  private:
   class DataPool;
 
+  // a geom pair mj_collision would test, ordered as MuJoCo's collision table wants it
+  struct GeomPair {
+    int g1 = -1, g2 = -1;          // geom_type[g1] <= geom_type[g2]
+    mjfCollision collide = nullptr;
+    double margin = 0;             // mj_collision's margin for the pair (m)
+  };
+
+  static std::vector<GeomPair> ArmPairs(const mjModel* m, const std::vector<bool>& arm_geom);
   bool ArmContact(const mjContact& c) const;  // c involves a planning-arm geom
+  // the narrow phase of one pair at d's geom poses: contacts within `margin` (m) into `con`
+  int Collide(const mjData* d, const GeomPair& pair, double margin, mjContact* con) const;
 
   const Robot& robot_;
   CollisionSettings settings_;
@@ -95,6 +137,10 @@ class CollisionChecker {
   std::unique_ptr<DataPool> pool_;           // mjData for robot().model()
   std::unique_ptr<DataPool> distance_pool_;  // mjData for distance_model_
   std::vector<bool> arm_geom_;
+  std::vector<GeomPair> pairs_;
+  std::vector<int> joints_;     // (dof) mjModel joint ids of the arm's joints
+  std::vector<int> arm_geoms_;  // colliding arm geoms, in FreeRegion's order
+  std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
   Eigen::VectorXd sweep_radii_;
 };
 
