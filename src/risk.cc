@@ -24,6 +24,8 @@ constexpr double kClearanceSafety = 1e-6;
 constexpr long kMaxPoints = 1000000;
 // nominal sweep (m) between consecutive clearance centres along a segment
 constexpr double kCenterSpacing = 0.02;
+// distance query along segments (m): a query costs more the farther it looks
+constexpr double kNodeQuery = 0.06;
 // most straight pieces a segment's spline is split into
 constexpr int kMaxPieces = 16;
 
@@ -208,6 +210,7 @@ int ThreadCount(const RiskSettings& s) {
 struct Worker {
   DataPtr d;
   Eigen::VectorXd q, a, b;
+  Eigen::VectorXd zero;  // (dof) zeros
 };
 
 // runs body(i, worker) for i in [0, count) on `threads` threads, handing out chunks in order;
@@ -222,7 +225,7 @@ void ParallelFor(const CollisionChecker& checker, long count, int threads, long 
   std::atomic<long> next{0};
   auto work = [&] {
     Worker w{checker.robot().MakeData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
-             Eigen::VectorXd(dof)};
+             Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof)};
     for (long c = next++; c < chunks; c = next++) {
       for (long i = c * chunk; i < std::min(count, (c + 1) * chunk); ++i) body(i, w);
     }
@@ -249,23 +252,12 @@ void ParallelFor(const CollisionChecker& checker, long count, int threads, long 
   }
 }
 
-// a configuration with its clearance: every state q with
-// sweep_radii . |q - q_center| < clearance - kClearanceSafety is collision-free
+// a nominal configuration, its distance query bound (m) and what the query proves around it
 struct Center {
-  Eigen::VectorXd q;       // (dof)
-  double query = 0;        // distance query bound (m)
-  double clearance = -1;   // signed minimum distance at q, capped at `query` (m)
+  Eigen::VectorXd q;  // (dof)
+  double query = 0;
+  CollisionChecker::FreeRegion region;
 };
-
-bool ProvenFree(const Eigen::VectorXd& radii, const std::vector<const Center*>& centers,
-                const Eigen::VectorXd& q) {
-  for (const Center* c : centers) {
-    const double limit = c->clearance - kClearanceSafety;
-    if (limit <= 0) continue;
-    if (radii.dot((q - c->q).cwiseAbs()) < limit) return true;
-  }
-  return false;
-}
 
 // the nominal spline of one segment as straight pieces, and the clearance centres along it
 struct Segment {
@@ -406,7 +398,7 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
     for (int t = 0; t < T; ++t) {
       const PointSet& p = *wp_points[t];
       double reach = (radii.asDiagonal() * (factors[t].L * p.y).cwiseAbs()).colwise().sum().maxCoeff();
-      centers.push_back({trajectory.q[t], std::min(max_query, reach + kClearanceSafety), -1});
+      centers.push_back({trajectory.q[t], std::min(max_query, reach + kClearanceSafety), {}});
     }
     for (Segment& seg : segs) {
       const int P = static_cast<int>(seg.s.size()) - 1;
@@ -418,12 +410,12 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
         for (int i = (k == 0 ? 1 : 0); i < parts; ++i) {
           const double u = static_cast<double>(i) / parts;
           seg.centers.push_back(static_cast<int>(centers.size()));
-          centers.push_back({seg.n[k] + u * (seg.n[k + 1] - seg.n[k]), max_query, -1});
+          centers.push_back({seg.n[k] + u * (seg.n[k + 1] - seg.n[k]), max_query, {}});
         }
       }
     }
-    ParallelFor(checker, static_cast<long>(centers.size()), threads, 1, [&](long i, Worker&) {
-      centers[i].clearance = checker.MinDistance(centers[i].q, centers[i].query);
+    ParallelFor(checker, static_cast<long>(centers.size()), threads, 1, [&](long i, Worker& w) {
+      centers[i].region = checker.Clearance(w.d.get(), centers[i].q, centers[i].query);
     });
   }
 
@@ -431,25 +423,22 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
   std::vector<long> wp_offset(T + 1, 0);
   for (int t = 0; t < T; ++t) wp_offset[t + 1] = wp_offset[t] + wp_points[t]->size();
   std::vector<char> wp_hit(wp_offset[T], 0);
-  std::atomic<long> checks{0}, skipped{0};
+  std::atomic<long> checks{0}, skipped{0}, queries{static_cast<long>(centers.size())};
   ParallelFor(checker, wp_offset[T], threads, 16, [&](long i, Worker& w) {
     const int t = static_cast<int>(std::upper_bound(wp_offset.begin(), wp_offset.end(), i) -
                                    wp_offset.begin()) - 1;
     const long j = i - wp_offset[t];
     w.q.noalias() = factors[t].L * wp_points[t]->y.col(j);
-    if (shortcut) {
-      const Center& c = centers[t];
-      if (radii.dot(w.q.cwiseAbs()) < c.clearance - kClearanceSafety) {
-        ++skipped;
-        return;
-      }
+    if (shortcut && checker.FreeStep(centers[t].region, w.q, w.zero) > 0) {
+      ++skipped;
+      return;
     }
     w.q += trajectory.q[t];
     ++checks;
     wp_hit[i] = checker.InCollision(w.d.get(), w.q);
   });
 
-  // segment nodes: the polyline through the pieces, each piece checked at CheckEdge's states
+  // segment nodes: the polyline through the pieces
   std::vector<long> seg_offset(segs.size() + 1, 0);
   for (size_t k = 0; k < segs.size(); ++k) seg_offset[k + 1] = seg_offset[k] + seg_points[k]->size();
   std::vector<char> seg_hit(seg_offset.back(), 0);
@@ -462,12 +451,12 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
     const Eigen::VectorXd y = seg_points[k]->y.col(j);
     const Eigen::VectorXd dev0 = factors[t].L * y, dev1 = factors[t + 1].L * y;
     const int P = static_cast<int>(seg.s.size()) - 1;
-    auto state = [&](int b) -> Eigen::VectorXd {
-      return seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
-    };
+    std::vector<Eigen::VectorXd> boundary(P + 1);
+    for (int b = 0; b <= P; ++b) boundary[b] = seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
     if (!shortcut) {
+      // the reference: each piece checked at CheckEdge's states
       for (int b = 0; b < P; ++b) {
-        const EdgeCheck e = checker.CheckEdge(state(b), state(b + 1), settings.edge_resolution);
+        const EdgeCheck e = checker.CheckEdge(boundary[b], boundary[b + 1], settings.edge_resolution);
         checks += e.states_checked;
         if (!e.valid) {
           seg_hit[i] = 1;
@@ -477,48 +466,48 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
       return;
     }
     // both end states are waypoint nodes, already known
-    const long j0 = points.Project(j, seg.mask, factors[t].mask);
-    const long j1 = points.Project(j, seg.mask, factors[t + 1].mask);
-    if (wp_hit[wp_offset[t] + j0] || wp_hit[wp_offset[t + 1] + j1]) {
+    const long i0 = wp_offset[t] + points.Project(j, seg.mask, factors[t].mask);
+    const long i1 = wp_offset[t + 1] + points.Project(j, seg.mask, factors[t + 1].mask);
+    if (wp_hit[i0] || wp_hit[i1]) {
       seg_hit[i] = 1;
       return;
     }
-    std::vector<const Center*> near;
-    for (int c : seg.centers) near.push_back(&centers[c]);
-    auto check = [&](const Eigen::VectorXd& q) {
-      if (ProvenFree(radii, near, q)) {
-        ++skipped;
-        return false;
-      }
-      ++checks;
-      return checker.InCollision(w.d.get(), q);
-    };
-    // interior piece boundaries first, then each piece's interior states in CheckEdge's order
-    std::vector<Eigen::VectorXd> boundary(P + 1);
-    for (int b = 0; b <= P; ++b) boundary[b] = state(b);
-    for (int b = 1; b < P; ++b) {
-      if (check(boundary[b])) {
-        seg_hit[i] = 1;
-        return;
-      }
-    }
+    // conservative advancement along each piece: CollisionChecker::FreeStep proves a stretch
+    // free from the clearance at its start; where that stretch is shorter than the edge
+    // resolution, states are checked at the resolution's spacing, as CheckEdge does
+    long edge_states = 0, evaluated = 0;
     for (int b = 0; b < P; ++b) {
-      const Eigen::VectorXd& q0 = boundary[b];
-      const Eigen::VectorXd& q1 = boundary[b + 1];
-      const int count = checker.EdgeStates(q0, q1, settings.edge_resolution) - 1;
-      int stride = 1;
-      while (stride < count) stride *= 2;
-      for (; stride > 1; stride /= 2) {
-        for (int m = stride / 2; m < count; m += stride) {
-          const double s = static_cast<double>(m) / count;
-          w.q = q0 + s * (q1 - q0);
-          if (check(w.q)) {
-            seg_hit[i] = 1;
-            return;
+      const Eigen::VectorXd u = boundary[b + 1] - boundary[b];
+      const double sweep = radii.dot(u.cwiseAbs());
+      edge_states += checker.EdgeStates(boundary[b], boundary[b + 1], settings.edge_resolution) - 1;
+      const double spacing = sweep > 0 ? settings.edge_resolution / sweep : 1.0;
+      // the state at s = 0 is waypoint node t (b = 0) or the previous piece's end, checked
+      // here; the last piece ends at waypoint node t + 1, already known free
+      for (double s = 0; s < 1;) {
+        w.q = boundary[b] + s * u;
+        double step = 0;  // fraction of the piece proven free from s on
+        for (int c : seg.centers) {
+          w.a = w.q - centers[c].q;
+          step = std::max(step, checker.FreeStep(centers[c].region, w.a, u));
+          if (step >= spacing) break;
+        }
+        if (step < spacing) {
+          ++evaluated;
+          ++queries;
+          const CollisionChecker::FreeRegion region = checker.Clearance(w.d.get(), w.q, kNodeQuery);
+          step = std::max(step, checker.FreeStep(region, w.zero, u));
+          if (region.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
+            ++checks;
+            if (checker.InCollision(w.d.get(), w.q)) {
+              seg_hit[i] = 1;
+              return;
+            }
           }
         }
+        s += std::max(step, spacing);
       }
     }
+    skipped += std::max(0L, edge_states - 1 - evaluated);
   });
 
   // sums in a fixed order
@@ -540,7 +529,7 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
   for (double r : terms) risk.total += r;
   risk.collision_checks = checks;
   risk.skipped_checks = skipped;
-  risk.distance_queries = static_cast<long>(centers.size());
+  risk.distance_queries = queries;
   risk.seconds = Since(start);
   return risk;
 }

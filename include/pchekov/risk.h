@@ -35,7 +35,8 @@ struct RiskSettings {
   RiskMode mode = RiskMode::kContinuous;
   double edge_resolution = 0.01;  // segment risk: CheckEdge resolution (m)
   int threads = 0;            // 0 = hardware concurrency
-  bool shortcut = true;       // skip c(q) where the clearance bound proves q free (exact)
+  bool shortcut = true;       // clearance bounds: skip c(q) where they prove q free (exact),
+                              // and advance along segments by clearance (see below)
 };
 
 // Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of
@@ -50,8 +51,9 @@ struct TrajectoryRisk {
                                  // mode only; empty in discrete mode)
   double total = 0;              // sum of waypoint (discrete) or segment (continuous) risks
   long collision_checks = 0;     // c(q) evaluations made
-  long skipped_checks = 0;       // c(q) evaluations the clearance bound made unnecessary
-  long distance_queries = 0;     // CollisionChecker::MinDistance calls (the bound's centres)
+  long skipped_checks = 0;       // waypoint nodes, and segment states a discretized edge check
+                                 // would test, that clearance bounds proved free
+  long distance_queries = 0;     // CollisionChecker::MinDistance calls (bound centres, nodes)
   double seconds = 0;
 };
 
@@ -62,8 +64,11 @@ struct TrajectoryRisk {
 // continuous in the covariance. Segment t -> t + 1 (continuous mode) collides for point y when
 // any state of the polyline n(s) + (1 - s) L_t y + s L_{t+1} y collides, with n(s) the nominal
 // cubic spline split into the fewest straight pieces within edge_resolution / 2 of it (sweep
-// bound) and each piece checked at CheckEdge's states: the comonotone coupling of consecutive
-// deviations, an approximation of their strong LQG-MP correlation. Both ends are checked, so
+// bound): the comonotone coupling of consecutive deviations, an approximation of their strong
+// LQG-MP correlation. With settings.shortcut each polyline is walked by conservative
+// advancement (a state whose clearance is d proves free every state within d of it in the
+// sweep bound; below the edge resolution of clearance, states are checked at that spacing);
+// without it each piece is checked at CheckEdge's states (the reference). Both ends count, so
 // segment[t] >= max(waypoint[t], waypoint[t + 1]). Continuous mode needs qd and dt > 0; with
 // T = 1 there is no segment and total is the waypoint risk.
 TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
