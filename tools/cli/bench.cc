@@ -82,6 +82,26 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
     ratio.push_back(c1.back() / raw1.back());
     speedup.push_back(c_all.back() / c1.back());
   }
+  // the free configurations alone: c(q) cannot stop early there, and the risk estimate's
+  // distance queries (MinDistance with a capped query distance) run on them
+  std::vector<Eigen::VectorXd> free;
+  for (const auto& q : configs) {
+    if (!checker.InCollision(q)) free.push_back(q);
+  }
+  const int n_free = static_cast<int>(free.size());
+  const std::vector<double> caps = {0.02, 0.05, 0.1, 0.3};
+  std::vector<std::vector<double>> free_rates(1 + caps.size());
+  for (int r = 0; r < o.repeats && n_free > 0; ++r) {
+    free_rates[0].push_back(
+        Rate(n_free, 1, [&](int i, int t) { colliding += checker.InCollision(datas[t].get(), free[i]); }));
+    for (size_t c = 0; c < caps.size(); ++c) {
+      free_rates[c + 1].push_back(Rate(n_free, 1, [&](int i, int t) {
+        checker.MinDistance(datas[t].get(), free[i], caps[c]);
+      }));
+    }
+  }
+  std::vector<double> free_rate;
+  for (const auto& rates : free_rates) free_rate.push_back(rates.empty() ? 0.0 : Median(rates));
   const double r1 = Median(raw1), i1 = Median(c1), rall = Median(raw_all), iall = Median(c_all);
   const double c_over_raw = Median(ratio), thread_speedup = Median(speedup);
   const double fraction = static_cast<double>(colliding) / o.configs / 2;
@@ -98,7 +118,13 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
                           {"raw_per_s_all_threads", rall},
                           {"c_per_s_all_threads", iall},
                           {"c_over_raw_1_thread", c_over_raw},
-                          {"c_thread_speedup", thread_speedup}};
+                          {"c_thread_speedup", thread_speedup},
+                          {"pairs", checker.pair_count()},
+                          {"free_configs", n_free},
+                          {"c_per_s_free_1_thread", free_rate[0]}};
+    for (size_t c = 0; c < caps.size(); ++c) {
+      out["min_distance_per_s_free_1_thread"][std::to_string(caps[c])] = free_rate[c + 1];
+    }
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
@@ -112,6 +138,14 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
   std::printf("  %-44s %11.3f\n", "c(q) / raw, 1 thread (goal >= 0.90)", c_over_raw);
   std::printf("  %-44s %11.3f\n", "c(q) all threads / 1 thread (goal >= 1.8)", thread_speedup);
   std::printf("  %-44s %10.2f us\n", "time per c(q), 1 thread", 1e6 / i1);
+  std::printf("  on the %d free configurations (%d arm geom pairs tested), 1 thread:\n", n_free,
+              checker.pair_count());
+  std::printf("  %-44s %10.2f us\n", "c(q)", 1e6 / free_rate[0]);
+  for (size_t c = 0; c < caps.size(); ++c) {
+    char label[64];
+    std::snprintf(label, sizeof(label), "MinDistance, query distance %.2f m", caps[c]);
+    std::printf("  %-44s %10.2f us\n", label, 1e6 / free_rate[c + 1]);
+  }
   return 0;
 }
 
@@ -140,6 +174,7 @@ void AddBenchCommand(CLI::App& app, Run& run) {
   collision->callback([&run, co] { run = [co] { return RunCollisionBench(*co); }; });
   AddBenchPlanCommand(*bench, run);
   AddBenchRiskCommand(*bench, run);
+  AddBenchPChekovCommand(*bench, run);
   AddBenchExecuteCommand(*bench, run);
   AddBenchRenderCommand(*bench, run);
 }

@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/baseline.h"
 #include "pchekov/collision.h"
@@ -53,22 +54,6 @@ struct Stats {
   double median_all = NAN, p90_all = NAN;          // planning time, all runs (s)
   double median_length = NAN;                      // path length, successful runs (rad)
 };
-
-// median (mean of the middle two for an even count); NaN when empty
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-// nearest-rank 90th percentile; NaN when empty
-double P90(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const size_t rank = static_cast<size_t>(std::ceil(0.9 * v.size()));
-  return v[std::max<size_t>(rank, 1) - 1];
-}
 
 Stats Summarize(const std::vector<Outcome>& outcomes) {
   Stats s;

@@ -15,6 +15,7 @@ void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
 void AddBenchPlanCommand(CLI::App& bench, Run& run);  // bench plan (tools/cli/bench_plan.cc)
 void AddBenchRiskCommand(CLI::App& bench, Run& run);  // bench risk (tools/cli/bench_risk.cc)
+void AddBenchPChekovCommand(CLI::App& bench, Run& run);  // tools/cli/bench_pchekov.cc
 void AddBenchRenderCommand(CLI::App& bench, Run& run);  // bench render (tools/cli/bench_render.cc)
 void AddQueriesCommand(CLI::App& app, Run& run);
 void AddRoadmapCommand(CLI::App& app, Run& run);
@@ -24,6 +25,7 @@ void AddBenchExecuteCommand(CLI::App& bench, Run& run);  // bench execute (tools
 void AddRenderCommand(CLI::App& app, Run& run);
 void AddValidateCommand(CLI::App& app, Run& run);
 void AddSummaryCommand(CLI::App& app, Run& run);
+void AddExperimentCommand(CLI::App& app, Run& run);  // tools/cli/experiment.cc
 
 // A scene given as a path, or as a short name ("pole", "container") of a scene in scenes/.
 std::string ResolveScene(const std::string& scene);

@@ -1,0 +1,195 @@
+// pchekov bench pchekov: p-Chekov's planning time and loop iterations beside deterministic
+// Chekov's, on the same sampled queries in one run.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "bench_stats.h"
+#include "commands.h"
+#include "pchekov/collision.h"
+#include "pchekov/pchekov.h"
+#include "pchekov/planner.h"
+#include "pchekov/queries.h"
+#include "pchekov/roadmap.h"
+#include "pchekov/robot.h"
+
+namespace pchekov::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct BenchPChekovOptions {
+  std::string scene = "pole";
+  int queries = 10;
+  unsigned seed = 1;
+  std::string cache_dir;  // empty: DefaultCacheDir()
+  std::string estimator = "gh";
+  std::string mode = "continuous";
+  PChekovSettings pchekov;
+  RoadmapSettings roadmap;
+  bool json = false;
+};
+
+struct Row {
+  double chekov_seconds = 0;
+  bool chekov_ok = false;
+  double pchekov_seconds = 0;
+  PChekovStatus status = PChekovStatus::kPlanningFailure;
+  int iterations = 0;
+  double total_risk = NAN;
+  double risk_seconds = 0;  // LQG-MP and risk estimation, summed over the iterations
+};
+
+struct SceneGoal {
+  double median_seconds = NAN;  // the goal for the median p-Chekov time (s)
+  double paper_seconds = NAN;   // the paper's p-Chekov planning time (Table I, s)
+};
+
+SceneGoal GoalFor(SceneKind kind) {
+  if (kind == SceneKind::kPole) return {0.5, 19.34};
+  if (kind == SceneKind::kContainer) return {1.0, 31.17};
+  return {};
+}
+
+nlohmann::json Number(double x) { return std::isnan(x) ? nlohmann::json() : nlohmann::json(x); }
+
+int RunBenchPChekov(BenchPChekovOptions o) {
+  o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
+  o.pchekov.risk.mode = RiskModeFromString(o.mode);
+  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const CollisionChecker checker(robot);
+  const SceneKind kind = DetectSceneKind(robot.model());
+  const SceneGoal goal = GoalFor(kind);
+  const Roadmap roadmap = Roadmap::LoadOrBuild(
+      checker, o.roadmap, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir);
+  const std::vector<Query> queries = SampleQueries(checker, o.queries, o.seed);
+  const Chekov chekov(checker, roadmap, o.pchekov.chekov);
+  const PChekov pchekov(checker, roadmap, o.pchekov);
+
+  std::vector<Row> rows;
+  for (int i = 0; i < o.queries; ++i) {
+    Row r;
+    auto t0 = Clock::now();
+    r.chekov_ok = chekov.Plan(queries[i].start, queries[i].goal).status == PlanStatus::kSuccess;
+    r.chekov_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    t0 = Clock::now();
+    const PChekovResult p = pchekov.Plan(queries[i].start, queries[i].goal);
+    r.pchekov_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    r.status = p.status;
+    r.iterations = static_cast<int>(p.iterations.size());
+    if (!p.iterations.empty()) r.total_risk = p.iterations.back().total_risk;
+    for (const auto& it : p.iterations) r.risk_seconds += it.risk_seconds;
+    std::fprintf(stderr,
+                 "query %2d/%d: chekov %s %.3f s | p-chekov %s after %d iterations, risk %.4f, "
+                 "%.3f s (risk estimate %.3f s)\n",
+                 i + 1, o.queries, r.chekov_ok ? "ok  " : "FAIL", r.chekov_seconds,
+                 ToString(r.status).c_str(), r.iterations, r.total_risk, r.pchekov_seconds,
+                 r.risk_seconds);
+    rows.push_back(r);
+  }
+
+  std::vector<double> chekov_times, pchekov_times, risk_times, iterations;
+  int met = 0, too_risky = 0;
+  for (const Row& r : rows) {
+    chekov_times.push_back(r.chekov_seconds);
+    pchekov_times.push_back(r.pchekov_seconds);
+    risk_times.push_back(r.risk_seconds);
+    iterations.push_back(r.iterations);
+    met += r.status == PChekovStatus::kSuccess;
+    too_risky += r.status == PChekovStatus::kStartOrGoalTooRisky;
+  }
+  const double median = Median(pchekov_times);
+  const unsigned cores = std::thread::hardware_concurrency();
+  if (o.json) {
+    nlohmann::json runs = nlohmann::json::array();
+    for (const Row& r : rows) {
+      runs.push_back({{"chekov_success", r.chekov_ok},
+                      {"chekov_seconds", r.chekov_seconds},
+                      {"pchekov_status", ToString(r.status)},
+                      {"pchekov_seconds", r.pchekov_seconds},
+                      {"pchekov_risk_seconds", r.risk_seconds},
+                      {"iterations", r.iterations},
+                      {"total_risk", Number(r.total_risk)}});
+    }
+    nlohmann::json out = {
+        {"scene", robot.scene_path()},
+        {"queries", o.queries},
+        {"seed", o.seed},
+        {"cores", cores},
+        {"chance", o.pchekov.chance},
+        {"estimator", o.estimator},
+        {"nodes", o.pchekov.risk.nodes},
+        {"mode", o.mode},
+        {"chekov", {{"median_seconds", Median(chekov_times)}, {"p90_seconds", P90(chekov_times)}}},
+        {"pchekov",
+         {{"median_seconds", median},
+          {"p90_seconds", P90(pchekov_times)},
+          {"median_risk_seconds", Median(risk_times)},
+          {"median_iterations", Median(iterations)},
+          {"chance_met", met},
+          {"start_or_goal_too_risky", too_risky}}},
+        {"goal_median_seconds", Number(goal.median_seconds)},
+        {"paper_seconds", Number(goal.paper_seconds)},
+        {"runs", runs}};
+    std::printf("%s\n", out.dump(2).c_str());
+    return 0;
+  }
+  std::printf("p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s n=%d %s mode, "
+              "%u cores\n",
+              robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance,
+              o.estimator.c_str(), o.pchekov.risk.nodes, o.mode.c_str(), cores);
+  std::printf("  %-30s %10s %10s\n", "planning time (s)", "median", "p90");
+  std::printf("  %-30s %10.3f %10.3f\n", "deterministic Chekov", Median(chekov_times),
+              P90(chekov_times));
+  std::printf("  %-30s %10.3f %10.3f\n", "p-Chekov", median, P90(pchekov_times));
+  std::printf("  %-30s %10.3f %10.3f\n", "  of which risk estimation", Median(risk_times),
+              P90(risk_times));
+  std::printf("  %-30s %10.1f %10.1f\n", "p-Chekov iterations", Median(iterations), P90(iterations));
+  std::printf("  p-Chekov met the chance constraint (estimate) on %d of %d queries; start or goal "
+              "too risky on %d\n", met, o.queries, too_risky);
+  std::printf("  p-Chekov / Chekov median time: %.1fx\n", median / Median(chekov_times));
+  if (!std::isnan(goal.median_seconds)) {
+    std::printf("  goal: median p-Chekov time <= %.1f s: %.3f s, %s (the paper: %.2f s)\n",
+                goal.median_seconds, median, median <= goal.median_seconds ? "met" : "NOT met",
+                goal.paper_seconds);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
+  auto o = std::make_shared<BenchPChekovOptions>();
+  CLI::App* cmd = bench.add_subcommand(
+      "pchekov", "p-Chekov against deterministic Chekov on the same sampled queries: planning "
+                 "time median/p90, risk estimation time, loop iterations, chance constraints met");
+  AddSceneOption(*cmd, o->scene);
+  cmd->add_option("--queries", o->queries, "sampled start/goal queries")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--seed", o->seed, "query sampling seed")->capture_default_str();
+  cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta, in (0, 1)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--estimator", o->estimator, "risk estimator: gh, mc or qmc")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
+  cmd->add_option("--nodes", o->pchekov.risk.nodes, "Gauss-Hermite nodes per dimension")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20));
+  cmd->add_option("--mode", o->mode, "risk mode: discrete or continuous")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"discrete", "continuous"}));
+  cmd->add_option("--cache-dir", o->cache_dir,
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
+                  "tree)");
+  cmd->add_flag("--json", o->json, "print JSON instead of the table");
+  cmd->callback([&run, o] { run = [o] { return RunBenchPChekov(*o); }; });
+}
+
+}  // namespace pchekov::cli
