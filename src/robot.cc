@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "pchekov/error.h"
+#include "pchekov/mujoco_log.h"
 
 namespace pchekov {
 namespace {
@@ -35,6 +36,8 @@ std::string HashModel(const mjModel* m) {
 }  // namespace
 
 Robot Robot::Load(const std::string& scene_path, const std::string& arm) {
+  // MuJoCo errors become pchekov::Error, warnings go to spdlog (instead of exit and stdout)
+  InstallMujocoHandlers();
   if (!std::ifstream(scene_path).good()) {
     throw Error("Robot::Load: cannot read scene file '" + scene_path + "'");
   }
