@@ -1,6 +1,9 @@
 #include "pchekov/io.h"
 
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <atomic>
 
 #include <cctype>
 #include <cerrno>
@@ -19,7 +22,7 @@ Eigen::VectorXd ParseVector(const std::string& text, const std::string& what) {
   size_t i = 0;
   while (i < text.size()) {
     const char c = text[i];
-    if (c == ',' || c == ' ' || c == '\t' || c == '\n' || c == '\r') {
+    if (c == ',' || std::isspace(static_cast<unsigned char>(c))) {
       ++i;
       continue;
     }
@@ -46,7 +49,10 @@ Eigen::VectorXd ParseVector(const std::string& text, const std::string& what) {
 
 void WriteFileAtomic(const std::string& path, const std::string& content) {
   if (path.empty()) throw Error("WriteFileAtomic: empty output path");
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  // unique per process and call, so that two threads writing the same path do not share a file
+  static std::atomic<unsigned long> counter{0};
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
+                          std::to_string(counter.fetch_add(1));
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) {
     throw Error("cannot write '" + path + "': " + std::strerror(errno));
@@ -63,6 +69,14 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
     const int err = errno;
     std::remove(tmp.c_str());
     throw Error("cannot write '" + path + "': " + std::strerror(err));
+  }
+  // make the rename itself durable (best effort: a folder that cannot be opened is no error)
+  const size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
   }
 }
 
