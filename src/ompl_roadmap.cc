@@ -274,6 +274,9 @@ class LazyPrmGrower : public og::LazyPRM {
     // plain k nearest, no range bound, like PRM
     setConnectionStrategy(og::KStrategy<Vertex>(k, nn_));
   }
+  // the milestones' states (cloned in Grow) are not freed by OMPL 1.5.2's ~LazyPRM (LeakSanitizer,
+  // RoadmapTest.PrmAndLazyPrmGiveTheSameGraph); freeMemory() frees them and empties the graph
+  ~LazyPrmGrower() override { freeMemory(); }
 
   // valid milestones with edges to their k nearest, none of the edges checked yet
   void Grow(const ob::PlannerTerminationCondition& ptc) {

@@ -176,11 +176,13 @@ std::vector<Query> SampleQueries(const CollisionChecker& checker, int count, uns
 std::string QueriesToJson(const std::vector<Query>& queries) {
   nlohmann::json out = nlohmann::json::array();
   for (const Query& q : queries) {
-    out.push_back({{"start", ToStd(q.start)},
-                   {"goal", ToStd(q.goal)},
-                   {"start_ee", ToStd(q.start_ee)},
-                   {"goal_ee", ToStd(q.goal_ee)},
-                   {"near_limit", q.near_limit}});
+    nlohmann::json entry = {{"start", ToStd(q.start)}, {"goal", ToStd(q.goal)}};
+    // end-effector positions are optional on input (NaN when absent): written only when known,
+    // so that the file reads back
+    if (q.start_ee.allFinite()) entry["start_ee"] = ToStd(q.start_ee);
+    if (q.goal_ee.allFinite()) entry["goal_ee"] = ToStd(q.goal_ee);
+    entry["near_limit"] = q.near_limit;
+    out.push_back(std::move(entry));
   }
   return out.dump(1) + "\n";
 }
