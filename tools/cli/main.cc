@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   pchekov::cli::AddRenderCommand(app, run);
   pchekov::cli::AddValidateCommand(app, run);
   pchekov::cli::AddSummaryCommand(app, run);
+  pchekov::cli::AddExperimentCommand(app, run);
   pchekov::cli::AddBenchCommand(app, run);
   try {
     app.parse(argc, argv);

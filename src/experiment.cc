@@ -1,0 +1,399 @@
+// The Table I experiment: one case at a time (plans, filter, executions) and its records.
+#include "pchekov/experiment.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "pchekov/error.h"
+#include "pchekov/executor.h"
+#include "pchekov/lqg.h"
+#include "pchekov/path.h"
+#include "pchekov/plan_io.h"
+#include "pchekov/planner.h"
+
+namespace pchekov {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+// 64-bit FNV-1a, as hex: identifies a queries file's content in config.json
+std::string HashHex(const std::string& text) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
+  char out[17];
+  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
+  return out;
+}
+
+json RateJson(const CollisionRate& r) {
+  return {{"collisions", r.collisions}, {"runs", r.runs}, {"rate", r.rate},
+          {"lower", r.lower}, {"upper", r.upper}};
+}
+
+json OutcomeJson(const PlannerOutcome& o) {
+  return {{"ran", o.ran},
+          {"status", o.status},
+          {"pchekov_status", o.pchekov_status},
+          {"message", o.message},
+          {"planning_seconds", o.planning_seconds},
+          {"risk_seconds", o.risk_seconds},
+          {"iterations", o.iterations},
+          {"waypoints", o.waypoints},
+          {"path_length", o.path_length},
+          {"min_clearance", o.min_clearance},
+          {"estimated_risk", o.estimated_risk},
+          {"chance_constraint_met", o.chance_constraint_met},
+          {"executed", o.executed},
+          {"execution_seed", o.execution_seed},
+          {"continuous", RateJson(o.continuous)},
+          {"discrete", RateJson(o.discrete)},
+          {"edge_only_runs", o.edge_only_runs},
+          {"satisfies_continuous", o.satisfies_continuous},
+          {"satisfies_discrete", o.satisfies_discrete},
+          {"execution_seconds", o.execution_seconds}};
+}
+
+// typed access naming the source and the field in every error
+class Reader {
+ public:
+  Reader(const json& j, std::string where) : j_(j), where_(std::move(where)) {}
+  const json& At(const char* key) const {
+    if (!j_.is_object() || !j_.contains(key)) throw Error(where_ + ": missing field '" + key + "'");
+    return j_.at(key);
+  }
+  template <typename T>
+  T Get(const char* key) const {
+    try {
+      return At(key).get<T>();
+    } catch (const json::exception&) {
+      throw Error(where_ + ": field '" + key + "' has the wrong type");
+    }
+  }
+  double Number(const char* key) const {
+    const json& v = At(key);
+    if (!v.is_number()) throw Error(where_ + ": field '" + key + "' is not a number");
+    return v.get<double>();
+  }
+  Reader Sub(const char* key) const { return Reader(At(key), where_ + "." + key); }
+  Eigen::VectorXd Vector(const char* key) const {
+    const std::vector<double> v = Get<std::vector<double>>(key);
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  }
+
+ private:
+  const json& j_;
+  std::string where_;
+};
+
+CollisionRate RateFromJson(const Reader& r) {
+  CollisionRate c;
+  c.collisions = r.Get<int>("collisions");
+  c.runs = r.Get<int>("runs");
+  c.rate = r.Number("rate");
+  c.lower = r.Number("lower");
+  c.upper = r.Number("upper");
+  return c;
+}
+
+PlannerOutcome OutcomeFromJson(const Reader& r) {
+  PlannerOutcome o;
+  o.ran = r.Get<bool>("ran");
+  o.status = r.Get<std::string>("status");
+  o.pchekov_status = r.Get<std::string>("pchekov_status");
+  o.message = r.Get<std::string>("message");
+  o.planning_seconds = r.Number("planning_seconds");
+  o.risk_seconds = r.Number("risk_seconds");
+  o.iterations = r.Get<int>("iterations");
+  o.waypoints = r.Get<int>("waypoints");
+  o.path_length = r.Number("path_length");
+  o.min_clearance = r.Number("min_clearance");
+  o.estimated_risk = r.Number("estimated_risk");
+  o.chance_constraint_met = r.Get<bool>("chance_constraint_met");
+  o.executed = r.Get<bool>("executed");
+  o.execution_seed = r.Get<std::uint64_t>("execution_seed");
+  o.continuous = RateFromJson(r.Sub("continuous"));
+  o.discrete = RateFromJson(r.Sub("discrete"));
+  o.edge_only_runs = r.Get<int>("edge_only_runs");
+  o.satisfies_continuous = r.Get<bool>("satisfies_continuous");
+  o.satisfies_discrete = r.Get<bool>("satisfies_discrete");
+  o.execution_seconds = r.Number("execution_seconds");
+  return o;
+}
+
+void CheckSettings(const ExperimentSettings& s) {
+  auto fail = [](const std::string& what) { throw Error("Experiment: " + what); };
+  if (s.cases < 1) fail("cases = " + std::to_string(s.cases) + " must be >= 1");
+  if (s.runs < 1) fail("runs = " + std::to_string(s.runs) + " must be >= 1");
+  if (!(s.tolerance >= 1) || !std::isfinite(s.tolerance)) {
+    fail("tolerance = " + std::to_string(s.tolerance) + " must be a number >= 1");
+  }
+  if (s.threads < 0) fail("threads = " + std::to_string(s.threads) + " must be >= 0");
+  if (s.scene.empty()) fail("no scene");
+  if (s.cache_dir.empty()) fail("no roadmap cache folder");
+}
+
+}  // namespace
+
+std::string ToString(CaseStatus status) {
+  switch (status) {
+    case CaseStatus::kDone: return "done";
+    case CaseStatus::kFiltered: return "filtered";
+    case CaseStatus::kError: return "error";
+  }
+  return "unknown";
+}
+
+std::string CaseRecordToJson(const CaseRecord& r) {
+  const json j = {{"case", r.index},
+                  {"status", ToString(r.status)},
+                  {"message", r.message},
+                  {"start", ToJson(r.start)},
+                  {"goal", ToJson(r.goal)},
+                  {"near_limit", r.near_limit},
+                  {"start_risk", r.start_risk},
+                  {"goal_risk", r.goal_risk},
+                  {"chekov", OutcomeJson(r.chekov)},
+                  {"pchekov", OutcomeJson(r.pchekov)},
+                  {"seconds", r.seconds}};
+  return j.dump();
+}
+
+CaseRecord CaseRecordFromJson(const std::string& line, const std::string& source) {
+  json j;
+  try {
+    j = json::parse(line);
+  } catch (const json::exception& e) {
+    throw Error(source + ": not a JSON record (" + e.what() + ")");
+  }
+  const Reader r(j, source);
+  CaseRecord c;
+  c.index = r.Get<int>("case");
+  const std::string status = r.Get<std::string>("status");
+  if (status == "done") c.status = CaseStatus::kDone;
+  else if (status == "filtered") c.status = CaseStatus::kFiltered;
+  else if (status == "error") c.status = CaseStatus::kError;
+  else throw Error(source + ": unknown case status '" + status + "'");
+  c.message = r.Get<std::string>("message");
+  c.start = r.Vector("start");
+  c.goal = r.Vector("goal");
+  c.near_limit = r.Get<bool>("near_limit");
+  c.start_risk = r.Number("start_risk");
+  c.goal_risk = r.Number("goal_risk");
+  c.chekov = OutcomeFromJson(r.Sub("chekov"));
+  c.pchekov = OutcomeFromJson(r.Sub("pchekov"));
+  c.seconds = r.Number("seconds");
+  return c;
+}
+
+std::uint64_t CaseExecutionSeed(std::uint64_t seed, int index, int planner) {
+  return RunSeed(seed, 2 * index + planner);
+}
+
+struct Experiment::Impl {
+  explicit Impl(const ExperimentSettings& s)
+      : robot(Robot::Load(s.scene)), checker(robot),
+        roadmap(Roadmap::LoadOrBuild(checker, s.roadmap, s.cache_dir)) {}
+  Robot robot;
+  CollisionChecker checker;
+  Roadmap roadmap;
+  SceneKind kind = SceneKind::kGeneric;
+};
+
+Experiment::Experiment(ExperimentSettings settings) : settings_(std::move(settings)) {
+  CheckSettings(settings_);
+  settings_.pchekov.risk.threads = settings_.threads;
+  impl_ = std::make_unique<Impl>(settings_);
+  const int dof = impl_->robot.dof();
+  if (settings_.pchekov.noise.acceleration_psd.size() == 0) {
+    settings_.pchekov.noise = NoiseModel::Default(dof);
+  }
+  impl_->kind = DetectSceneKind(impl_->robot.model());
+  // validates chance, noise, risk and loop settings
+  const PChekov validated(impl_->checker, impl_->roadmap, settings_.pchekov);
+  (void)validated;
+}
+
+Experiment::~Experiment() = default;
+
+const Robot& Experiment::robot() const { return impl_->robot; }
+SceneKind Experiment::scene_kind() const { return impl_->kind; }
+
+std::vector<Query> Experiment::MakeCases() const {
+  const ExperimentSettings& s = settings_;
+  if (s.queries_file.empty()) return SampleQueries(impl_->checker, s.cases, s.seed);
+  std::vector<Query> all =
+      QueriesFromJson(ReadFile(s.queries_file), impl_->robot, s.queries_file);
+  if (static_cast<int>(all.size()) < s.cases) {
+    throw Error(s.queries_file + ": holds " + std::to_string(all.size()) + " queries, " +
+                std::to_string(s.cases) + " cases asked for");
+  }
+  all.resize(s.cases);
+  return all;
+}
+
+std::string Experiment::ConfigJson() const {
+  const ExperimentSettings& s = settings_;
+  const PChekovSettings& p = s.pchekov;
+  const TrajOptSettings& t = p.chekov.trajopt;
+  json cases = s.queries_file.empty()
+                   ? json{{"source", "sampled"}, {"seed", s.seed}}
+                   : json{{"source", s.queries_file}, {"hash", HashHex(ReadFile(s.queries_file))}};
+  const json j = {
+      {"format", 1},
+      {"scene", s.scene},
+      {"model_hash", impl_->robot.model_hash()},
+      {"cases", s.cases},
+      {"case_source", cases},
+      {"runs", s.runs},
+      {"seed", s.seed},
+      {"chance", p.chance},
+      {"tolerance", s.tolerance},
+      {"planner",
+       {{"waypoints", t.waypoints},
+        {"roadmap_paths", p.chekov.roadmap_paths},
+        {"straight_line_seed", p.chekov.straight_line_seed},
+        {"chekov_time_limit", p.chekov.time_limit},
+        {"time_limit", p.time_limit},
+        {"max_iterations", p.max_iterations},
+        {"d_step", p.d_step},
+        {"alpha", p.alpha},
+        {"eta", p.eta}}},
+      {"risk",
+       {{"estimator", ToString(p.risk.estimator)},
+        {"nodes", p.risk.nodes},
+        {"samples", p.risk.samples},
+        {"seed", p.risk.seed},
+        {"mode", ToString(p.risk.mode)},
+        {"edge_resolution", p.risk.edge_resolution},
+        {"shortcut", p.risk.shortcut}}},
+      {"noise",
+       {{"initial_position_std", ToJson(p.noise.initial_position_std)},
+        {"initial_velocity_std", ToJson(p.noise.initial_velocity_std)},
+        {"acceleration_psd", ToJson(p.noise.acceleration_psd)},
+        {"camera_position_std", p.noise.camera_position_std},
+        {"camera_orientation_std", p.noise.camera_orientation_std},
+        {"encoder_std", p.noise.encoder_std}}},
+      {"lqg",
+       {{"position_weight", p.lqg.position_weight},
+        {"velocity_weight", p.lqg.velocity_weight},
+        {"control_weight", p.lqg.control_weight},
+        {"final_weight", p.lqg.final_weight}}},
+      {"roadmap",
+       {{"nodes", s.roadmap.nodes},
+        {"neighbors", s.roadmap.neighbors},
+        {"edge_resolution", s.roadmap.edge_resolution},
+        {"seed", s.roadmap.seed}}}};
+  return j.dump(2) + "\n";
+}
+
+namespace {
+
+// the planner part of an outcome, from a deterministic plan's assessment or p-Chekov's result
+void FillPlanned(PlannerOutcome* o, const PChekovResult& r, double planning_seconds) {
+  o->ran = true;
+  o->status = ToString(r.plan.status);
+  o->pchekov_status = ToString(r.status);
+  o->message = r.message.empty() ? r.plan.message : r.message;
+  o->planning_seconds = planning_seconds;
+  o->iterations = static_cast<int>(r.iterations.size());
+  o->waypoints = r.plan.trajectory.size();
+  if (o->waypoints > 0) o->path_length = PathLength(r.plan.trajectory.q);
+  o->min_clearance = r.plan.clearance.empty()
+                         ? 0
+                         : *std::min_element(r.plan.clearance.begin(), r.plan.clearance.end());
+  o->estimated_risk = r.risk.total;
+  o->chance_constraint_met = r.status == PChekovStatus::kSuccess;
+}
+
+}  // namespace
+
+CaseRecord Experiment::RunCase(int index, const Query& query) const {
+  const ExperimentSettings& s = settings_;
+  const auto t0 = Clock::now();
+  CaseRecord r;
+  r.index = index;
+  r.start = query.start;
+  r.goal = query.goal;
+  r.near_limit = query.near_limit;
+  std::string stage = "deterministic Chekov";
+  try {
+    const Chekov chekov(impl_->checker, impl_->roadmap, s.pchekov.chekov);
+    const PlanResult plan = chekov.Plan(query.start, query.goal);
+    stage = "deterministic Chekov's risk";
+    const PChekovResult assessed = EvaluatePlanRisk(impl_->checker, plan, s.pchekov);
+    FillPlanned(&r.chekov, assessed, plan.timings.total);
+    r.chekov.risk_seconds = assessed.seconds;
+    if (plan.status == PlanStatus::kSuccess && !assessed.risk.waypoint.empty()) {
+      r.start_risk = assessed.risk.waypoint.front();
+      r.goal_risk = assessed.risk.waypoint.back();
+    }
+    const double limit = s.tolerance * s.pchekov.chance;
+    if (r.start_risk > limit || r.goal_risk > limit) {
+      r.status = CaseStatus::kFiltered;
+      char text[160];
+      std::snprintf(text, sizeof text, "start risk %.4f, goal risk %.4f: above %.4f", r.start_risk,
+                    r.goal_risk, limit);
+      r.message = text;
+      r.seconds = Since(t0);
+      return r;
+    }
+
+    stage = "p-Chekov";
+    const PChekovResult planned =
+        PChekov(impl_->checker, impl_->roadmap, s.pchekov).Plan(query.start, query.goal);
+    FillPlanned(&r.pchekov, planned, planned.seconds);
+    for (const PChekovIteration& it : planned.iterations) r.pchekov.risk_seconds += it.risk_seconds;
+
+    // executions of each plan that has a trajectory, with its own LQG-MP gains
+    const PChekovResult* results[2] = {&assessed, &planned};
+    PlannerOutcome* outcomes[2] = {&r.chekov, &r.pchekov};
+    for (int k = 0; k < 2; ++k) {
+      const PChekovResult& p = *results[k];
+      PlannerOutcome& o = *outcomes[k];
+      if (p.plan.status != PlanStatus::kSuccess || p.plan.trajectory.size() < 2) continue;
+      stage = k == 0 ? "executing Chekov's plan" : "executing p-Chekov's plan";
+      const auto te = Clock::now();
+      const LqgResult lqg = p.lqg.size() == p.plan.trajectory.size()
+                                ? p.lqg
+                                : ComputeLqgMp(impl_->robot, p.plan.trajectory, p.noise,
+                                               s.pchekov.lqg);
+      ExecutionSettings es;
+      es.runs = s.runs;
+      es.seed = CaseExecutionSeed(s.seed, index, k);
+      es.threads = s.threads;
+      es.chance = s.pchekov.chance;
+      const ExecutionFile e = Execute(impl_->robot, p.plan.trajectory, p.noise, lqg, es);
+      o.executed = true;
+      o.execution_seed = es.seed;
+      o.continuous = e.continuous_collision_rate;
+      o.discrete = e.discrete_collision_rate;
+      for (const ExecutionRun& run : e.runs) o.edge_only_runs += run.collided && !run.collided_discrete;
+      // integer test: collisions <= tolerance * chance * runs
+      const double allowed = limit * s.runs + 1e-9;
+      o.satisfies_continuous = o.continuous.collisions <= allowed;
+      o.satisfies_discrete = o.discrete.collisions <= allowed;
+      o.execution_seconds = Since(te);
+    }
+    r.status = CaseStatus::kDone;
+  } catch (const std::exception& e) {
+    r.status = CaseStatus::kError;
+    r.message = stage + ": " + e.what();
+    spdlog::warn("experiment: case {} failed in {}", index, r.message);
+  }
+  r.seconds = Since(t0);
+  spdlog::info("experiment: case {} {} in {:.2f} s", index, ToString(r.status), r.seconds);
+  return r;
+}
+
+}  // namespace pchekov

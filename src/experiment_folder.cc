@@ -1,0 +1,192 @@
+// The experiment's results folder: its configuration, its cases and the records of finished cases.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "pchekov/error.h"
+#include "pchekov/experiment.h"
+#include "pchekov/io.h"
+#include "pchekov/plan_io.h"
+
+namespace pchekov {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kConfig = "config.json";
+constexpr const char* kQueries = "queries.json";
+constexpr const char* kRecords = "cases.jsonl";
+
+bool Exists(const std::string& path) { return std::filesystem::exists(path); }
+
+// leaves of a JSON object as "a.b" paths -> values
+void Flatten(const json& j, const std::string& prefix, std::map<std::string, json>* out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      Flatten(it.value(), prefix.empty() ? it.key() : prefix + "." + it.key(), out);
+    }
+  } else {
+    (*out)[prefix] = j;
+  }
+}
+
+std::string Short(const json& v) {
+  std::string s = v.dump();
+  return s.size() > 40 ? s.substr(0, 37) + "..." : s;
+}
+
+// throws naming the fields of `wanted` that differ from `found` (the scene path is informative)
+void CheckConfig(const std::string& dir, const std::string& found_text, const std::string& wanted_text) {
+  const std::string path = dir + "/" + kConfig;
+  json found;
+  try {
+    found = json::parse(found_text);
+  } catch (const json::exception& e) {
+    throw Error(path + ": not valid JSON (" + e.what() + ")");
+  }
+  std::map<std::string, json> a, b;
+  Flatten(found, "", &a);
+  Flatten(json::parse(wanted_text), "", &b);
+  std::vector<std::string> diffs;
+  for (const auto& [key, value] : b) {
+    if (key == "scene") continue;
+    auto it = a.find(key);
+    if (it == a.end()) {
+      diffs.push_back(key + " missing there");
+    } else if (it->second != value) {
+      diffs.push_back(key + " " + Short(it->second) + " there, " + Short(value) + " now");
+    }
+  }
+  for (const auto& [key, value] : a) {
+    if (!b.count(key)) diffs.push_back(key + " " + Short(value) + " there, absent now");
+  }
+  if (diffs.empty()) return;
+  std::string list;
+  for (size_t i = 0; i < diffs.size() && i < 4; ++i) list += (i ? "; " : "") + diffs[i];
+  if (diffs.size() > 4) list += "; and " + std::to_string(diffs.size() - 4) + " more";
+  throw Error(dir + ": holds results of another configuration (" + list +
+              "); use another --out folder or delete this one");
+}
+
+void MakeDirs(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) {
+    throw Error("cannot make the results folder '" + dir + "': " +
+                (ec ? ec.message() : std::string("not a folder")));
+  }
+}
+
+}  // namespace
+
+ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& config_json,
+                                  const std::function<std::vector<Query>()>& make_cases,
+                                  const Robot& robot) {
+  if (dir.empty()) throw Error("ResultsFolder: empty folder name");
+  ResultsFolder f;
+  f.dir_ = dir;
+  const std::string config_path = dir + "/" + kConfig;
+  const std::string queries_path = dir + "/" + kQueries;
+  const std::string records_path = dir + "/" + kRecords;
+  MakeDirs(dir);
+  if (Exists(config_path)) {
+    CheckConfig(dir, ReadFile(config_path), config_json);
+  } else if (Exists(records_path)) {
+    throw Error(dir + ": has " + kRecords + " but no " + kConfig +
+                "; not a results folder of this program (use another --out)");
+  } else {
+    // a new folder: the cases first, so that config.json marks a usable folder
+    WriteFileAtomic(queries_path, QueriesToJson(make_cases()) + "\n");
+    WriteFileAtomic(config_path, config_json);
+  }
+  if (!Exists(queries_path)) {
+    WriteFileAtomic(queries_path, QueriesToJson(make_cases()) + "\n");
+  }
+  f.cases_ = QueriesFromJson(ReadFile(queries_path), robot, queries_path);
+  const int wanted = json::parse(config_json).at("cases").get<int>();
+  if (static_cast<int>(f.cases_.size()) != wanted) {
+    throw Error(queries_path + ": holds " + std::to_string(f.cases_.size()) + " cases, the "
+                "configuration " + std::to_string(wanted));
+  }
+
+  // records; a last line without its newline was cut short by an interruption
+  if (Exists(records_path)) {
+    const std::string text = ReadFile(records_path);
+    std::set<int> seen;
+    size_t begin = 0, kept = 0;
+    int line_number = 0;
+    while (begin < text.size()) {
+      const size_t end = text.find('\n', begin);
+      ++line_number;
+      if (end == std::string::npos) {
+        std::fprintf(stderr, "note: %s: dropping an incomplete last line (an interrupted write); "
+                     "that case is redone\n", records_path.c_str());
+        WriteFileAtomic(records_path, text.substr(0, kept));
+        break;
+      }
+      const std::string line = text.substr(begin, end - begin);
+      begin = end + 1;
+      if (line.empty()) {
+        kept = begin;
+        continue;
+      }
+      const std::string where = records_path + ":" + std::to_string(line_number);
+      CaseRecord r = CaseRecordFromJson(line, where);
+      if (r.index < 0 || r.index >= wanted) {
+        throw Error(where + ": case " + std::to_string(r.index) + " outside 0.." +
+                    std::to_string(wanted - 1));
+      }
+      if (!seen.insert(r.index).second) {
+        throw Error(where + ": a second record of case " + std::to_string(r.index));
+      }
+      f.records_.push_back(std::move(r));
+      kept = begin;
+    }
+  }
+  return f;
+}
+
+std::vector<int> ResultsFolder::Pending() const {
+  std::vector<bool> done(cases_.size(), false);
+  for (const CaseRecord& r : records_) done[r.index] = true;
+  std::vector<int> pending;
+  for (size_t i = 0; i < done.size(); ++i) {
+    if (!done[i]) pending.push_back(static_cast<int>(i));
+  }
+  return pending;
+}
+
+void ResultsFolder::Append(const CaseRecord& record) {
+  const std::string path = dir_ + "/" + kRecords;
+  const std::string line = CaseRecordToJson(record) + "\n";
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error("cannot append to '" + path + "': " + std::strerror(errno));
+  size_t written = 0;
+  while (written < line.size()) {
+    const ssize_t n = ::write(fd, line.data() + written, line.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = errno;
+      ::close(fd);
+      throw Error("cannot append to '" + path + "': " + std::strerror(err));
+    }
+    written += static_cast<size_t>(n);
+  }
+  const bool synced = ::fsync(fd) == 0;
+  const int err = errno;
+  ::close(fd);
+  if (!synced) throw Error("cannot append to '" + path + "': " + std::strerror(err));
+  records_.push_back(record);
+}
+
+}  // namespace pchekov

@@ -1,0 +1,260 @@
+// The experiment's plots, drawn by gnuplot (pngcairo) from data files in a temporary folder.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "pchekov/error.h"
+#include "pchekov/experiment.h"
+#include "pchekov/plan_io.h"
+
+extern char** environ;
+
+namespace pchekov {
+namespace {
+
+const char* kPlanners[2] = {"deterministic Chekov", "p-Chekov"};
+const char* kColors[2] = {"#d62728", "#1f77b4"};
+
+// a temporary folder inside `dir`, removed with everything in it at destruction
+class TempDir {
+ public:
+  explicit TempDir(const std::string& dir) {
+    std::string pattern = dir + "/.plots.XXXXXX";
+    if (!::mkdtemp(pattern.data())) {
+      throw Error("WritePlots: cannot make a temporary folder in '" + dir + "': " +
+                  std::strerror(errno));
+    }
+    path_ = pattern;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+void Write(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  if (!out.flush()) throw Error("WritePlots: cannot write '" + path + "'");
+}
+
+std::string Quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+// runs gnuplot on `script` in `cwd`; throws with its last message line unless it exits with 0
+void RunGnuplot(const std::string& cwd, const std::string& script) {
+  const std::string log = cwd + "/gnuplot.log";
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  std::vector<std::string> args = {"gnuplot", script};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int err = ::posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (err != 0) {
+    throw Error("WritePlots: cannot run gnuplot (" + std::string(std::strerror(err)) +
+                "); install the Debian package gnuplot-nox, or pass --no-plots");
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+  std::string last, line;
+  std::ifstream in(log);
+  while (std::getline(in, line)) {
+    if (line.find_first_not_of(" \t^") != std::string::npos) last = line;
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 127) {
+    throw Error("WritePlots: gnuplot not found; install the Debian package gnuplot-nox, or pass "
+                "--no-plots");
+  }
+  throw Error("WritePlots: gnuplot " +
+              (WIFEXITED(status) ? "exited with status " + std::to_string(WEXITSTATUS(status))
+                                 : std::string("was killed")) +
+              (last.empty() ? "" : ": " + last));
+}
+
+std::string Num(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", v);
+  return text;
+}
+
+}  // namespace
+
+void WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
+                const ExperimentSummary& summary) {
+  std::vector<const CaseRecord*> done;
+  for (const CaseRecord& r : records) {
+    if (r.status == CaseStatus::kDone) done.push_back(&r);
+  }
+  if (done.empty()) throw Error("WritePlots: no evaluated case to plot");
+  const TempDir tmp(dir);
+  const std::string& t = tmp.path();
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 900,560 font 'sans,11'\nset encoding utf8\n";
+  std::vector<std::string> outputs;
+  auto begin_plot = [&](const std::string& name) {
+    gp << "reset\nset output '" << name << "'\nset grid\n";
+    outputs.push_back(name);
+  };
+  const std::string pc = summary.risk_mode == "discrete" ? "discrete" : "continuous";
+
+  // planning time: empirical distribution functions on a log axis
+  {
+    std::string series;
+    for (int k = 0; k < 2; ++k) {
+      std::vector<double> v;
+      for (const CaseRecord* r : done) {
+        const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+        if (o.ran) v.push_back(std::max(o.planning_seconds, 1e-4));
+      }
+      if (v.empty()) continue;
+      std::sort(v.begin(), v.end());
+      std::string data;
+      for (size_t i = 0; i < v.size(); ++i) {
+        data += Num(v[i]) + " " + Num(static_cast<double>(i + 1) / v.size()) + "\n";
+      }
+      const std::string file = "planning_" + std::to_string(k) + ".dat";
+      Write(t + "/" + file, data);
+      series += std::string(series.empty() ? "" : ", ") + "'" + file +
+                "' using 1:2 with steps lw 2 lc rgb '" + kColors[k] + "' title " +
+                Quote(kPlanners[k]);
+    }
+    begin_plot("planning_time.png");
+    gp << "set logscale x\nset xlabel 'planning time (s)'\nset ylabel 'fraction of cases'\n"
+       << "set yrange [0:1.02]\nset key bottom right\n"
+       << "set title " << Quote("Planning time distribution, " + summary.scene_name + " (" +
+                                std::to_string(done.size()) + " cases)")
+       << "\nplot " << series << "\n";
+  }
+
+  // continuous-time collision rates: histogram of the cases, the satisfaction limit marked
+  {
+    const int bins = 20;
+    std::vector<int> counts[2] = {std::vector<int>(bins, 0), std::vector<int>(bins, 0)};
+    int n[2] = {0, 0};
+    for (const CaseRecord* r : done) {
+      const PlannerOutcome* o[2] = {&r->chekov, &r->pchekov};
+      for (int k = 0; k < 2; ++k) {
+        if (!o[k]->executed) continue;
+        ++counts[k][std::clamp(static_cast<int>(o[k]->continuous.rate * bins), 0, bins - 1)];
+        ++n[k];
+      }
+    }
+    std::string data;
+    for (int b = 0; b < bins; ++b) {
+      data += Num((b + 0.5) / bins);
+      for (int k = 0; k < 2; ++k) data += " " + Num(n[k] ? double(counts[k][b]) / n[k] : 0.0);
+      data += "\n";
+    }
+    Write(t + "/rates.dat", data);
+    const double w = 1.0 / bins;
+    begin_plot("collision_rates.png");
+    gp << "set xlabel 'continuous-time collision rate of the case (" << summary.runs
+       << " runs)'\nset ylabel 'fraction of cases'\nset xrange [0:1]\nset yrange [0:*]\n"
+       << "set style fill solid 0.6 border -1\nset key top right\n"
+       << "set arrow from " << Num(summary.tolerance * summary.chance) << ", graph 0 to "
+       << Num(summary.tolerance * summary.chance) << ", graph 1 nohead dt 2 lw 2 lc 'black'\n"
+       << "set label " << Quote(Num(100 * summary.tolerance) + "% of chance") << " at "
+       << Num(summary.tolerance * summary.chance + 0.01) << ", graph 0.95\n"
+       << "set title " << Quote("Collision rates per case, " + summary.scene_name) << "\n"
+       << "plot 'rates.dat' using ($1-" << Num(w / 4) << "):2:(" << Num(w / 2)
+       << ") with boxes lc rgb '" << kColors[0] << "' title " << Quote(kPlanners[0])
+       << ", 'rates.dat' using ($1+" << Num(w / 4) << "):3:(" << Num(w / 2)
+       << ") with boxes lc rgb '" << kColors[1] << "' title " << Quote(kPlanners[1]) << "\n";
+  }
+
+  // calibration: estimated total risk against the measured rate of the same mode
+  {
+    std::string series;
+    double right = 0.2, top = 0.2;  // the estimate is a sum of risks and may exceed 1
+    for (int k = 0; k < 2; ++k) {
+      std::string data;
+      for (const CaseRecord* r : done) {
+        const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+        if (!o.executed) continue;
+        const double measured = pc == "discrete" ? o.discrete.rate : o.continuous.rate;
+        data += Num(o.estimated_risk) + " " + Num(measured) + "\n";
+        right = std::max(right, o.estimated_risk);
+        top = std::max(top, measured);
+      }
+      if (data.empty()) continue;
+      const std::string file = "calibration_" + std::to_string(k) + ".dat";
+      Write(t + "/" + file, data);
+      series += std::string(series.empty() ? "" : ", ") + "'" + file +
+                "' using 1:2 with points pt 7 ps 1 lc rgb '" + kColors[k] + "' title " +
+                Quote(kPlanners[k]);
+    }
+    right *= 1.05;
+    top = std::min(1.05 * top, 1.0);
+    begin_plot("calibration.png");
+    gp << "set xlabel 'estimated " << pc << " risk (planner)'\nset ylabel 'measured " << pc
+       << " collision rate (" << summary.runs << " runs)'\nset xrange [0:" << Num(right)
+       << "]\nset yrange [0:" << Num(top) << "]\nset key top left\n"
+       << "set title " << Quote("Predicted vs measured risk, " + summary.scene_name) << "\n"
+       << "plot x with lines dt 2 lc 'black' title 'measured = estimated'"
+       << (series.empty() ? "" : ", " + series) << "\n";
+  }
+
+  // the breakdown of p-Chekov's cases
+  {
+    const char* labels[4] = {"satisfied: deterministic", "satisfied: iterations",
+                             "failed: edge collisions", "failed: otherwise"};
+    const double ours[4] = {summary.satisfied_deterministic, summary.satisfied_iterations,
+                            summary.failed_edge, summary.failed_other};
+    const bool paper = std::isfinite(summary.paper_breakdown[0]);
+    std::string data;
+    for (int b = 0; b < 4; ++b) {
+      data += Quote(labels[b]) + " " + Num(100 * ours[b]);
+      if (paper) data += " " + Num(100 * summary.paper_breakdown[b]);
+      data += "\n";
+    }
+    Write(t + "/breakdown.dat", data);
+    begin_plot("breakdown.png");
+    gp << "set style data histograms\nset style histogram clustered gap 1\n"
+       << "set style fill solid 0.7 border -1\nset boxwidth 0.9\nset ylabel 'cases (%)'\n"
+       << "set yrange [0:100]\nset key top right\n"
+       << "set title " << Quote("p-Chekov breakdown (continuous time), " + summary.scene_name +
+                                ", " + std::to_string(done.size()) + " cases")
+       << "\nplot 'breakdown.dat' using 2:xtic(1) lc rgb '#1f77b4' title 'this run'"
+       << (paper ? ", '' using 3 lc rgb '#999999' title 'paper'" : "") << "\n";
+  }
+
+  Write(t + "/plots.gp", gp.str());
+  RunGnuplot(t, "plots.gp");
+  for (const std::string& name : outputs) {
+    std::error_code ec;
+    std::filesystem::rename(t + "/" + name, dir + "/" + name, ec);
+    if (ec) throw Error("WritePlots: cannot write '" + dir + "/" + name + "': " + ec.message());
+  }
+}
+
+}  // namespace pchekov

@@ -1,0 +1,301 @@
+// The experiment's summary: the layout of the paper's Table I, the statistical breakdown, and
+// their JSON and Markdown forms.
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "pchekov/error.h"
+#include "pchekov/experiment.h"
+#include "pchekov/io.h"
+
+namespace pchekov {
+namespace {
+
+using nlohmann::json;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Table I of the paper (Dai et al., ICRA 2019), 10% chance constraint, in row order:
+// tabletop with a pole, tabletop with a container
+struct PaperRow {
+  const char* group;
+  const char* subject;
+  const char* measure;
+  double pole, container;
+  bool percent;
+};
+constexpr PaperRow kPaper[] = {
+    {"Planning Time (s)", "deterministic Chekov", "average", 1.10, 1.27, false},
+    {"Planning Time (s)", "p-Chekov", "average", 19.34, 31.17, false},
+    {"Overall Collision Rate", "deterministic Chekov", "average", 0.2751, 0.4104, true},
+    {"Overall Collision Rate", "p-Chekov", "average", 0.1139, 0.1646, true},
+    {"Average Path Length (rad)", "deterministic Chekov", "average", 0.51, 0.60, false},
+    {"Average Path Length (rad)", "p-Chekov", "average", 0.68, 0.84, false},
+    {"P-Chekov Performance", "continuous chance constraint satisfaction rate", "", 0.8760, 0.8220, true},
+    {"P-Chekov Performance", "continuous satisfied cases", "average planning time (s)", 15.40, 22.95, false},
+    {"P-Chekov Performance", "continuous satisfied cases", "average collision rate", 0.0008, 0.0011, true},
+    {"P-Chekov Performance", "continuous satisfied cases", "average risk reduction", 0.25, 0.33, false},
+    {"P-Chekov Performance", "continuous violated cases", "average planning time (s)", 46.22, 67.12, false},
+    {"P-Chekov Performance", "continuous violated cases", "average collision rate", 0.8850, 0.8802, true},
+    {"P-Chekov Performance", "continuous violated cases", "average risk reduction", -0.44, -0.13, false},
+    {"P-Chekov Performance", "discrete chance constraint satisfaction rate", "", 0.9440, 0.8680, true},
+    {"P-Chekov Performance", "discrete satisfied cases", "average planning time (s)", 18.76, 25.15, false},
+    {"P-Chekov Performance", "discrete satisfied cases", "average collision rate", 0.0013, 0.0010, true},
+    {"P-Chekov Performance", "discrete satisfied cases", "average risk reduction", 0.19, 0.28, false},
+    {"P-Chekov Performance", "discrete violated cases", "average planning time (s)", 28.08, 68.78, false},
+    {"P-Chekov Performance", "discrete violated cases", "average collision rate", 0.7339, 0.8659, true},
+    {"P-Chekov Performance", "discrete violated cases", "average risk reduction", -0.39, -0.23, false},
+};
+// the paper's breakdown (Sec. V, container only): 17.00% by the deterministic solution,
+// 82.20% satisfied in all, 4.60% edge collisions, the rest failed otherwise
+constexpr double kPaperBreakdownContainer[4] = {0.17, 0.652, 0.046, 0.132};
+
+struct Stat {
+  double sum = 0;
+  int n = 0;
+  void Add(double v) { sum += v, ++n; }
+  double Mean() const { return n ? sum / n : kNaN; }
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return kNaN;
+  std::sort(v.begin(), v.end());
+  const size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+json Number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string Format(double v, bool percent) {
+  if (!std::isfinite(v)) return "n/a";
+  char text[32];
+  if (percent) std::snprintf(text, sizeof text, "%.2f%%", 100 * v);
+  else std::snprintf(text, sizeof text, "%.2f", v);
+  return text;
+}
+
+}  // namespace
+
+ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
+                            const ExperimentSettings& settings, SceneKind kind) {
+  ExperimentSummary s;
+  s.scene = settings.scene;
+  s.scene_name = kind == SceneKind::kPole        ? "Tabletop with a Pole"
+                 : kind == SceneKind::kContainer ? "Tabletop with a Container"
+                                                 : settings.scene;
+  s.chance = settings.pchekov.chance;
+  s.tolerance = settings.tolerance;
+  s.runs = settings.runs;
+  s.cases = settings.cases;
+  s.risk_mode = ToString(settings.pchekov.risk.mode);
+  std::vector<const CaseRecord*> done;
+  for (const CaseRecord& r : records) {
+    ++s.finished;
+    if (r.status == CaseStatus::kFiltered) ++s.filtered;
+    if (r.status == CaseStatus::kError) ++s.errors;
+    if (r.status == CaseStatus::kDone) done.push_back(&r);
+  }
+  s.evaluated = static_cast<int>(done.size());
+
+  // the rows, in the paper's order
+  Stat time[2], rate[2], length[2];
+  std::vector<double> times[2];
+  // [continuous, discrete][satisfied, violated]
+  Stat group_time[2][2], group_rate[2][2], group_reduction[2][2];
+  int satisfied[2] = {0, 0};
+  int chekov_satisfied = 0;
+  Stat p_length, c_length;
+  int breakdown[4] = {0, 0, 0, 0};
+  for (const CaseRecord* r : done) {
+    const PlannerOutcome* o[2] = {&r->chekov, &r->pchekov};
+    for (int k = 0; k < 2; ++k) {
+      if (o[k]->ran) {
+        time[k].Add(o[k]->planning_seconds);
+        times[k].push_back(o[k]->planning_seconds);
+      }
+      if (o[k]->executed) {
+        rate[k].Add(o[k]->continuous.rate);
+        length[k].Add(o[k]->path_length);
+      }
+    }
+    if (r->chekov.executed && r->chekov.satisfies_continuous) ++chekov_satisfied;
+    if (r->chekov.executed && r->pchekov.executed) {
+      c_length.Add(r->chekov.path_length);
+      p_length.Add(r->pchekov.path_length);
+    }
+    const PlannerOutcome& p = r->pchekov;
+    for (int d = 0; d < 2; ++d) {
+      const bool sat = p.executed && (d == 0 ? p.satisfies_continuous : p.satisfies_discrete);
+      satisfied[d] += sat;
+      const int g = sat ? 0 : 1;
+      group_time[d][g].Add(p.planning_seconds);
+      if (p.executed) {
+        const double pr = d == 0 ? p.continuous.rate : p.discrete.rate;
+        group_rate[d][g].Add(pr);
+        if (r->chekov.executed) {
+          group_reduction[d][g].Add((d == 0 ? r->chekov.continuous.rate : r->chekov.discrete.rate) -
+                                    pr);
+        }
+      }
+    }
+    const bool cont = p.executed && p.satisfies_continuous;
+    if (cont && p.iterations <= 1) ++breakdown[0];
+    else if (cont) ++breakdown[1];
+    else if (p.executed && p.satisfies_discrete) ++breakdown[2];
+    else ++breakdown[3];
+    if (!p.executed) ++s.pchekov_no_plan;
+    if (p.status == "time limit" || p.message.find("time limit") != std::string::npos) {
+      ++s.pchekov_time_limit;
+    }
+  }
+  const int n = s.evaluated;
+  auto frac = [n](int k) { return n ? static_cast<double>(k) / n : kNaN; };
+  std::vector<std::pair<double, int>> values = {
+      {time[0].Mean(), time[0].n}, {time[1].Mean(), time[1].n},
+      {rate[0].Mean(), rate[0].n}, {rate[1].Mean(), rate[1].n},
+      {length[0].Mean(), length[0].n}, {length[1].Mean(), length[1].n}};
+  for (int d = 0; d < 2; ++d) {
+    values.push_back({frac(satisfied[d]), n});
+    for (int g = 0; g < 2; ++g) {
+      values.push_back({group_time[d][g].Mean(), group_time[d][g].n});
+      values.push_back({group_rate[d][g].Mean(), group_rate[d][g].n});
+      values.push_back({group_reduction[d][g].Mean(), group_reduction[d][g].n});
+    }
+  }
+  for (size_t i = 0; i < values.size(); ++i) {
+    const PaperRow& p = kPaper[i];
+    TableRow row;
+    row.group = p.group;
+    row.subject = p.subject;
+    row.measure = p.measure;
+    row.value = values[i].first;
+    row.n = values[i].second;
+    row.paper = kind == SceneKind::kPole ? p.pole : kind == SceneKind::kContainer ? p.container : kNaN;
+    row.percent = p.percent;
+    s.table.push_back(row);
+  }
+  s.satisfied_deterministic = frac(breakdown[0]);
+  s.satisfied_iterations = frac(breakdown[1]);
+  s.failed_edge = frac(breakdown[2]);
+  s.failed_other = frac(breakdown[3]);
+  for (int b = 0; b < 4; ++b) {
+    s.paper_breakdown[b] = kind == SceneKind::kContainer ? kPaperBreakdownContainer[b] : kNaN;
+  }
+  s.median_planning_chekov = Median(times[0]);
+  s.median_planning_pchekov = Median(times[1]);
+  s.chekov_satisfaction = frac(chekov_satisfied);
+  s.satisfied_mean_rate_over_chance = group_rate[0][0].Mean() / s.chance;
+  s.path_length_ratio = c_length.n && c_length.sum > 0 ? p_length.sum / c_length.sum : kNaN;
+  return s;
+}
+
+std::string SummaryToJson(const ExperimentSummary& s) {
+  json rows = json::array();
+  for (const TableRow& r : s.table) {
+    rows.push_back({{"group", r.group},
+                    {"subject", r.subject},
+                    {"measure", r.measure},
+                    {"value", Number(r.value)},
+                    {"paper", Number(r.paper)},
+                    {"n", r.n},
+                    {"unit", r.percent ? "fraction" : ""}});
+  }
+  const char* names[4] = {"satisfied_by_deterministic_solution", "satisfied_after_iterations",
+                          "failed_edge_collisions", "failed_otherwise"};
+  const double ours[4] = {s.satisfied_deterministic, s.satisfied_iterations, s.failed_edge,
+                          s.failed_other};
+  json breakdown = json::object(), paper = json::object();
+  for (int b = 0; b < 4; ++b) {
+    breakdown[names[b]] = Number(ours[b]);
+    paper[names[b]] = Number(s.paper_breakdown[b]);
+  }
+  const json j = {
+      {"scene", s.scene},
+      {"scene_name", s.scene_name},
+      {"chance", s.chance},
+      {"tolerance", s.tolerance},
+      {"risk_mode", s.risk_mode},
+      {"runs", s.runs},
+      {"cases", {{"configured", s.cases}, {"finished", s.finished}, {"filtered", s.filtered},
+                 {"errors", s.errors}, {"evaluated", s.evaluated}}},
+      {"table", rows},
+      {"breakdown", breakdown},
+      {"paper_breakdown", paper},
+      {"further",
+       {{"median_planning_seconds_chekov", Number(s.median_planning_chekov)},
+        {"median_planning_seconds_pchekov", Number(s.median_planning_pchekov)},
+        {"chekov_continuous_satisfaction_rate", Number(s.chekov_satisfaction)},
+        {"satisfied_mean_collision_rate_over_chance", Number(s.satisfied_mean_rate_over_chance)},
+        {"path_length_ratio_pchekov_over_chekov", Number(s.path_length_ratio)},
+        {"pchekov_no_plan", s.pchekov_no_plan},
+        {"pchekov_time_limit", s.pchekov_time_limit}}}};
+  return j.dump(2) + "\n";
+}
+
+std::string SummaryToMarkdown(const ExperimentSummary& s) {
+  const bool paper = std::isfinite(s.table.empty() ? kNaN : s.table[0].paper);
+  std::string md = "# p-Chekov experiment: " + s.scene_name + "\n\n";
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "Scene `%s`; chance constraint %g; %d noisy executions per plan; a plan satisfies "
+                "the chance constraint when its collision rate is at most %g%% of it (%g).\n\n"
+                "Cases: %d configured, %d finished, %d filtered (start or goal risk above %g), "
+                "%d errors, **%d evaluated** (the table below). p-Chekov's risk mode: %s.\n\n",
+                s.scene.c_str(), s.chance, s.runs, 100 * s.tolerance, s.tolerance * s.chance,
+                s.cases, s.finished, s.filtered, s.tolerance * s.chance, s.errors, s.evaluated,
+                s.risk_mode.c_str());
+  md += text;
+  md += "## Table I layout\n\n";
+  md += std::string("| | | | this run | n | ") + (paper ? "paper |\n" : "paper (no such scene) |\n");
+  md += "|---|---|---|---:|---:|---:|\n";
+  std::string last_group, last_subject;
+  for (const TableRow& r : s.table) {
+    const std::string group = r.group == last_group ? "" : r.group;
+    const std::string subject = r.subject == last_subject && r.group == last_group ? "" : r.subject;
+    last_group = r.group;
+    last_subject = r.subject;
+    md += "| " + group + " | " + subject + " | " + r.measure + " | " + Format(r.value, r.percent) +
+          " | " + std::to_string(r.n) + " | " + Format(r.paper, r.percent) + " |\n";
+  }
+  md += "\nCollision rates are continuous-time (any contact at any physics step) except in the "
+        "discrete rows (contacts at waypoints). Risk reduction: Chekov's collision rate minus "
+        "p-Chekov's on the same case. Path length: joint-space length of the nominal waypoints. "
+        "Averages of collision rate, path length and risk reduction are over cases with an "
+        "executed plan.\n\n";
+  md += "## Breakdown (p-Chekov, continuous time)\n\n";
+  md += "| | this run | paper (container) |\n|---|---:|---:|\n";
+  const char* labels[4] = {"satisfied by the deterministic solution", "satisfied after iterations",
+                           "failed with edge collisions", "failed otherwise"};
+  const double ours[4] = {s.satisfied_deterministic, s.satisfied_iterations, s.failed_edge,
+                          s.failed_other};
+  for (int b = 0; b < 4; ++b) {
+    md += std::string("| ") + labels[b] + " | " + Format(ours[b], true) + " | " +
+          Format(s.paper_breakdown[b], true) + " |\n";
+  }
+  md += "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its risk test, "
+        "so it is deterministic Chekov's. Edge collisions: the continuous-time rate violates the "
+        "constraint while the waypoint rate satisfies it.\n\n";
+  md += "## Further figures\n\n";
+  std::snprintf(
+      text, sizeof text,
+      "- median planning time: Chekov %s s, p-Chekov %s s\n"
+      "- deterministic Chekov's own continuous satisfaction rate: %s\n"
+      "- p-Chekov's continuous-satisfied cases: mean collision rate %s of the chance constraint\n"
+      "- path length, p-Chekov / Chekov (cases where both executed): %s\n"
+      "- p-Chekov without a trajectory: %d; p-Chekov stopped by a time limit: %d\n",
+      Format(s.median_planning_chekov, false).c_str(),
+      Format(s.median_planning_pchekov, false).c_str(), Format(s.chekov_satisfaction, true).c_str(),
+      Format(s.satisfied_mean_rate_over_chance, true).c_str(),
+      Format(s.path_length_ratio, false).c_str(), s.pchekov_no_plan, s.pchekov_time_limit);
+  md += text;
+  md += "\nPlots: planning_time.png, collision_rates.png, calibration.png, breakdown.png.\n";
+  return md;
+}
+
+void WriteSummary(const std::string& dir, const ExperimentSummary& summary) {
+  WriteFileAtomic(dir + "/summary.json", SummaryToJson(summary));
+  WriteFileAtomic(dir + "/summary.md", SummaryToMarkdown(summary));
+}
+
+}  // namespace pchekov

@@ -1,0 +1,273 @@
+// pchekov experiment: the smoke preset end to end (output structure, summary, resume, refusal of
+// another configuration, p-Chekov against Chekov) and an mpirun -np 2 run equal to one process.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "test_util.h"
+
+namespace pchekov {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+Result Shell(const std::string& command) {
+  const std::string err_path = "/tmp/pchekov_experiment_test_err_" + std::to_string(::getpid());
+  Result r;
+  FILE* pipe = popen((command + " 2>" + err_path).c_str(), "r");
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream err(err_path);
+  r.err.assign(std::istreambuf_iterator<char>(err), {});
+  std::remove(err_path.c_str());
+  return r;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::vector<std::string> lines;
+  std::istringstream in(ReadText(path));
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(line);
+  }
+  return lines;
+}
+
+// drops every "..._seconds" / "seconds" field (wall-clock times differ between runs)
+json WithoutTimes(json j) {
+  if (j.is_object()) {
+    json out = json::object();
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      const std::string& k = it.key();
+      if (k == "seconds" || (k.size() > 8 && k.compare(k.size() - 8, 8, "_seconds") == 0)) continue;
+      out[k] = WithoutTimes(it.value());
+    }
+    return out;
+  }
+  return j;
+}
+
+// the records of a folder by case index, without times
+std::map<int, json> Records(const std::string& dir) {
+  std::map<int, json> records;
+  for (const std::string& line : Lines(dir + "/cases.jsonl")) {
+    const json j = json::parse(line);
+    records[j.at("case").get<int>()] = WithoutTimes(j);
+  }
+  return records;
+}
+
+constexpr int kCases = 5;
+constexpr int kRuns = 20;
+
+// the smoke preset, smaller: 5 cases, 20 runs, Gauss-Hermite with 2 nodes, the tests' roadmap
+std::string Args(const std::string& out, int threads, const std::string& extra = "") {
+  return std::string(" experiment --scene pole --preset smoke --cases ") + std::to_string(kCases) +
+         " --runs " + std::to_string(kRuns) + " --roadmap-nodes 300 --cache-dir " +
+         "/tmp/pchekov_test_cache --threads " + std::to_string(threads) + " --out " + out + " " +
+         extra;
+}
+
+class ExperimentSmoke : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = "/tmp/pchekov_experiment_test_" + std::to_string(::getpid());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    smoke_ = root_ + "/smoke";
+    first_ = Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2));
+  }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
+
+  static std::string root_, smoke_;
+  static Result first_;
+};
+std::string ExperimentSmoke::root_, ExperimentSmoke::smoke_;
+Result ExperimentSmoke::first_;
+
+TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  for (const char* name : {"config.json", "queries.json", "cases.jsonl", "summary.json",
+                           "summary.md"}) {
+    EXPECT_TRUE(fs::exists(smoke_ + "/" + name)) << name;
+  }
+  for (const char* name : {"planning_time.png", "collision_rates.png", "calibration.png",
+                           "breakdown.png"}) {
+    const std::string png = ReadText(smoke_ + "/" + name);
+    ASSERT_GT(png.size(), 1000u) << name;
+    EXPECT_EQ(png.substr(1, 3), "PNG") << name;
+  }
+  // no temporary files left behind
+  for (const auto& entry : fs::directory_iterator(smoke_)) {
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
+    EXPECT_NE(entry.path().filename().string().rfind(".plots", 0), 0u) << entry.path();
+  }
+  const std::map<int, json> records = Records(smoke_);
+  ASSERT_EQ(records.size(), static_cast<size_t>(kCases));
+  EXPECT_EQ(records.begin()->first, 0);
+  EXPECT_EQ(records.rbegin()->first, kCases - 1);
+  int filtered = 0, done = 0;
+  for (const auto& [index, r] : records) {
+    const std::string status = r.at("status");
+    filtered += status == "filtered";
+    done += status == "done";
+    EXPECT_NE(status, "error") << r.dump();
+    EXPECT_TRUE(r.at("chekov").at("ran").get<bool>());
+    if (status != "done") continue;
+    for (const char* planner : {"chekov", "pchekov"}) {
+      const json& o = r.at(planner);
+      if (!o.at("executed").get<bool>()) continue;
+      EXPECT_EQ(o.at("continuous").at("runs").get<int>(), kRuns);
+      EXPECT_GE(o.at("continuous").at("collisions").get<int>(),
+                o.at("discrete").at("collisions").get<int>())
+          << "discrete contacts are contacts too";
+      const bool sat = o.at("continuous").at("collisions").get<int>() <= 0.15 * kRuns + 1e-9;
+      EXPECT_EQ(o.at("satisfies_continuous").get<bool>(), sat);
+      EXPECT_GT(o.at("path_length").get<double>(), 0);
+    }
+    EXPECT_LE(r.at("start_risk").get<double>(), 0.15);
+    EXPECT_LE(r.at("goal_risk").get<double>(), 0.15);
+  }
+  EXPECT_GE(done, kCases / 2) << "most cases should be evaluated";
+
+  const json s = json::parse(ReadText(smoke_ + "/summary.json"));
+  EXPECT_EQ(s.at("scene_name"), "Tabletop with a Pole");
+  EXPECT_EQ(s.at("cases").at("configured").get<int>(), kCases);
+  EXPECT_EQ(s.at("cases").at("finished").get<int>(), kCases);
+  EXPECT_EQ(s.at("cases").at("filtered").get<int>(), filtered);
+  EXPECT_EQ(s.at("cases").at("evaluated").get<int>(), done);
+  EXPECT_EQ(s.at("runs").get<int>(), kRuns);
+  const json& table = s.at("table");
+  ASSERT_EQ(table.size(), 20u);
+  EXPECT_EQ(table[0].at("subject"), "deterministic Chekov");
+  EXPECT_DOUBLE_EQ(table[0].at("paper").get<double>(), 1.10);   // the paper's pole column
+  EXPECT_DOUBLE_EQ(table[6].at("paper").get<double>(), 0.876);
+  EXPECT_DOUBLE_EQ(table[19].at("paper").get<double>(), -0.39);
+  // the overall collision rate is the mean of the per-case rates
+  double sum = 0;
+  int n = 0;
+  for (const auto& [index, r] : records) {
+    if (r.at("status") == "done" && r.at("pchekov").at("executed").get<bool>()) {
+      sum += r.at("pchekov").at("continuous").at("rate").get<double>();
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 0);
+  EXPECT_NEAR(table[3].at("value").get<double>(), sum / n, 1e-12);
+  double parts = 0;
+  for (const auto& [name, v] : s.at("breakdown").items()) parts += v.get<double>();
+  EXPECT_NEAR(parts, 1.0, 1e-12);
+  const std::string md = ReadText(smoke_ + "/summary.md");
+  EXPECT_NE(md.find("| Planning Time (s) | deterministic Chekov |"), std::string::npos) << md;
+  EXPECT_NE(md.find("87.60%"), std::string::npos) << md;
+  EXPECT_NE(md.find("satisfied after iterations"), std::string::npos) << md;
+}
+
+TEST_F(ExperimentSmoke, PChekovCollidesNoMoreThanChekov) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  const json s = json::parse(ReadText(smoke_ + "/summary.json"));
+  const double chekov = s.at("table")[2].at("value").get<double>();
+  const double pchekov = s.at("table")[3].at("value").get<double>();
+  EXPECT_LE(pchekov, chekov) << "p-Chekov " << pchekov << ", Chekov " << chekov;
+}
+
+TEST_F(ExperimentSmoke, ResumesWithoutRedoingFinishedCases) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  const std::string dir = root_ + "/resume";
+  fs::copy(smoke_, dir, fs::copy_options::recursive);
+  // an interrupted run: the last record cut short mid-line
+  std::vector<std::string> lines = Lines(dir + "/cases.jsonl");
+  ASSERT_EQ(lines.size(), static_cast<size_t>(kCases));
+  {
+    std::ofstream out(dir + "/cases.jsonl", std::ios::trunc);
+    for (int i = 0; i < kCases - 1; ++i) out << lines[i] << "\n";
+    out << lines[kCases - 1].substr(0, lines[kCases - 1].size() / 2);
+  }
+  fs::remove(dir + "/summary.json");
+  const Result r = Shell(std::string(PCHEKOV_CLI_PATH) + Args(dir, 2));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("dropping an incomplete last line"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("4 finished before, 1 to run"), std::string::npos) << r.err;
+  const std::vector<std::string> after = Lines(dir + "/cases.jsonl");
+  ASSERT_EQ(after.size(), static_cast<size_t>(kCases));
+  // finished cases kept byte for byte (their times too: not redone)
+  for (int i = 0; i < kCases - 1; ++i) EXPECT_EQ(after[i], lines[i]) << i;
+  // the redone one equals the first run's up to wall-clock times
+  EXPECT_EQ(Records(dir), Records(smoke_));
+  EXPECT_TRUE(fs::exists(dir + "/summary.json"));
+  // a finished folder: nothing to run
+  const Result again = Shell(std::string(PCHEKOV_CLI_PATH) + Args(dir, 2, "--no-plots"));
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_NE(again.err.find("0 to run"), std::string::npos) << again.err;
+  EXPECT_EQ(Lines(dir + "/cases.jsonl"), after);
+}
+
+TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  const std::string before = ReadText(smoke_ + "/cases.jsonl");
+  const Result r = Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--nodes 3"));
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_EQ(r.err.rfind("pchekov: error: ", 0), 0u) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("another configuration"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("risk.nodes 2 there, 3 now"), std::string::npos) << r.err;
+  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  // a folder with records but no configuration is not taken over either
+  const std::string stray = root_ + "/stray";
+  fs::create_directories(stray);
+  std::ofstream(stray + "/cases.jsonl") << "{}\n";
+  const Result s = Shell(std::string(PCHEKOV_CLI_PATH) + Args(stray, 2));
+  EXPECT_EQ(s.status, 1) << s.err;
+  EXPECT_NE(s.err.find("no config.json"), std::string::npos) << s.err;
+}
+
+TEST_F(ExperimentSmoke, MpiRunEqualsSingleProcessRun) {
+#ifndef PCHEKOV_CLI_WITH_MPI
+  GTEST_SKIP() << "the CLI was built without MPI (libopenmpi-dev not found by CMake)";
+#endif
+  if (Shell("command -v mpirun").status != 0) GTEST_SKIP() << "mpirun is not installed";
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  const std::string dir = root_ + "/mpi";
+  // as root, OpenMPI needs both variables; no CMA in containers
+  const std::string env =
+      "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+      "OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 ";
+  const Result r =
+      Shell(env + "mpirun -np 2 " + std::string(PCHEKOV_CLI_PATH) + Args(dir, 1, "--no-plots"));
+  ASSERT_EQ(r.status, 0) << r.out << r.err;
+  EXPECT_NE(r.err.find("on 2 ranks"), std::string::npos) << r.err;
+  EXPECT_EQ(Records(dir), Records(smoke_));
+  const json a = WithoutTimes(json::parse(ReadText(dir + "/summary.json")));
+  const json b = WithoutTimes(json::parse(ReadText(smoke_ + "/summary.json")));
+  EXPECT_EQ(a.at("table")[2], b.at("table")[2]);   // overall collision rates
+  EXPECT_EQ(a.at("table")[3], b.at("table")[3]);
+  EXPECT_EQ(a.at("breakdown"), b.at("breakdown"));
+  EXPECT_EQ(ReadText(dir + "/queries.json"), ReadText(smoke_ + "/queries.json"));
+}
+
+}  // namespace
+}  // namespace pchekov

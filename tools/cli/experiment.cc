@@ -1,0 +1,459 @@
+// pchekov experiment: the paper's Table I experiment over many cases, resumable, with plots;
+// splits the cases across MPI ranks when started by mpirun (built with MPI).
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "pchekov/error.h"
+#include "pchekov/experiment.h"
+#include "pchekov/queries.h"
+
+#ifdef PCHEKOV_WITH_MPI
+// the C API only (OpenMPI's C++ bindings warn under -Wextra)
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
+#include <mpi.h>
+#endif
+
+namespace pchekov::cli {
+namespace {
+
+struct ExperimentOptions {
+  std::string scene = "pole";
+  std::string preset = "paper";
+  ExperimentSettings settings;
+  std::string estimator = "gh";
+  std::string mode = "continuous";
+  double noise_scale = 1;
+  std::string out;
+  std::string cache_dir;  // empty: DefaultCacheDir()
+  bool no_plots = false;
+  CLI::Option* cases = nullptr;
+  CLI::Option* runs = nullptr;
+  CLI::Option* nodes = nullptr;
+};
+
+// mujoco's warnings during executions are counted in the executor; keep them off the terminal
+void QuietMujocoWarning(const char*) {}
+
+ExperimentSettings Resolve(ExperimentOptions& o) {
+  ExperimentSettings s = o.settings;
+  if (o.preset == "smoke") {
+    if (!o.cases->count()) s.cases = 10;
+    if (!o.runs->count()) s.runs = 20;
+    if (!o.nodes->count()) s.pchekov.risk.nodes = 2;
+  }
+  if (!(o.noise_scale > 0) || !std::isfinite(o.noise_scale)) {
+    throw Error("--noise-scale must be a positive number, got " + std::to_string(o.noise_scale));
+  }
+  if (!(s.pchekov.chance > 0 && s.pchekov.chance < 1)) {
+    throw Error("--chance must be in (0, 1), got " + std::to_string(s.pchekov.chance));
+  }
+  s.scene = ResolveScene(o.scene);
+  s.cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
+  s.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
+  s.pchekov.risk.mode = RiskModeFromString(o.mode);
+  s.pchekov.chekov.time_limit = s.pchekov.time_limit;
+  // the default noise model, scaled (as pchekov plan --noise-scale)
+  const Robot robot = Robot::Load(s.scene);
+  NoiseModel& noise = s.pchekov.noise;
+  noise = NoiseModel::Default(robot.dof());
+  noise.initial_position_std *= o.noise_scale;
+  noise.initial_velocity_std *= o.noise_scale;
+  noise.acceleration_psd *= o.noise_scale * o.noise_scale;
+  noise.camera_position_std *= o.noise_scale;
+  noise.camera_orientation_std *= o.noise_scale;
+  noise.encoder_std *= o.noise_scale;
+  return s;
+}
+
+// a single updating line on a terminal, a plain line per case otherwise
+class Progress {
+ public:
+  Progress(int total, int already)
+      : total_(total), already_(already), tty_(isatty(fileno(stderr))),
+        start_(std::chrono::steady_clock::now()) {}
+
+  void Update(const CaseRecord& r) {
+    ++done_;
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const int finished = already_ + done_;
+    const double eta = elapsed * (total_ - finished) / done_;
+    char rates[96] = "";
+    if (r.status == CaseStatus::kDone) {
+      std::snprintf(rates, sizeof rates, "chekov %.0f%%, p-chekov %.0f%%",
+                    100 * r.chekov.continuous.rate, 100 * r.pchekov.continuous.rate);
+    }
+    if (tty_) {
+      const int width = 30;
+      const int filled = width * finished / total_;
+      std::fprintf(stderr, "\rexperiment [%s%s] %d/%d cases, %.0f s elapsed, ETA %s   ",
+                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(),
+                   finished, total_, elapsed, Duration(eta).c_str());
+      if (finished == total_) std::fprintf(stderr, "\n");
+    } else {
+      std::fprintf(stderr, "experiment: case %d %s%s%s (%d/%d), %.0f s elapsed, ETA %s\n",
+                   r.index, ToString(r.status).c_str(), *rates ? ": " : "", rates, finished,
+                   total_, elapsed, Duration(eta).c_str());
+    }
+    std::fflush(stderr);
+  }
+
+ private:
+  static std::string Duration(double s) {
+    char text[32];
+    if (s < 120) std::snprintf(text, sizeof text, "%.0f s", s);
+    else if (s < 7200) std::snprintf(text, sizeof text, "%.0f min", s / 60);
+    else std::snprintf(text, sizeof text, "%.1f h", s / 3600);
+    return text;
+  }
+  int total_, already_, done_ = 0;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+std::string Pct(double v) {
+  char text[32];
+  if (!std::isfinite(v)) return "n/a";
+  std::snprintf(text, sizeof text, "%.1f%%", 100 * v);
+  return text;
+}
+
+// summary, plots and the final report; the exit status
+int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots) {
+  const ExperimentSummary s =
+      Summarize(folder.records(), experiment.settings(), experiment.scene_kind());
+  WriteSummary(folder.dir(), s);
+  std::printf("%s: %d cases, %d filtered (start or goal risk above %g), %d errors, %d evaluated\n",
+              s.scene_name.c_str(), s.finished, s.filtered, s.tolerance * s.chance, s.errors,
+              s.evaluated);
+  if (!s.table.empty()) {
+    std::printf("  overall collision rate: Chekov %s, p-Chekov %s; p-Chekov satisfies the "
+                "chance constraint in %s of cases (continuous), %s (discrete)\n",
+                Pct(s.table[2].value).c_str(), Pct(s.table[3].value).c_str(),
+                Pct(s.table[6].value).c_str(), Pct(s.table[13].value).c_str());
+  }
+  std::printf("wrote %s/summary.md and summary.json\n", folder.dir().c_str());
+  if (plots) {
+    if (s.evaluated == 0) {
+      std::printf("no evaluated case: no plots\n");
+    } else {
+      WritePlots(folder.dir(), folder.records(), s);
+      std::printf("wrote %s/planning_time.png, collision_rates.png, calibration.png, "
+                  "breakdown.png\n", folder.dir().c_str());
+    }
+  }
+  return s.errors > 0 ? 6 : 0;
+}
+
+int RunSingle(const ExperimentSettings& settings, const std::string& out, bool plots) {
+  const Experiment experiment(settings);
+  ResultsFolder folder = ResultsFolder::Open(
+      out, experiment.ConfigJson(), [&] { return experiment.MakeCases(); }, experiment.robot());
+  const std::vector<int> pending = folder.Pending();
+  std::fprintf(stderr, "experiment: %zu cases, %zu finished before, %zu to run\n",
+               folder.cases().size(), folder.records().size(), pending.size());
+  Progress progress(static_cast<int>(folder.cases().size()),
+                    static_cast<int>(folder.records().size()));
+  for (int index : pending) {
+    const CaseRecord r = experiment.RunCase(index, folder.cases()[index]);
+    folder.Append(r);
+    progress.Update(r);
+  }
+  return Finish(folder, experiment, plots);
+}
+
+// set by mpirun (OpenMPI, MPICH / PMI, PMIx)
+int LauncherSize() {
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"}) {
+    if (const char* v = std::getenv(name)) return std::atoi(v);
+  }
+  return 0;
+}
+
+#ifdef PCHEKOV_WITH_MPI
+
+constexpr int kTagRecord = 1;
+constexpr int kTagDone = 2;
+
+struct MpiSession {
+  MpiSession() {
+    int provided = 0;
+    MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &size);
+  }
+  ~MpiSession() { MPI_Finalize(); }
+  int rank = 0, size = 1;
+};
+
+void Broadcast(std::string& text) {
+  long n = static_cast<long>(text.size());
+  MPI_Bcast(&n, 1, MPI_LONG, 0, MPI_COMM_WORLD);
+  text.resize(n);
+  MPI_Bcast(text.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);
+}
+
+std::string JoinInts(const std::vector<int>& v) {
+  std::string s;
+  for (int i : v) s += std::to_string(i) + " ";
+  return s;
+}
+
+std::vector<int> SplitInts(const std::string& s) {
+  std::vector<int> v;
+  const char* p = s.c_str();
+  char* end = nullptr;
+  for (long x = std::strtol(p, &end, 10); end != p; x = std::strtol(p, &end, 10)) {
+    v.push_back(static_cast<int>(x));
+    p = end;
+  }
+  return v;
+}
+
+// rank 0 opens the folder and merges; every rank runs the pending cases j with j % size == rank
+int RunMpi(const ExperimentSettings& settings, const std::string& out, bool plots) {
+  MpiSession mpi;
+  // a stub MPI_Comm_rank (see cmake/mpi.cmake) would make every process rank 0
+  if (const char* env = std::getenv("OMPI_COMM_WORLD_RANK"); env && std::atoi(env) != mpi.rank) {
+    throw Error("MPI reports rank " + std::to_string(mpi.rank) + " where mpirun started rank " +
+                env + ": the MPI calls reach another library's stubs (see cmake/mpi.cmake)");
+  }
+  // rank 0 first: it builds the roadmap when it is not cached yet, and checks the folder
+  std::unique_ptr<Experiment> experiment;
+  std::unique_ptr<ResultsFolder> folder;
+  std::string error, cases_json, pending_text;
+  if (mpi.rank == 0) {
+    try {
+      experiment = std::make_unique<Experiment>(settings);
+      folder = std::make_unique<ResultsFolder>(ResultsFolder::Open(
+          out, experiment->ConfigJson(), [&] { return experiment->MakeCases(); },
+          experiment->robot()));
+      cases_json = QueriesToJson(folder->cases());
+      pending_text = JoinInts(folder->Pending());
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+  }
+  Broadcast(error);
+  if (!error.empty()) {
+    if (mpi.rank == 0) throw Error(error);
+    return 1;
+  }
+  Broadcast(cases_json);
+  Broadcast(pending_text);
+  std::vector<Query> cases;
+  if (mpi.rank != 0) {
+    try {
+      experiment = std::make_unique<Experiment>(settings);
+      cases = QueriesFromJson(cases_json, experiment->robot(), "the cases of rank 0");
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+  }
+  int ok = error.empty() ? 1 : 0, all_ok = 0;
+  MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  if (!all_ok) {
+    if (!error.empty()) std::fprintf(stderr, "pchekov: error: rank %d: %s\n", mpi.rank, error.c_str());
+    if (mpi.rank == 0) throw Error("a rank could not load the experiment (see its message)");
+    return 1;
+  }
+  const std::vector<int> pending = SplitInts(pending_text);
+  const std::vector<Query>& my_cases = mpi.rank == 0 ? folder->cases() : cases;
+
+  try {
+    if (mpi.rank != 0) {
+      // workers: send each record as it finishes, without waiting for rank 0 to take it
+      std::vector<std::unique_ptr<std::string>> buffers;
+      std::vector<MPI_Request> requests;
+      for (size_t j = mpi.rank; j < pending.size(); j += mpi.size) {
+        buffers.push_back(std::make_unique<std::string>(
+            CaseRecordToJson(experiment->RunCase(pending[j], my_cases[pending[j]]))));
+        requests.emplace_back();
+        MPI_Isend(buffers.back()->data(), static_cast<int>(buffers.back()->size()), MPI_CHAR, 0,
+                  kTagRecord, MPI_COMM_WORLD, &requests.back());
+      }
+      requests.emplace_back();
+      MPI_Isend(nullptr, 0, MPI_CHAR, 0, kTagDone, MPI_COMM_WORLD, &requests.back());
+      MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
+      return 0;
+    }
+
+    std::fprintf(stderr, "experiment: %zu cases, %zu finished before, %zu to run on %d ranks\n",
+                 folder->cases().size(), folder->records().size(), pending.size(), mpi.size);
+    Progress progress(static_cast<int>(folder->cases().size()),
+                      static_cast<int>(folder->records().size()));
+    int workers_done = 0;
+    // takes one message from a worker (blocking when `wait`); false when none was waiting
+    auto receive = [&](bool wait) {
+      MPI_Status status;
+      if (!wait) {
+        int flag = 0;
+        MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status);
+        if (!flag) return false;
+      } else {
+        MPI_Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &status);
+      }
+      int n = 0;
+      MPI_Get_count(&status, MPI_CHAR, &n);
+      std::string text(n, '\0');
+      MPI_Recv(text.data(), n, MPI_CHAR, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD,
+               MPI_STATUS_IGNORE);
+      if (status.MPI_TAG == kTagDone) {
+        ++workers_done;
+      } else {
+        const CaseRecord r =
+            CaseRecordFromJson(text, "a record from rank " + std::to_string(status.MPI_SOURCE));
+        folder->Append(r);
+        progress.Update(r);
+      }
+      return true;
+    };
+    for (size_t j = 0; j < pending.size(); j += mpi.size) {
+      while (receive(false)) {
+      }
+      const CaseRecord r = experiment->RunCase(pending[j], my_cases[pending[j]]);
+      folder->Append(r);
+      progress.Update(r);
+    }
+    while (workers_done < mpi.size - 1) receive(true);
+    return Finish(*folder, *experiment, plots);
+  } catch (const std::exception& e) {
+    // another rank may be waiting on this one: end them all
+    std::fprintf(stderr, "pchekov: error: rank %d: %s\n", mpi.rank, e.what());
+    std::fflush(stderr);
+    MPI_Abort(MPI_COMM_WORLD, 1);
+    return 1;
+  }
+}
+
+#endif  // PCHEKOV_WITH_MPI
+
+int RunExperiment(ExperimentOptions& o) {
+  if (o.out.empty()) throw Error("--out: give the results folder");
+  const ExperimentSettings settings = Resolve(o);
+  auto* previous_warning = mju_user_warning;
+  mju_user_warning = QuietMujocoWarning;
+  struct Restore {
+    decltype(mju_user_warning) previous;
+    ~Restore() { mju_user_warning = previous; }
+  } restore{previous_warning};
+#ifdef PCHEKOV_WITH_MPI
+  if (LauncherSize() >= 1) return RunMpi(settings, o.out, !o.no_plots);
+#else
+  if (LauncherSize() > 1) {
+    throw Error("started by mpirun with " + std::to_string(LauncherSize()) +
+                " processes, but this build has no MPI (install libopenmpi-dev and rebuild); "
+                "every process would run the whole experiment");
+  }
+#endif
+  return RunSingle(settings, o.out, !o.no_plots);
+}
+
+}  // namespace
+
+void AddExperimentCommand(CLI::App& app, Run& run) {
+  auto o = std::make_shared<ExperimentOptions>();
+#ifdef PCHEKOV_WITH_MPI
+  const std::string mpi = "This build has MPI: under `mpirun -np K` the cases are split across "
+                          "the K ranks and rank 0 merges them, with the same results.";
+#else
+  const std::string mpi = "This build has no MPI (install libopenmpi-dev and rebuild to run "
+                          "under mpirun).";
+#endif
+  CLI::App* cmd = app.add_subcommand(
+      "experiment",
+      "The paper's Table I experiment: --cases start/goal pairs (sampled with --seed, or the "
+      "first of --queries), each planned with deterministic Chekov and with p-Chekov and each "
+      "plan executed --runs times in full dynamics. Cases whose start or goal risk (from "
+      "Chekov's plan) exceeds 150% of --chance are filtered. Writes into --out: config.json, "
+      "queries.json, cases.jsonl (one record per finished case, appended as it finishes), "
+      "summary.json, summary.md (Table I layout beside the paper's numbers, and the "
+      "breakdown) and four PNG plots (gnuplot). Rerunning the same command resumes: finished "
+      "cases are not redone; a folder of another configuration is refused. Results depend on "
+      "the seed and settings, not on --threads or the number of MPI ranks (except where a "
+      "planner hits its --time-limit). " + mpi +
+      " Exit status: 0 every case finished, 6 every case finished but some recorded an error "
+      "(see their message in cases.jsonl), 1 error (bad option, folder of another "
+      "configuration, gnuplot failure: see --no-plots), 105 and up command-line syntax.");
+  AddSceneOption(*cmd, o->scene);
+  cmd->add_option("--out", o->out, "results folder (created; resumed when it exists)")->required();
+  cmd->add_option("--preset", o->preset,
+                  "paper: 500 cases, 100 runs; smoke: 10 cases, 20 runs, --nodes 2 (a quick "
+                  "check). Options given explicitly override the preset")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"paper", "smoke"}));
+  o->cases = cmd->add_option("--cases", o->settings.cases, "start/goal cases")
+                 ->capture_default_str()
+                 ->check(CLI::Range(1, 1000000));
+  o->runs = cmd->add_option("--runs", o->settings.runs, "noisy executions per plan")
+                ->capture_default_str()
+                ->check(CLI::Range(1, 1000000));
+  cmd->add_option("--chance", o->settings.pchekov.chance, "chance constraint Delta")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->settings.seed,
+                  "case sampling seed; each case's execution seeds derive from it and the case "
+                  "index")
+      ->capture_default_str();
+  cmd->add_option("--queries", o->settings.queries_file,
+                  "take the cases from this file (pchekov queries --out) instead of sampling");
+  cmd->add_option("--estimator", o->estimator, "risk estimator: gh (Gauss-Hermite), mc, qmc")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
+  o->nodes = cmd->add_option("--nodes", o->settings.pchekov.risk.nodes,
+                             "Gauss-Hermite nodes per dimension (1-20)")
+                 ->capture_default_str()
+                 ->check(CLI::Range(1, 20));
+  cmd->add_option("--samples", o->settings.pchekov.risk.samples,
+                  "MC/QMC collision checks per waypoint (0: nodes^7)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--mode", o->mode,
+                  "continuous: bound the risk of the whole motion; discrete: waypoints only (the "
+                  "paper)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"discrete", "continuous"}));
+  cmd->add_option("--risk-seed", o->settings.pchekov.risk.seed, "MC/QMC seed")
+      ->capture_default_str();
+  cmd->add_option("--max-iterations", o->settings.pchekov.max_iterations,
+                  "p-Chekov iterations (the paper used 50)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--d-step", o->settings.pchekov.d_step,
+                  "hit-in distance increase per violation (m)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,
+                  "TrajOpt waypoints T")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 1000));
+  cmd->add_option("--time-limit", o->settings.pchekov.time_limit,
+                  "planning time limit of each planner on each case (s)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--noise-scale", o->noise_scale,
+                  "multiplies every std of the default noise model (README, Noise model)")
+      ->capture_default_str();
+  cmd->add_option("--roadmap-nodes", o->settings.roadmap.nodes, "roadmap milestones")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 1000000));
+  cmd->add_option("--cache-dir", o->cache_dir,
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
+                  "tree)");
+  cmd->add_option("--threads", o->settings.threads,
+                  "risk estimation and execution threads per process (0: all cores)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--no-plots", o->no_plots, "skip the PNG plots (no gnuplot needed)");
+  cmd->callback([&run, o] { run = [o] { return RunExperiment(*o); }; });
+}
+
+}  // namespace pchekov::cli
