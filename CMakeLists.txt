@@ -58,3 +58,9 @@ if(PCHEKOV_BUILD_TESTS)
   add_dependencies(pchekov_tests pchekov_cli)
   gtest_discover_tests(pchekov_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# sanitizer builds and libFuzzer targets (off by default; tools/hardening.sh, tools/fuzz.sh)
+include(${PROJECT_SOURCE_DIR}/cmake/hardening.cmake)
+
+# MPI scale-out of the experiment (optional; cmake/mpi.cmake links it when found)
+include(cmake/mpi.cmake OPTIONAL)

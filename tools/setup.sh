@@ -10,6 +10,8 @@ packages=(
   liblapack-dev libblas-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libode-dev
   ffmpeg
 )
+packages+=(libopenmpi-dev openmpi-bin gnuplot-nox)  # experiment: MPI scale-out, plots
+packages+=(clang libclang-rt-14-dev)  # hardening: clang and libFuzzer for tools/fuzz.sh (gcc brings ASan, UBSan, TSan)
 
 missing=()
 for p in "${packages[@]}"; do
