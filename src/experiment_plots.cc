@@ -62,8 +62,10 @@ std::string Quote(const std::string& s) {
   return out + "\"";
 }
 
-// runs gnuplot on `script` in `cwd`; throws with its last message line unless it exits with 0
-void RunGnuplot(const std::string& cwd, const std::string& script) {
+// runs gnuplot on `script` in `folder`; throws with its last message line unless it exits with 0
+void RunGnuplot(const std::string& folder, const std::string& script) {
+  // absolute: the file actions below run after the chdir
+  const std::string cwd = std::filesystem::absolute(folder).string();
   const std::string log = cwd + "/gnuplot.log";
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);

@@ -187,6 +187,25 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
   EXPECT_NE(md.find("satisfied after iterations"), std::string::npos) << md;
 }
 
+// a results folder given relative to the working directory: gnuplot runs in a temporary folder
+// of it, so its paths must not be resolved against that folder
+TEST_F(ExperimentSmoke, RelativeOutputFolderGetsItsPlots) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  const std::string copy = root_ + "/relative";
+  fs::copy(smoke_, copy, fs::copy_options::recursive);
+  for (const char* name : {"planning_time.png", "collision_rates.png", "calibration.png",
+                           "breakdown.png"}) {
+    fs::remove(copy + "/" + name);
+  }
+  const Result r = Shell("cd " + root_ + " && " + PCHEKOV_CLI_PATH + Args("relative", 2));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("0 to run"), std::string::npos) << r.err;
+  for (const char* name : {"planning_time.png", "collision_rates.png", "calibration.png",
+                           "breakdown.png"}) {
+    EXPECT_GT(fs::file_size(copy + "/" + name), 1000u) << name;
+  }
+}
+
 TEST_F(ExperimentSmoke, PChekovCollidesNoMoreThanChekov) {
   ASSERT_EQ(first_.status, 0) << first_.err;
   const json s = json::parse(ReadText(smoke_ + "/summary.json"));
