@@ -39,6 +39,9 @@ void WarningHandler(const char* message) {
 void InstallMujocoHandlers() {
   static std::once_flag once;
   std::call_once(once, [] {
+    // make spdlog's registry now, not lazily inside the first handler call, which may come on
+    // any thread (ThreadSanitizer cannot see libspdlog's own static-init guard)
+    spdlog::default_logger_raw();
     mju_user_error = ErrorHandler;
     mju_user_warning = WarningHandler;
   });
