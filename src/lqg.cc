@@ -83,6 +83,21 @@ NoiseModel NoiseModel::Default(int dof) {
   return noise;
 }
 
+NoiseModel NoiseModel::Scaled(double factor) const {
+  if (!(factor > 0) || !std::isfinite(factor)) {
+    throw Error("NoiseModel::Scaled: the factor must be positive and finite, got " +
+                std::to_string(factor));
+  }
+  NoiseModel scaled = *this;
+  scaled.initial_position_std *= factor;
+  scaled.initial_velocity_std *= factor;
+  scaled.acceleration_psd *= factor * factor;
+  scaled.camera_position_std *= factor;
+  scaled.camera_orientation_std *= factor;
+  scaled.encoder_std *= factor;
+  return scaled;
+}
+
 void NoiseModel::Validate(int dof) const {
   if (dof <= 0) throw Error("NoiseModel::Validate: dof = " + std::to_string(dof) + " must be > 0");
   CheckStdVector(initial_position_std, "initial_position_std", dof);

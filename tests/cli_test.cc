@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdio>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -65,6 +66,23 @@ TEST(Cli, CheckRejectsBadInputWithOneLine) {
   ExpectOneLineError("check --scene pole --q 0,0,nan,0,0,0,0", "'nan' is not a finite number");
   ExpectOneLineError("check --scene pole --q 0,0,0,0,0,0,x", "'x' is not a number");
   ExpectOneLineError("check --scene pole --q 0,3,0,0,0,0,0", "right_s1 = 3 rad is outside its limits");
+}
+
+// --noise-scale is checked by the parser, before any work, in both commands that take it
+TEST(Cli, NoiseScaleMustBePositiveAndFinite) {
+  for (const char* command : {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",
+                              "experiment --out /tmp/pchekov_cli_test_never"}) {
+    for (const char* value : {"0", "-1", "inf", "x"}) {
+      const Result r = RunCli(std::string(command) + " --noise-scale " + value);
+      EXPECT_NE(r.status, 0) << command << " " << value;
+      EXPECT_NE(r.err.find(std::string("--noise-scale: must be a positive finite number, got '") +
+                           value + "'"),
+                std::string::npos)
+          << r.err;
+    }
+  }
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
 }
 
 TEST(Cli, CheckReportsFreeAndCollidingConfigurations) {

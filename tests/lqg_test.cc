@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "pchekov/error.h"
@@ -574,6 +575,26 @@ TEST(LqgScene, PoleSceneTrajectoryGivesFiniteCovariancesOfDocumentedSize) {
     const Eigen::VectorXd std = lqg.PositionCovariance(t).diagonal().cwiseSqrt();
     EXPECT_GE(std.minCoeff(), 0.001) << "t " << t;
     EXPECT_LE(std.maxCoeff(), 0.03) << "t " << t;
+  }
+}
+
+TEST(NoiseModel, ScaledMultipliesStdsAndTheDensityBySquare) {
+  const NoiseModel base = NoiseModel::Default(7);
+  const NoiseModel twice = base.Scaled(2);
+  EXPECT_TRUE(twice.initial_position_std.isApprox(2 * base.initial_position_std));
+  EXPECT_TRUE(twice.initial_velocity_std.isApprox(2 * base.initial_velocity_std));
+  EXPECT_TRUE(twice.acceleration_psd.isApprox(4 * base.acceleration_psd));
+  EXPECT_DOUBLE_EQ(twice.camera_position_std, 2 * base.camera_position_std);
+  EXPECT_DOUBLE_EQ(twice.camera_orientation_std, 2 * base.camera_orientation_std);
+  EXPECT_DOUBLE_EQ(twice.encoder_std, 2 * base.encoder_std);
+  for (double bad : {0.0, -1.0, std::numeric_limits<double>::infinity(),
+                     std::numeric_limits<double>::quiet_NaN()}) {
+    try {
+      base.Scaled(bad);
+      FAIL() << "expected pchekov::Error for " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("positive and finite"), std::string::npos) << e.what();
+    }
   }
 }
 

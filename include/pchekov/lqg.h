@@ -37,6 +37,9 @@ struct NoiseModel {
   // whose uncertainty then grows without bound (double-integrated random walk). Throws
   // pchekov::Error when dof <= 0.
   static NoiseModel Default(int dof);
+  // This model with every standard deviation multiplied by `factor` (acceleration_psd, a
+  // variance density, by factor^2). Throws pchekov::Error unless factor is positive and finite.
+  NoiseModel Scaled(double factor) const;
   // Number of observation components: 6, plus dof with encoders.
   int observation_size(int dof) const { return encoder_std > 0 ? 6 + dof : 6; }
   // Throws pchekov::Error naming the field when a size is not `dof`, a value is negative or

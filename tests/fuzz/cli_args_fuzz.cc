@@ -10,7 +10,7 @@
 #include "commands.h"
 #include "pchekov/error.h"
 
-// main.cc holds ResolveScene, DefaultCacheDir and AddSceneOption, used by the commands
+// main.cc holds AddCommands, ResolveScene, DefaultCacheDir and AddSceneOption
 #define main pchekov_cli_main
 #include "main.cc"
 #undef main
@@ -32,23 +32,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
 
-  // the same registration as main() in tools/cli/main.cc
+  // the same registration as build/pchekov's main()
   CLI::App app{"pchekov"};
-  app.require_subcommand(1);
   std::string log_level = "warn";
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   pchekov::cli::Run run;
-  pchekov::cli::AddCheckCommand(app, run);
-  pchekov::cli::AddPlanCommand(app, run);
-  pchekov::cli::AddExecuteCommand(app, run);
-  pchekov::cli::AddQueriesCommand(app, run);
-  pchekov::cli::AddRoadmapCommand(app, run);
-  pchekov::cli::AddRenderCommand(app, run);
-  pchekov::cli::AddValidateCommand(app, run);
-  pchekov::cli::AddSummaryCommand(app, run);
-  pchekov::cli::AddExperimentCommand(app, run);
-  pchekov::cli::AddBenchCommand(app, run);
+  pchekov::cli::AddCommands(app, run, log_level);
   try {
     app.parse(static_cast<int>(argv.size()), argv.data());
   } catch (const CLI::ParseError&) {

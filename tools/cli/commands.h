@@ -11,6 +11,9 @@ namespace pchekov::cli {
 
 using Run = std::function<int()>;
 
+// Registers --log-level (into log_level) and every subcommand on app (tools/cli/main.cc).
+void AddCommands(CLI::App& app, Run& run, std::string& log_level);
+
 void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
 void AddBenchPlanCommand(CLI::App& bench, Run& run);  // bench plan (tools/cli/bench_plan.cc)
@@ -32,6 +35,9 @@ std::string ResolveScene(const std::string& scene);
 
 // The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
 std::string DefaultCacheDir();
+
+// Accepts a positive finite number; names the offending value otherwise.
+const CLI::Validator& PositiveFinite();
 
 // Adds --scene with its help text and the default scene.
 CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);

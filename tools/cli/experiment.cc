@@ -50,9 +50,6 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
     if (!o.runs->count()) s.runs = 20;
     if (!o.nodes->count()) s.pchekov.risk.nodes = 2;
   }
-  if (!(o.noise_scale > 0) || !std::isfinite(o.noise_scale)) {
-    throw Error("--noise-scale must be a positive number, got " + std::to_string(o.noise_scale));
-  }
   if (!(s.pchekov.chance > 0 && s.pchekov.chance < 1)) {
     throw Error("--chance must be in (0, 1), got " + std::to_string(s.pchekov.chance));
   }
@@ -63,14 +60,7 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   s.pchekov.chekov.time_limit = s.pchekov.time_limit;
   // the default noise model, scaled (as pchekov plan --noise-scale)
   const Robot robot = Robot::Load(s.scene);
-  NoiseModel& noise = s.pchekov.noise;
-  noise = NoiseModel::Default(robot.dof());
-  noise.initial_position_std *= o.noise_scale;
-  noise.initial_velocity_std *= o.noise_scale;
-  noise.acceleration_psd *= o.noise_scale * o.noise_scale;
-  noise.camera_position_std *= o.noise_scale;
-  noise.camera_orientation_std *= o.noise_scale;
-  noise.encoder_std *= o.noise_scale;
+  s.pchekov.noise = NoiseModel::Default(robot.dof()).Scaled(o.noise_scale);
   return s;
 }
 
@@ -441,7 +431,8 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--noise-scale", o->noise_scale,
                   "multiplies every std of the default noise model (README, Noise model)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(PositiveFinite());
   cmd->add_option("--roadmap-nodes", o->settings.roadmap.nodes, "roadmap milestones")
       ->capture_default_str()
       ->check(CLI::Range(10, 1000000));

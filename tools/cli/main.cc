@@ -2,6 +2,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -31,26 +32,42 @@ CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene) {
       ->capture_default_str();
 }
 
+const CLI::Validator& PositiveFinite() {
+  static const CLI::Validator validator(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        const bool ok = !text.empty() && *end == '\0' && v > 0 && std::isfinite(v);
+        return ok ? "" : "must be a positive finite number, got '" + text + "'";
+      },
+      "POSITIVE");
+  return validator;
+}
+
+void AddCommands(CLI::App& app, Run& run, std::string& log_level) {
+  app.require_subcommand(1);
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  AddCheckCommand(app, run);
+  AddPlanCommand(app, run);
+  AddExecuteCommand(app, run);
+  AddQueriesCommand(app, run);
+  AddRoadmapCommand(app, run);
+  AddRenderCommand(app, run);
+  AddValidateCommand(app, run);
+  AddSummaryCommand(app, run);
+  AddExperimentCommand(app, run);
+  AddBenchCommand(app, run);
+}
+
 }  // namespace pchekov::cli
 
 int main(int argc, char** argv) {
   CLI::App app{"pchekov: chance-constrained motion planning (p-Chekov) for a Baxter arm in MuJoCo"};
-  app.require_subcommand(1);
   std::string log_level = "warn";
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   pchekov::cli::Run run;
-  pchekov::cli::AddCheckCommand(app, run);
-  pchekov::cli::AddPlanCommand(app, run);
-  pchekov::cli::AddExecuteCommand(app, run);
-  pchekov::cli::AddQueriesCommand(app, run);
-  pchekov::cli::AddRoadmapCommand(app, run);
-  pchekov::cli::AddRenderCommand(app, run);
-  pchekov::cli::AddValidateCommand(app, run);
-  pchekov::cli::AddSummaryCommand(app, run);
-  pchekov::cli::AddExperimentCommand(app, run);
-  pchekov::cli::AddBenchCommand(app, run);
+  pchekov::cli::AddCommands(app, run, log_level);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

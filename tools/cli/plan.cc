@@ -40,23 +40,13 @@ int RunPlan(PlanOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
   o.pchekov.chekov.time_limit = o.pchekov.time_limit;
-  if (!(o.noise_scale > 0) || !std::isfinite(o.noise_scale)) {
-    throw Error("--noise-scale must be a positive number, got " + std::to_string(o.noise_scale));
-  }
   const Robot robot = Robot::Load(ResolveScene(o.scene));
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
   const Eigen::VectorXd goal = ParseVector(o.goal, "--goal");
   robot.CheckConfiguration(start, "--start");
   robot.CheckConfiguration(goal, "--goal");
   const CollisionChecker checker(robot);
-  NoiseModel& noise = o.pchekov.noise;
-  noise = NoiseModel::Default(robot.dof());
-  noise.initial_position_std *= o.noise_scale;
-  noise.initial_velocity_std *= o.noise_scale;
-  noise.acceleration_psd *= o.noise_scale * o.noise_scale;
-  noise.camera_position_std *= o.noise_scale;
-  noise.camera_orientation_std *= o.noise_scale;
-  noise.encoder_std *= o.noise_scale;
+  o.pchekov.noise = NoiseModel::Default(robot.dof()).Scaled(o.noise_scale);
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
   if (!std::ifstream(cache).good()) {
@@ -127,7 +117,8 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->check(CLI::IsMember({"discrete", "continuous"}));
   cmd->add_option("--noise-scale", o->noise_scale,
                   "multiplies every std of the default noise model (README, Noise model)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(PositiveFinite());
   cmd->add_option("--risk-seed", o->pchekov.risk.seed, "MC/QMC seed")->capture_default_str();
   cmd->add_option("--max-iterations", o->pchekov.max_iterations, "p-Chekov iterations")
       ->capture_default_str()
