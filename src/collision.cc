@@ -193,9 +193,17 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
     for (int j = 0; j < m->njnt; ++j) {
       if (m->jnt_qposadr[j] == robot.qpos_address()[i]) joint = j;
     }
-
     const Eigen::Vector3d anchor = Eigen::Map<const Eigen::Vector3d>(m->jnt_pos + 3 * joint);
     sweep_radii_[i] = SubtreeReach(m, m->jnt_bodyid[joint], anchor);
+  }
+  // which arm joints move each arm geom: those on the geom's body or an ancestor of it
+  moved_by_.assign(arm_geoms_.size(), std::vector<bool>(robot.dof(), false));
+  for (size_t k = 0; k < arm_geoms_.size(); ++k) {
+    for (int b = m->geom_bodyid[arm_geoms_[k]]; b > 0; b = m->body_parentid[b]) {
+      for (int i = 0; i < robot.dof(); ++i) {
+        if (m->jnt_bodyid[joints_[i]] == b) moved_by_[k][i] = true;
+      }
+    }
   }
 }
 
@@ -368,12 +376,8 @@ CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen:
     const int g = arm_geoms_[k];
     const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * g);
     for (int i = 0; i < dof; ++i) {
+      if (!moved_by_[k][i]) continue;
       const int j = joints_[i];
-      bool moved = false;
-      for (int b = m->geom_bodyid[g]; b > 0 && !moved; b = m->body_parentid[b]) {
-        moved = b == m->jnt_bodyid[j];
-      }
-      if (!moved) continue;
       const Eigen::Vector3d a = Eigen::Map<const Eigen::Vector3d>(d->xanchor + 3 * j);
       const Eigen::Vector3d axis = Eigen::Map<const Eigen::Vector3d>(d->xaxis + 3 * j);
       r.rho(k, i) = (p - a).cross(axis).norm() + m->geom_rbound[g];
@@ -392,8 +396,8 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
     double A0 = 0, A1 = 0, B00 = 0, B01 = 0, B11 = 0;
     double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|
     for (int i = dof - 1; i >= 0; --i) {
+      if (!moved_by_[k][i]) continue;
       const double rho = region.rho(k, i);
-      if (rho == 0) continue;
       const double a = std::abs(offset[i]), b = std::abs(direction[i]);
       A0 += rho * a;
       A1 += rho * b;

@@ -80,6 +80,7 @@ class CollisionChecker {
                                // distance to any other geom, half of it for two arm geoms
     Eigen::MatrixXd rho;       // (arm geoms x dof) bound on the distance of the geom's points
                                // from each joint's axis at q; 0 where the joint does not move it
+                               // (a region belongs to the checker that made it)
   };
   // The query behind FreeStep: distances at q up to query_distance (m, > 0). On a caller-owned
   // mjData made by robot().MakeData() (not validated: hot path).
@@ -141,6 +142,7 @@ class CollisionChecker {
   std::vector<int> joints_;     // (dof) mjModel joint ids of the arm's joints
   std::vector<int> arm_geoms_;  // colliding arm geoms, in FreeRegion's order
   std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
+  std::vector<std::vector<bool>> moved_by_;  // [arm geom k][i]: arm joint i moves it
   Eigen::VectorXd sweep_radii_;
 };
 
