@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
@@ -34,11 +35,6 @@ struct BenchExecuteOptions {
   bool json = false;
 };
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 double CpuSeconds() {
   timespec ts;

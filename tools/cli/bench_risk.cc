@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
@@ -40,12 +41,6 @@ struct BenchRiskOptions {
   bool json = false;
 };
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 double Mean(const std::vector<double>& v) {
   double s = 0;
