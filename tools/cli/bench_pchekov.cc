@@ -56,8 +56,6 @@ SceneGoal GoalFor(SceneKind kind) {
   return {};
 }
 
-nlohmann::json Number(double x) { return std::isnan(x) ? nlohmann::json() : nlohmann::json(x); }
-
 int RunBenchPChekov(BenchPChekovOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);

@@ -75,8 +75,6 @@ Stats Summarize(const std::vector<Outcome>& outcomes) {
   return s;
 }
 
-nlohmann::json Number(double x) { return std::isnan(x) ? nlohmann::json() : nlohmann::json(x); }
-
 struct Goals {
   const char* scene = "generic";
   double success = NAN;         // required Chekov success rate (share)

@@ -1,8 +1,9 @@
-// Order statistics shared by the benchmarks.
+// Order statistics and JSON helpers shared by the benchmarks.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 namespace pchekov::cli {
@@ -21,6 +22,11 @@ inline double P90(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t rank = static_cast<size_t>(std::ceil(0.9 * v.size()));
   return v[std::max<size_t>(rank, 1) - 1];
+}
+
+// x as a JSON number, or null when it is NaN (an empty statistic)
+inline nlohmann::json Number(double x) {
+  return std::isnan(x) ? nlohmann::json() : nlohmann::json(x);
 }
 
 }  // namespace pchekov::cli
