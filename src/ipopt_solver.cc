@@ -178,9 +178,12 @@ Result Solve(Nlp& nlp, const Options& options) {
   Result result;
   result.x = nlp.x_start;
   const bool hessian = !options.limited_memory;
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(nlp, hessian, result);
 
+  // the lock covers the adapter's whole life: the application keeps a reference to the last
+  // tnlp until its next OptimizeTNLP, and Ipopt's reference counts are not atomic, so releasing
+  // it outside the lock would race with another thread's solve (found by ThreadSanitizer)
   std::lock_guard<std::mutex> lock(IpoptMutex());
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(nlp, hessian, result);
   Ipopt::IpoptApplication& app = Application();
   Ipopt::SmartPtr<Ipopt::OptionsList> o = app.Options();
   // every option this adapter varies is set on every call (the application is shared)
