@@ -266,9 +266,23 @@ class Solver {
   double mu_ = 0, trust_ = 0;
   int iterations_ = 0;
   int qp_iterations_ = 0;  // ipopt iterations over all subproblems
+  // time spent per stage (s), for TrajOptResult
+  mutable double distance_seconds_ = 0, subproblem_seconds_ = 0, edge_check_seconds_ = 0;
+};
+
+// adds the time from construction to destruction to `total` (s)
+class StageTimer {
+ public:
+  explicit StageTimer(double& total) : total_(total), start_(Clock::now()) {}
+  ~StageTimer() { total_ += std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+ private:
+  double& total_;
+  Clock::time_point start_;
 };
 
 Evaluation Solver::Evaluate(const Path& q) const {
+  StageTimer timer(distance_seconds_);
   Evaluation e;
   e.cost = internal::TrajOptCost(q, penalties_, settings_);
   e.pairs.resize(states_.size());
@@ -288,6 +302,7 @@ Evaluation Solver::Evaluate(const Path& q) const {
 
 bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_merit,
                              int* qp_iterations) {
+  StageTimer timer(subproblem_seconds_);
   const int nq = Variables();
   int slacks = 0;
   for (size_t k = 0; k < states_.size(); ++k) {
@@ -479,6 +494,7 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
 }
 
 std::vector<EdgeFailure> Solver::CheckEdges(const Path& q) const {
+  StageTimer timer(edge_check_seconds_);
   std::vector<EdgeFailure> failures;
   for (int a = 0; a + 1 < T_; ++a) {
     const EdgeCheck check = checker_.CheckEdge(q[a], q[a + 1], settings_.edge_resolution);
@@ -521,10 +537,14 @@ TrajOptResult Solver::Finish(TrajOptStatus status, const std::string& message,
     if (states_[k].s == 0) result.clearance[states_[k].a] = e.min_distance[k];
   }
   result.seconds = Seconds();
+  result.distance_seconds = distance_seconds_;
+  result.subproblem_seconds = subproblem_seconds_;
+  result.edge_check_seconds = edge_check_seconds_;
   spdlog::info(
-      "trajopt: {} after {} iterations ({} ipopt) in {:.1f} ms, cost {:.4g}, min "
-      "clearance {:.4f} m",
-      ToString(status), iterations_, qp_iterations_, 1e3 * result.seconds, result.cost,
+      "trajopt: {} after {} iterations ({} ipopt) in {:.1f} ms (distances {:.1f}, subproblems "
+      "{:.1f}, edge checks {:.1f}), cost {:.4g}, min clearance {:.4f} m",
+      ToString(status), iterations_, qp_iterations_, 1e3 * result.seconds,
+      1e3 * distance_seconds_, 1e3 * subproblem_seconds_, 1e3 * edge_check_seconds_, result.cost,
       *std::min_element(result.clearance.begin(), result.clearance.end()));
   return result;
 }
@@ -857,7 +877,11 @@ TrajOptResult Solver::RunNlp() {
       options.max_cpu_time = std::max(1e-3, settings_.time_limit - Seconds());
       options.mu_init = 1e-2;
       options.limited_memory = true;
-      const ipopt::Result r = ipopt::Solve(nlp, options);
+      ipopt::Result r;
+      {
+        StageTimer timer(subproblem_seconds_);
+        r = ipopt::Solve(nlp, options);
+      }
       iterations_ += r.iterations;
       qp_iterations_ += r.iterations;
       spdlog::debug(

@@ -66,6 +66,11 @@ struct TrajOptResult {
   std::vector<double> clearance;  // (T) minimum signed distance at each waypoint (m)
   int iterations = 0;
   double seconds = 0;
+  // where the time went (s): distance linearizations, Ipopt subproblems (their assembly
+  // included), edge checks between waypoints; the rest is bookkeeping
+  double distance_seconds = 0;
+  double subproblem_seconds = 0;
+  double edge_check_seconds = 0;
 };
 
 // Optimizes the waypoints: minimizes sum_t |q_{t+1} - q_t|^2 plus the penalty terms, subject to
