@@ -265,8 +265,13 @@ struct Segment {
   unsigned mask = 0;               // union of both waypoints' masks
   std::vector<double> s;           // (P + 1) piece boundaries in [0, 1]
   std::vector<Eigen::VectorXd> n;  // (P + 1) nominal configurations at s
-  std::vector<int> centers;        // indices into the centre list
+  std::vector<int> centers;        // indices into the centre list, in order along the segment
+  std::vector<double> center_s;    // their positions in [0, 1]
 };
+
+// a node state at segment position s is tried against this many clearance centres on either
+// side of s: farther ones sit a sweep of more than kCenterSpacing away and almost never cover it
+constexpr int kCenterWindow = 2;
 
 Segment MakeSegment(const CollisionChecker& checker, const Trajectory& trajectory, int t,
                     double resolution) {
@@ -403,16 +408,20 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
     for (Segment& seg : segs) {
       const int P = static_cast<int>(seg.s.size()) - 1;
       // centres spaced at most kCenterSpacing of nominal sweep apart along the pieces
-      seg.centers = {seg.t, seg.t + 1};
+      seg.centers = {seg.t};
+      seg.center_s = {0.0};
       for (int k = 0; k < P; ++k) {
         const double sweep = radii.dot((seg.n[k + 1] - seg.n[k]).cwiseAbs());
         const int parts = std::max(1, static_cast<int>(std::ceil(sweep / kCenterSpacing)));
         for (int i = (k == 0 ? 1 : 0); i < parts; ++i) {
           const double u = static_cast<double>(i) / parts;
           seg.centers.push_back(static_cast<int>(centers.size()));
+          seg.center_s.push_back(seg.s[k] + u * (seg.s[k + 1] - seg.s[k]));
           centers.push_back({seg.n[k] + u * (seg.n[k + 1] - seg.n[k]), max_query, {}});
         }
       }
+      seg.centers.push_back(seg.t + 1);
+      seg.center_s.push_back(1.0);
     }
     ParallelFor(checker, static_cast<long>(centers.size()), threads, 1, [&](long i, Worker& w) {
       centers[i].region = checker.Clearance(w.d.get(), centers[i].q, centers[i].query);
@@ -476,6 +485,9 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
     // free from the clearance at its start; where that stretch is shorter than the edge
     // resolution, states are checked at the resolution's spacing, as CheckEdge does
     long edge_states = 0, evaluated = 0;
+    // the node's last clearance query: its proof may reach past the end of a piece into the next
+    CollisionChecker::FreeRegion last;
+    Eigen::VectorXd last_q;
     for (int b = 0; b < P; ++b) {
       const Eigen::VectorXd u = boundary[b + 1] - boundary[b];
       const double sweep = radii.dot(u.cwiseAbs());
@@ -486,17 +498,28 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
       for (double s = 0; s < 1;) {
         w.q = boundary[b] + s * u;
         double step = 0;  // fraction of the piece proven free from s on
-        for (int c : seg.centers) {
-          w.a = w.q - centers[c].q;
-          step = std::max(step, checker.FreeStep(centers[c].region, w.a, u));
-          if (step >= spacing) break;
+        if (last_q.size()) {
+          w.a = w.q - last_q;
+          step = checker.FreeStep(last, w.a, u);
+        }
+        // the centres nearest to this state's position along the segment, nearest first
+        const double at = seg.s[b] + s * (seg.s[b + 1] - seg.s[b]);
+        const int above = static_cast<int>(
+            std::upper_bound(seg.center_s.begin(), seg.center_s.end(), at) - seg.center_s.begin());
+        const int count = static_cast<int>(seg.centers.size());
+        for (int r = 0; r < 2 * kCenterWindow && step < spacing; ++r) {
+          const int c = r % 2 == 0 ? above - 1 - r / 2 : above + r / 2;
+          if (c < 0 || c >= count) continue;
+          w.a = w.q - centers[seg.centers[c]].q;
+          step = std::max(step, checker.FreeStep(centers[seg.centers[c]].region, w.a, u));
         }
         if (step < spacing) {
           ++evaluated;
           ++queries;
-          const CollisionChecker::FreeRegion region = checker.Clearance(w.d.get(), w.q, kNodeQuery);
-          step = std::max(step, checker.FreeStep(region, w.zero, u));
-          if (region.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
+          last = checker.Clearance(w.d.get(), w.q, kNodeQuery);
+          last_q = w.q;
+          step = std::max(step, checker.FreeStep(last, w.zero, u));
+          if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
             ++checks;
             if (checker.InCollision(w.d.get(), w.q)) {
               seg_hit[i] = 1;
