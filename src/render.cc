@@ -1064,11 +1064,10 @@ void WriteRiskVideo(RiskRenderer& renderer, const RenderOutput& output,
   WritePngDirect(renderer.Summary(), summary_tmp, output.summary);
   renames.insert(renames.begin(), {summary_tmp, output.summary});
 
-  // commit: the summary first, then the video (or frames); a failed rename removes the new files
-  for (const auto& [tmp, path] : renames) {
-    Rename(tmp, path);
-    cleanup.Add(path);
-  }
+  // commit: the summary first, then the video (or frames). A failed rename leaves the files
+  // already renamed (each complete; removing them would lose the previous versions too) and
+  // removes the remaining temporaries
+  for (const auto& [tmp, path] : renames) Rename(tmp, path);
   cleanup.Release();
   spdlog::info("wrote {} ({} frames) and {} in {:.1f} s", output.video, frames, output.summary,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());

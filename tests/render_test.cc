@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <set>
 
 #include "pchekov/error.h"
@@ -381,6 +382,25 @@ TEST(Render, BadInputIsAnErrorAndLeavesNothingBehind) {
   });
   EXPECT_NE(blocked.find("cannot write"), std::string::npos) << blocked;
   EXPECT_EQ(dir.Files(), std::set<std::string>{"b.png"});
+  // a frame's rename fails after the summary's (a folder is in the way of frame 2): the new
+  // summary and the frames before stay, complete (removing them would lose the previous
+  // versions too), and no temporary is left
+  std::ofstream(dir.path() + "/e.png") << "previous";
+  ::mkdir((dir.path() + "/e").c_str(), 0755);
+  ::mkdir((dir.path() + "/e/frame_00002.png").c_str(), 0755);
+  std::fclose(std::fopen((dir.path() + "/e/frame_00002.png/keep").c_str(), "w"));
+  const std::string frame_blocked = ErrorOf([&] {
+    WriteRiskVideo(renderer, RenderOutput::FromPath(dir.path() + "/e/"));
+  });
+  EXPECT_NE(frame_blocked.find("cannot write"), std::string::npos) << frame_blocked;
+  EXPECT_EQ(dir.Files(), (std::set<std::string>{"b.png", "e", "e.png"}));
+  EXPECT_EQ(dir.Files("/e"),
+            (std::set<std::string>{"frame_00000.png", "frame_00001.png", "frame_00002.png"}));
+  std::ifstream summary(dir.path() + "/e.png", std::ios::binary);
+  std::string magic(4, '\0');
+  summary.read(&magic[0], 4);
+  EXPECT_EQ(magic, "\x89PNG");
+  std::remove((dir.path() + "/e.png").c_str());
   // odd sizes do not fit H.264's yuv420p
   s = SmallVideo();
   s.width = 161;
@@ -388,7 +408,7 @@ TEST(Render, BadInputIsAnErrorAndLeavesNothingBehind) {
   EXPECT_NE(ErrorOf([&] { WriteRiskVideo(odd, RenderOutput::FromPath(dir.path() + "/c.mp4")); })
                 .find("even width and height"),
             std::string::npos);
-  EXPECT_EQ(dir.Files(), std::set<std::string>{"b.png"});
+  EXPECT_EQ(dir.Files(), (std::set<std::string>{"b.png", "e"}));
 }
 
 }  // namespace
