@@ -7,6 +7,7 @@
 #include <random>
 #include <thread>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
 #include "pchekov/robot.h"
@@ -22,11 +23,6 @@ struct CollisionBenchOptions {
   unsigned seed = 1;
   bool json = false;
 };
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 // configurations per second of `check(config index, thread index)` over all configurations,
 // split into contiguous blocks over `threads` threads

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
 #include "pchekov/plan_io.h"
@@ -22,11 +23,6 @@ struct RenderBenchOptions {
   int repeats = 5;      // measurements per figure; the median is reported
   bool json = false;
 };
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
 
 double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "../../src/ompl_roadmap.h"
+#include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
 #include "pchekov/path.h"
@@ -53,12 +54,6 @@ int Components(const Roadmap& roadmap) {
     }
   }
   return components;
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
 }
 
 // uniformly random collision-free configurations within the joint limits
