@@ -530,6 +530,7 @@ TrajOptResult Solver::Finish(TrajOptStatus status, const std::string& message,
   result.trajectory = TimeParameterize(q_, dt_);
   result.cost = e.cost;
   result.iterations = iterations_;
+  result.ipopt_iterations = qp_iterations_;
   result.clearance.assign(T_, query_);
   result.clearance[0] = checker_.MinDistance(q_[0], query_);
   result.clearance[T_ - 1] = checker_.MinDistance(q_[T_ - 1], query_);

@@ -97,6 +97,12 @@ TEST(TrajOpt, StraightSeedThroughObstacleSucceeds) {
   ExpectValidTrajectory(scene.checker, problem, settings, r);
   EXPECT_GT(r.iterations, 0);
   EXPECT_LE(r.iterations, settings.max_iterations);
+  EXPECT_GE(r.ipopt_iterations, r.iterations);  // every subproblem takes an Ipopt iteration
+  // the stages are disjoint parts of the solve
+  EXPECT_GT(r.subproblem_seconds, 0);
+  EXPECT_GT(r.distance_seconds, 0);
+  EXPECT_GT(r.edge_check_seconds, 0);
+  EXPECT_LE(r.subproblem_seconds + r.distance_seconds + r.edge_check_seconds, r.seconds);
   EXPECT_NEAR(r.cost, internal::TrajOptCost(r.trajectory.q, {}, settings), 1e-12);
   // velocities and accelerations are the spline's
   const Trajectory spline = TimeParameterize(r.trajectory.q, r.trajectory.dt);

@@ -34,6 +34,11 @@ struct PlanTimings {
   double roadmap_query = 0;
   double trajopt = 0;
   double total = 0;
+  // parts of trajopt, summed over the seeds tried: Ipopt subproblems, distance linearizations
+  // and edge checks (TrajOptResult)
+  double trajopt_subproblems = 0;
+  double trajopt_distances = 0;
+  double trajopt_edge_checks = 0;
 };
 
 struct PlanResult {
@@ -45,6 +50,7 @@ struct PlanResult {
   std::string seed;          // "roadmap path 1", "roadmap path 2", "straight line"
   int seeds_tried = 0;
   int trajopt_iterations = 0;  // summed over the seeds tried
+  int ipopt_iterations = 0;    // summed over the seeds tried
   PlanTimings timings;
 };
 

@@ -65,6 +65,7 @@ struct TrajOptResult {
   double cost = 0;                // objective at the solution
   std::vector<double> clearance;  // (T) minimum signed distance at each waypoint (m)
   int iterations = 0;
+  int ipopt_iterations = 0;  // summed over the subproblems (the whole-NLP rounds)
   double seconds = 0;
   // where the time went (s): distance linearizations, Ipopt subproblems (their assembly
   // included), edge checks between waypoints; the rest is bookkeeping

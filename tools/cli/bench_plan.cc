@@ -125,6 +125,9 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   const char* labels[] = {"Chekov (roadmap + TrajOpt)", "RRTConnect + simplify",
                           "TrajOpt, straight-line seed"};
   std::vector<std::vector<Outcome>> outcomes(3);
+  // where Chekov's planning time went, summed over the queries (s), and its Ipopt iterations
+  double chekov_total = 0, chekov_ipopt = 0, chekov_distances = 0, chekov_edges = 0;
+  long ipopt_iterations = 0;
   for (int i = 0; i < o.queries; ++i) {
     const Query& q = queries[i];
     Outcome c, r, t;
@@ -135,6 +138,11 @@ int RunBenchPlan(const BenchPlanOptions& o) {
       c.success = p.status == PlanStatus::kSuccess;
       c.message = c.success ? p.message : ToString(p.status) + ": " + p.message;
       if (c.success) c.path_length = PathLength(p.trajectory.q);
+      chekov_total += c.seconds;
+      chekov_ipopt += p.timings.trajopt_subproblems;
+      chekov_distances += p.timings.trajopt_distances;
+      chekov_edges += p.timings.trajopt_edge_checks;
+      ipopt_iterations += p.ipopt_iterations;
     }
     {
       const auto t0 = Clock::now();
@@ -170,8 +178,19 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   const double chekov_rate = static_cast<double>(ch.successes) / std::max(1, ch.runs);
   const bool have_goals = !std::isnan(goals.success);
 
+  const auto share = [&](double part) { return chekov_total > 0 ? part / chekov_total : NAN; };
+  const double ms_per_ipopt_iteration =
+      ipopt_iterations > 0 ? 1e3 * chekov_ipopt / ipopt_iterations : NAN;
+  const nlohmann::json chekov_split = {
+      {"ipopt_subproblems_share", Number(share(chekov_ipopt))},
+      {"distances_share", Number(share(chekov_distances))},
+      {"edge_checks_share", Number(share(chekov_edges))},
+      {"ipopt_iterations_per_query", static_cast<double>(ipopt_iterations) / o.queries},
+      {"ms_per_ipopt_iteration", Number(ms_per_ipopt_iteration)}};
+
   if (o.json) {
     nlohmann::json out = {{"scene", robot.scene_path()},
+                          {"chekov_time_split", chekov_split},
                           {"scene_kind", goals.scene},
                           {"queries", o.queries},
                           {"seed", o.seed},
@@ -227,6 +246,11 @@ int RunBenchPlan(const BenchPlanOptions& o) {
       "med/p90 over the successful (ok) and all runs; len_rad: median joint-space path "
       "length of successful runs\n",
       cores);
+  std::printf(
+      "  Chekov's time: %.0f%% Ipopt subproblems (%.1f Ipopt iterations per query, %.2f ms "
+      "each), %.0f%% distance linearizations, %.0f%% edge checks\n",
+      100 * share(chekov_ipopt), static_cast<double>(ipopt_iterations) / o.queries,
+      ms_per_ipopt_iteration, 100 * share(chekov_distances), 100 * share(chekov_edges));
   if (have_goals) {
     std::printf(
         "  goals (%s): Chekov success >= %.0f%%: %.0f%% %s; median Chekov time <= %.0f "
