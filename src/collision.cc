@@ -116,6 +116,47 @@ bool MayCollide(const mjModel* m, int g1, int g2) {
 
 }  // namespace
 
+// the poses mj_kinematics gives at home, and what ArmKinematics recomputes
+struct CollisionChecker::HomePoses {
+  std::vector<int> other_qpos;            // qpos indices of every joint outside the arm's
+  std::vector<mjtNum> qpos;               // (nq) home
+  std::vector<mjtNum> xpos, xquat, xmat;  // (nbody x 3, 4, 9)
+  std::vector<int> arm_bodies;            // bodies the arm's joints move, parents first
+  std::vector<int> arm_body_geoms, other_geoms;
+  std::vector<mjtNum> geom_xpos, geom_xmat;  // (ngeom x 3, 9)
+
+  // null when a body the arm moves has a joint other than a hinge or slide, or is a mocap body
+  static std::unique_ptr<HomePoses> Make(const Robot& robot) {
+    const mjModel* m = robot.model();
+    auto h = std::make_unique<HomePoses>();
+    for (int b = 1; b < m->nbody; ++b) {
+      if (!robot.IsArmBody(b)) continue;
+      if (m->body_mocapid[b] >= 0) return nullptr;
+      for (int j = m->body_jntadr[b]; j >= 0 && j < m->body_jntadr[b] + m->body_jntnum[b]; ++j) {
+        if (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE) return nullptr;
+      }
+      h->arm_bodies.push_back(b);  // mujoco numbers every body after its parent
+    }
+    std::vector<bool> arm_qpos(m->nq, false);
+    for (int a : robot.qpos_address()) arm_qpos[a] = true;
+    for (int a = 0; a < m->nq; ++a) {
+      if (!arm_qpos[a]) h->other_qpos.push_back(a);
+    }
+    for (int g = 0; g < m->ngeom; ++g) {
+      (robot.IsArmBody(m->geom_bodyid[g]) ? h->arm_body_geoms : h->other_geoms).push_back(g);
+    }
+    DataPtr d = robot.MakeData();
+    mj_kinematics(m, d.get());
+    h->qpos.assign(d->qpos, d->qpos + m->nq);
+    h->xpos.assign(d->xpos, d->xpos + 3 * m->nbody);
+    h->xquat.assign(d->xquat, d->xquat + 4 * m->nbody);
+    h->xmat.assign(d->xmat, d->xmat + 9 * m->nbody);
+    h->geom_xpos.assign(d->geom_xpos, d->geom_xpos + 3 * m->ngeom);
+    h->geom_xmat.assign(d->geom_xmat, d->geom_xmat + 9 * m->ngeom);
+    return h;
+  }
+};
+
 // every pair with an arm geom that mj_collision would test (explicit <pair>s are refused at
 // construction, so the filters above are the whole story)
 std::vector<CollisionChecker::GeomPair> CollisionChecker::ArmPairs(
@@ -196,6 +237,7 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
     const Eigen::Vector3d anchor = Eigen::Map<const Eigen::Vector3d>(m->jnt_pos + 3 * joint);
     sweep_radii_[i] = SubtreeReach(m, m->jnt_bodyid[joint], anchor);
   }
+  home_ = HomePoses::Make(robot);
   // which arm joints move each arm geom: those on the geom's body or an ancestor of it
   moved_by_.assign(arm_geoms_.size(), std::vector<bool>(robot.dof(), false));
   for (size_t k = 0; k < arm_geoms_.size(); ++k) {
@@ -209,13 +251,69 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
 
 CollisionChecker::~CollisionChecker() = default;
 
+void CollisionChecker::ArmKinematics(mjData* d, const Eigen::VectorXd& q) const {
+  const mjModel* m = robot_.model();
+  robot_.SetArm(d, q);
+  bool at_home = home_ != nullptr;
+  for (size_t k = 0; at_home && k < home_->other_qpos.size(); ++k) {
+    at_home = d->qpos[home_->other_qpos[k]] == home_->qpos[home_->other_qpos[k]];
+  }
+  if (!at_home) {
+    mj_kinematics(m, d);
+    return;
+  }
+  const HomePoses& h = *home_;
+  for (int g : h.other_geoms) {
+    mju_copy3(d->geom_xpos + 3 * g, h.geom_xpos.data() + 3 * g);
+    mju_copy(d->geom_xmat + 9 * g, h.geom_xmat.data() + 9 * g, 9);
+  }
+  // mj_kinematics' recursion, for the arm's bodies only
+  for (int b : h.arm_bodies) {
+    const int parent = m->body_parentid[b];
+    const bool moved = robot_.IsArmBody(parent);
+    const mjtNum* ppos = moved ? d->xpos + 3 * parent : h.xpos.data() + 3 * parent;
+    const mjtNum* pquat = moved ? d->xquat + 4 * parent : h.xquat.data() + 4 * parent;
+    const mjtNum* pmat = moved ? d->xmat + 9 * parent : h.xmat.data() + 9 * parent;
+    mjtNum xpos[3], xquat[4];
+    mju_rotVecMat(xpos, m->body_pos + 3 * b, pmat);
+    mju_addTo3(xpos, ppos);
+    mju_mulQuat(xquat, pquat, m->body_quat + 4 * b);
+    for (int j = m->body_jntadr[b]; j >= 0 && j < m->body_jntadr[b] + m->body_jntnum[b]; ++j) {
+      const int adr = m->jnt_qposadr[j];
+      const mjtNum angle = d->qpos[adr] - m->qpos0[adr];
+      mju_rotVecQuat(d->xaxis + 3 * j, m->jnt_axis + 3 * j, xquat);
+      mju_rotVecQuat(d->xanchor + 3 * j, m->jnt_pos + 3 * j, xquat);
+      mju_addTo3(d->xanchor + 3 * j, xpos);
+      if (m->jnt_type[j] == mjJNT_SLIDE) {
+        mju_addToScl3(xpos, d->xaxis + 3 * j, angle);
+      } else {
+        // rotate about the joint axis, then move the body so that the anchor stays put
+        mjtNum turn[4], offset[3];
+        mju_axisAngle2Quat(turn, m->jnt_axis + 3 * j, angle);
+        mju_mulQuat(xquat, xquat, turn);
+        mju_rotVecQuat(offset, m->jnt_pos + 3 * j, xquat);
+        mju_sub3(xpos, d->xanchor + 3 * j, offset);
+      }
+    }
+    mju_normalize4(xquat);
+    mju_copy3(d->xpos + 3 * b, xpos);
+    mju_copy4(d->xquat + 4 * b, xquat);
+    mju_quat2Mat(d->xmat + 9 * b, xquat);
+    mj_local2Global(d, d->xipos + 3 * b, d->ximat + 9 * b, m->body_ipos + 3 * b,
+                    m->body_iquat + 4 * b, b, m->body_sameframe[b]);
+  }
+  for (int g : h.arm_body_geoms) {
+    mj_local2Global(d, d->geom_xpos + 3 * g, d->geom_xmat + 9 * g, m->geom_pos + 3 * g,
+                    m->geom_quat + 4 * g, m->geom_bodyid[g], m->geom_sameframe[g]);
+  }
+}
+
 bool CollisionChecker::ArmContact(const mjContact& c) const {
   return arm_geom_[c.geom1] || arm_geom_[c.geom2];
 }
 
 bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
-  robot_.SetArm(d, q);
-  mj_kinematics(robot_.model(), d);
+  ArmKinematics(d, q);
   mjContact con[mjMAXCONPAIR];
   for (const GeomPair& pair : pairs_) {
     if (Collide(d, pair, pair.margin, con) > 0) return true;
@@ -334,8 +432,7 @@ double CollisionChecker::MinDistance(const Eigen::VectorXd& q, double query_dist
 
 double CollisionChecker::MinDistance(mjData* d, const Eigen::VectorXd& q,
                                      double query_distance) const {
-  robot_.SetArm(d, q);
-  mj_kinematics(robot_.model(), d);
+  ArmKinematics(d, q);
   mjContact con[mjMAXCONPAIR];
   double nearest = query_distance;
   for (const GeomPair& pair : pairs_) {
@@ -349,8 +446,7 @@ CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen:
                                                         double query_distance) const {
   const mjModel* m = robot_.model();
   const int dof = robot_.dof();
-  robot_.SetArm(d, q);
-  mj_kinematics(m, d);
+  ArmKinematics(d, q);
   FreeRegion r;
   r.q = q;
   r.min_distance = query_distance;

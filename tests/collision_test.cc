@@ -321,6 +321,58 @@ TEST_P(SceneAgreement, InCollisionAndMinDistanceMatchFullMujocoCollision) {
   EXPECT_GT(checker.pair_count(), 0);
 }
 
+// the queries on a caller's mjData recompute only the arm's bodies while the rest of the scene
+// is at home: every geom pose, joint axis and anchor must be what mj_kinematics gives, and
+// a scene moved away from home (here the other arm) must be seen as it is
+TEST_P(SceneAgreement, QueriesLeaveTheKinematicsOfMjKinematics) {
+  const Robot robot = Robot::Load(std::string(PCHEKOV_SOURCE_DIR) + "/scenes/" + GetParam());
+  const CollisionChecker checker(robot);
+  const mjModel* m = robot.model();
+  DataPtr fast = robot.MakeData(), full = robot.MakeData();
+  std::mt19937_64 rng(5);
+  auto expect_same_poses = [&](int k) {
+    mj_kinematics(m, full.get());
+    double worst = 0;
+    for (int i = 0; i < 3 * m->ngeom; ++i) worst = std::max(worst, std::abs(fast->geom_xpos[i] - full->geom_xpos[i]));
+    for (int i = 0; i < 9 * m->ngeom; ++i) worst = std::max(worst, std::abs(fast->geom_xmat[i] - full->geom_xmat[i]));
+    for (int j : {0, 3, 6}) {  // arm joints s0, e1, w2
+      int joint = -1;
+      for (int i = 0; i < m->njnt; ++i) {
+        if (m->jnt_qposadr[i] == robot.qpos_address()[j]) joint = i;
+      }
+      for (int r = 0; r < 3; ++r) {
+        worst = std::max(worst, std::abs(fast->xaxis[3 * joint + r] - full->xaxis[3 * joint + r]));
+        worst = std::max(worst, std::abs(fast->xanchor[3 * joint + r] - full->xanchor[3 * joint + r]));
+      }
+    }
+    EXPECT_LT(worst, 1e-12) << "configuration " << k;
+  };
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::VectorXd q = RandomConfiguration(robot, rng);
+    robot.SetArm(full.get(), q);
+    switch (k % 3) {
+      case 0: checker.InCollision(fast.get(), q); break;
+      case 1: checker.MinDistance(fast.get(), q, 0.05); break;
+      default: checker.Clearance(fast.get(), q, 0.05); break;
+    }
+    expect_same_poses(k);
+  }
+  // another joint away from home: the query sees it
+  int other = -1;
+  for (int a = 0; a < m->nq && other < 0; ++a) {
+    bool arm = false;
+    for (int i : robot.qpos_address()) arm |= i == a;
+    if (!arm) other = a;
+  }
+  ASSERT_GE(other, 0);
+  fast->qpos[other] += 0.3;
+  full->qpos[other] += 0.3;
+  const Eigen::VectorXd q = RandomConfiguration(robot, rng);
+  robot.SetArm(full.get(), q);
+  checker.InCollision(fast.get(), q);
+  expect_same_poses(-1);
+}
+
 INSTANTIATE_TEST_SUITE_P(Scenes, SceneAgreement,
                          ::testing::Values("tabletop_pole.xml", "tabletop_container.xml"),
                          [](const auto& info) {

@@ -128,6 +128,11 @@ class CollisionChecker {
   };
 
   static std::vector<GeomPair> ArmPairs(const mjModel* m, const std::vector<bool>& arm_geom);
+  // sets the arm to q and computes d's geom poses (and the arm joints' axes and anchors) as
+  // mj_kinematics would: while every other joint is at home, only the arm's bodies are
+  // recomputed and the rest of the scene is copied from its poses at home
+  void ArmKinematics(mjData* d, const Eigen::VectorXd& q) const;
+  struct HomePoses;  // the scene at home, for ArmKinematics
   bool ArmContact(const mjContact& c) const;  // c involves a planning-arm geom
   // the narrow phase of one pair at d's geom poses: contacts within `margin` (m) into `con`
   int Collide(const mjData* d, const GeomPair& pair, double margin, mjContact* con) const;
@@ -144,6 +149,7 @@ class CollisionChecker {
   std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
   std::vector<std::vector<bool>> moved_by_;  // [arm geom k][i]: arm joint i moves it
   Eigen::VectorXd sweep_radii_;
+  std::unique_ptr<HomePoses> home_;  // null: ArmKinematics always runs mj_kinematics
 };
 
 }  // namespace pchekov
