@@ -350,8 +350,9 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
     }
 
     stage = "p-Chekov";
+    // its first iteration is the deterministic plan and risk just computed; its time counts
     const PChekovResult planned =
-        PChekov(impl_->checker, impl_->roadmap, s.pchekov).Plan(query.start, query.goal);
+        PChekov(impl_->checker, impl_->roadmap, s.pchekov).Plan(query.start, query.goal, &assessed);
     FillPlanned(&r.pchekov, planned, planned.seconds);
     for (const PChekovIteration& it : planned.iterations) r.pchekov.risk_seconds += it.risk_seconds;
 

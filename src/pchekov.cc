@@ -155,8 +155,22 @@ PChekov::PChekov(const CollisionChecker& checker, const Roadmap& roadmap,
   CheckSettings(settings_, checker_.robot().dof());
 }
 
-PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal) const {
-  const auto t0 = Clock::now();
+PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                            const PChekovResult* first) const {
+  if (first) {
+    const Trajectory& tr = first->plan.trajectory;
+    const bool failed = first->plan.status != PlanStatus::kSuccess && first->iterations.empty();
+    const bool assessed = first->plan.status == PlanStatus::kSuccess &&
+                          first->iterations.size() == 1 && tr.size() >= 2 &&
+                          tr.q.front() == start && tr.q.back() == goal;
+    if (!failed && !assessed) {
+      throw Error("PChekov::Plan: `first` must be EvaluatePlanRisk's result for this start and goal");
+    }
+  }
+  // the reused first iteration's time counts as already spent
+  const auto t0 = Clock::now() - std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(
+                                         first ? first->plan.timings.total + first->seconds : 0.0));
   const PChekovSettings& s = settings_;
   const NoiseModel noise = ResolvedNoise(s, checker_.robot().dof());
   const int T = s.chekov.trajopt.waypoints;
@@ -187,7 +201,9 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     // plan: the previous solution as the seed first, then Chekov's own seeds
     const auto t_plan = Clock::now();
     PlanResult plan;
-    if (iteration > 0) {
+    if (iteration == 0 && first) {
+      plan = first->plan;
+    } else if (iteration > 0) {
       TrajOptProblem problem;
       problem.start = start;
       problem.goal = goal;
@@ -210,12 +226,13 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
         plan.timings.total = Since(t_plan);
       }
     }
-    if (plan.status != PlanStatus::kSuccess) {
+    if (plan.status != PlanStatus::kSuccess && !(iteration == 0 && first)) {
       ChekovSettings chekov_settings = s.chekov;
       chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(left, 0.1));
       plan = Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
     }
-    const double planning_seconds = Since(t_plan);
+    const double planning_seconds =
+        iteration == 0 && first ? first->plan.timings.total : Since(t_plan);
     if (plan.status != PlanStatus::kSuccess) {
       if (iteration == 0) {
         result.plan = std::move(plan);
@@ -231,7 +248,13 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
 
     // LQG-MP and the risk of the new trajectory
     const auto t_risk = Clock::now();
-    Assessment a = Assess(checker_, plan.trajectory, noise, s);
+    Assessment a;
+    if (iteration == 0 && first) {
+      a.lqg = first->lqg;
+      a.risk = first->risk;
+    } else {
+      a = Assess(checker_, plan.trajectory, noise, s);
+    }
     const std::vector<double> risks = TestedRisks(a.risk, s);
     result.plan = std::move(plan);
     result.lqg = std::move(a.lqg);
@@ -244,7 +267,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     it.penalties = static_cast<int>(penalties.size());
     it.total_risk = result.risk.total;
     it.planning_seconds = planning_seconds;
-    it.risk_seconds = Since(t_risk);
+    it.risk_seconds = iteration == 0 && first ? first->iterations[0].risk_seconds : Since(t_risk);
     result.iterations.push_back(it);
     spdlog::debug("p-chekov iteration {}: total risk {:.4f}; risks {}; bounds {}", iteration + 1,
                   result.risk.total, FormatRisks(risks), FormatRisks(bound));

@@ -109,6 +109,18 @@ TEST_P(PChekovScenes, MeetsTheChanceConstraintWhereDeterministicChekovDoesNot) {
     }
     ++risky;
     ASSERT_FALSE(r.iterations.empty());
+    if (risky == 1) {
+      // the deterministic assessment given as the first iteration: the same loop, not redone
+      const PChekovResult reused = pchekov.Plan(q.start, q.goal, &det);
+      EXPECT_EQ(reused.status, r.status);
+      ASSERT_EQ(reused.iterations.size(), r.iterations.size());
+      EXPECT_EQ(reused.iterations[0].risk_seconds, det.iterations[0].risk_seconds);
+      EXPECT_EQ(reused.risk.total, r.risk.total);
+      EXPECT_EQ(reused.plan.trajectory.q, r.plan.trajectory.q);
+      EXPECT_GE(reused.seconds, det.plan.timings.total + det.seconds);
+      // an assessment of another query is refused
+      EXPECT_THROW(pchekov.Plan(q.goal, q.start, &det), Error);
+    }
     for (const PChekovIteration& it : r.iterations) {
       EXPECT_NEAR(Sum(it.bound), settings.chance, 1e-12);
       EXPECT_EQ(it.risk.size(), static_cast<size_t>(r.plan.trajectory.size() - 1));

@@ -85,7 +85,12 @@ class PChekov {
   // hit-in distances and penalties refer to; Chekov's seeds when that fails). A start or goal
   // whose own risk (waypoint 0 or T - 1) exceeds chance ends the loop at once
   // (kStartOrGoalTooRisky). Thread-safe.
-  PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal) const;
+  //
+  // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the
+  // same start and goal with these settings: it is the loop's first iteration, so it is used
+  // instead of planned and estimated again, and its time counts in the result's.
+  PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                     const PChekovResult* first = nullptr) const;
 
   const PChekovSettings& settings() const { return settings_; }
 
