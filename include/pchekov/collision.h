@@ -50,7 +50,10 @@ class CollisionChecker {
   // pairs only, stopping at the first contact. q is not validated here (hot path); use
   // Robot::CheckConfiguration on user input.
   bool InCollision(const Eigen::VectorXd& q) const;
-  // The same on a caller-owned mjData made by robot().MakeData(); the fastest form.
+  // The same on a caller-owned mjData made by robot().MakeData(); the fastest form. This and
+  // the other queries on a caller's mjData leave in it the arm at q and every geom pose as
+  // mj_kinematics would; while the other joints are at home, the frames of bodies and sites
+  // outside the arm are not updated (run mj_kinematics before using those).
   bool InCollision(mjData* d, const Eigen::VectorXd& q) const;
 
   // "" when q is a valid (right size, finite, within limits) collision-free configuration, else
