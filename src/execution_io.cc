@@ -1,6 +1,7 @@
 #include "pchekov/execution_io.h"
 
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "pchekov/error.h"
@@ -157,8 +158,11 @@ ExecutionRun RunFromJson(const Reader& r, const Json& in, const std::string& whe
   run.collided_discrete = r.Bool(in, "collided_discrete", where);
   run.first_collision_waypoint = r.Integer(in, "first_collision_waypoint", where);
   for (const Json& t : r.Array(in, "colliding_waypoints", where)) {
-    if (!t.is_number_integer() || t.get<int>() < 0) {
-      r.Fail(where + "colliding_waypoints", "must hold waypoint indices >= 0");
+    // read as int64 first: a huge index would wrap in int (one above int64's range reads < 0)
+    if (!t.is_number_integer() || t.get<std::int64_t>() < 0 ||
+        t.get<std::int64_t>() > std::numeric_limits<int>::max()) {
+      r.Fail(where + "colliding_waypoints",
+             "must hold waypoint indices (integers from 0 to 2147483647)");
     }
     run.colliding_waypoints.push_back(t.get<int>());
   }

@@ -72,6 +72,25 @@ class Reader {
     }
     return static_cast<int>(x);
   }
+  std::uint64_t Unsigned(const json& object, const std::string& name,
+                         const std::string& where = "") const {
+    const json& v = Field(object, name, where);
+    if (v.is_number_unsigned()) return v.get<std::uint64_t>();
+    if (v.is_number_integer() && v.get<std::int64_t>() >= 0) return v.get<std::uint64_t>();
+    throw Error(source_ + ": field '" + where + name + "' is not a non-negative integer");
+  }
+  // one of the names `parse` accepts (`names` lists them; parse throws for others)
+  template <typename Parse>
+  auto Choice(const json& object, const std::string& name, const std::string& where, Parse parse,
+              const std::string& names) const {
+    const std::string value = String(object, name, where);
+    try {
+      return parse(value);
+    } catch (const Error&) {  // its message has no source and may quote a line break
+      throw Error(source_ + ": field '" + where + name + "' is " + json(value).dump() +
+                  ", not " + names);
+    }
+  }
   // size < 0: any size
   Eigen::VectorXd Vector(const json& object, const std::string& name, int size,
                          const std::string& where = "") const {
@@ -293,16 +312,20 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
       plan.clearance.push_back(r.Number(waypoints[t], "clearance", where));
     }
   }
+  if (!plan.clearance.empty() && plan.clearance.size() != waypoints.size()) {
+    throw Error(source + ": 'clearance' must be given at every waypoint or at none");
+  }
   const int T = plan.trajectory.size();
   plan.chance = r.Number(in, "chance");
   plan.pchekov_status = r.String(in, "pchekov_status");
   const json& rs = r.Field(in, "risk_settings", "");
   plan.risk_settings.estimator =
-      RiskEstimatorFromString(r.String(rs, "estimator", "risk_settings."));
+      r.Choice(rs, "estimator", "risk_settings.", RiskEstimatorFromString, "gh, mc or qmc");
   plan.risk_settings.nodes = r.Integer(rs, "nodes", "risk_settings.");
   plan.risk_settings.samples = r.Integer(rs, "samples", "risk_settings.");
-  plan.risk_settings.seed = static_cast<std::uint64_t>(r.Number(rs, "seed", "risk_settings."));
-  plan.risk_settings.mode = RiskModeFromString(r.String(rs, "mode", "risk_settings."));
+  plan.risk_settings.seed = r.Unsigned(rs, "seed", "risk_settings.");
+  plan.risk_settings.mode =
+      r.Choice(rs, "mode", "risk_settings.", RiskModeFromString, "discrete or continuous");
   plan.risk_settings.edge_resolution = r.Number(rs, "edge_resolution", "risk_settings.");
   const json& iterations = r.Field(in, "iterations", "");
   if (!iterations.is_array()) throw Error(source + ": field 'iterations' must be an array");

@@ -213,7 +213,10 @@ std::vector<Query> QueriesFromJson(const std::string& text, const Robot& robot,
       if (p.size() != 3) throw Error(where + ": field '" + field + "' needs 3 values");
       (std::string(field) == "start_ee" ? q.start_ee : q.goal_ee) = p;
     }
-    if (in[k].contains("near_limit") && in[k]["near_limit"].is_boolean()) {
+    if (in[k].contains("near_limit")) {
+      if (!in[k]["near_limit"].is_boolean()) {
+        throw Error(where + ": field 'near_limit' is not a boolean");
+      }
       q.near_limit = in[k]["near_limit"].get<bool>();
     }
     queries.push_back(std::move(q));

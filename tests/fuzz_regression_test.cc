@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -115,6 +116,79 @@ TEST(FuzzRegression, AnyWhiteSpaceSeparatesVectorValues) {
   ASSERT_EQ(v.size(), 3);
   EXPECT_EQ(v[2], 3);
   EXPECT_EQ(ErrorOf([] { ParseVector("\v", "--q"); }), "--q: no values given");
+}
+
+// a committed seed, edited: the first field of `edit` replaced (the rest of the seed stays valid)
+std::string EditedSeed(const std::string& seed, void (*edit)(nlohmann::json&)) {
+  nlohmann::json j = nlohmann::json::parse(Read(test::SourcePath("tests/fuzz/corpus/" + seed)));
+  edit(j);
+  return j.dump();
+}
+const char* const kPlanSeed = "plan_json/pchekov_3_waypoints.json";
+
+// found reading PlanFromJson against plan_json_fuzz's rules (a message names the file, on one
+// line): an unknown estimator or mode gave RiskEstimatorFromString's message, which named neither
+// the file nor the field and quoted the value raw (a "\n" in it split the message)
+TEST(FuzzRegression, UnknownRiskEstimatorOrModeNamesTheFileAndFieldOnOneLine) {
+  const std::string estimator = EditedSeed(kPlanSeed, [](nlohmann::json& j) {
+    j["risk_settings"]["estimator"] = "g\nh";
+  });
+  EXPECT_EQ(ErrorOf([&] { PlanFromJson(estimator, "p.json"); }),
+            "p.json: field 'risk_settings.estimator' is \"g\\nh\", not gh, mc or qmc");
+  const std::string mode =
+      EditedSeed(kPlanSeed, [](nlohmann::json& j) { j["risk_settings"]["mode"] = "both"; });
+  EXPECT_EQ(ErrorOf([&] { PlanFromJson(mode, "p.json"); }),
+            "p.json: field 'risk_settings.mode' is \"both\", not discrete or continuous");
+}
+
+// found reading PlanFromJson for plan_json_fuzz (UBSan would stop on it): risk_settings.seed was
+// read as a double and cast, undefined for a negative seed or one beyond 2^64, and rounded
+// beyond 2^53
+TEST(FuzzRegression, RiskSeedIsAnExactNonNegativeInteger) {
+  const std::string negative =
+      EditedSeed(kPlanSeed, [](nlohmann::json& j) { j["risk_settings"]["seed"] = -1; });
+  EXPECT_EQ(ErrorOf([&] { PlanFromJson(negative, "p.json"); }),
+            "p.json: field 'risk_settings.seed' is not a non-negative integer");
+  const std::string fraction =
+      EditedSeed(kPlanSeed, [](nlohmann::json& j) { j["risk_settings"]["seed"] = 1e30; });
+  EXPECT_EQ(ErrorOf([&] { PlanFromJson(fraction, "p.json"); }),
+            "p.json: field 'risk_settings.seed' is not a non-negative integer");
+  const std::string largest = EditedSeed(kPlanSeed, [](nlohmann::json& j) {
+    j["risk_settings"]["seed"] = std::uint64_t{18446744073709551615u};
+  });
+  const PlanFile plan = PlanFromJson(largest, "p.json");
+  EXPECT_EQ(plan.risk_settings.seed, std::uint64_t{18446744073709551615u});
+  EXPECT_EQ(PlanToJson(PlanFromJson(PlanToJson(plan), "again")), PlanToJson(plan));
+}
+
+// found reading PlanFromJson for the fuzzer's round trip: clearance at some waypoints only was
+// kept as a shorter list and written back at the first waypoints, under the wrong ones
+TEST(FuzzRegression, ClearanceAtSomeWaypointsOnlyIsRefused) {
+  const std::string text =
+      EditedSeed(kPlanSeed, [](nlohmann::json& j) { j["waypoints"][0].erase("clearance"); });
+  EXPECT_EQ(ErrorOf([&] { PlanFromJson(text, "p.json"); }),
+            "p.json: 'clearance' must be given at every waypoint or at none");
+}
+
+// found reading QueriesFromJson for queries_fuzz: a near_limit that is not a boolean was
+// silently read as false
+TEST(FuzzRegression, QueryNearLimitMustBeABoolean) {
+  const std::string home = "[0, -0.55, 0, 0.75, 0, 1.26, 0]";
+  const std::string text =
+      "[{\"start\": " + home + ", \"goal\": " + home + ", \"near_limit\": 1}]";
+  EXPECT_EQ(ErrorOf([&] { QueriesFromJson(text, PoleRobot(), "q.json"); }),
+            "q.json: query 0: field 'near_limit' is not a boolean");
+}
+
+// found reading ExecutionFromJson for execution_json_fuzz: a colliding waypoint index beyond
+// int's range wrapped (4294967304 read as 8)
+TEST(FuzzRegression, CollidingWaypointBeyondIntIsRefused) {
+  const std::string text = EditedSeed("execution_json/chekov_2_runs.json", [](nlohmann::json& j) {
+    j["runs"][0]["colliding_waypoints"][0] = std::int64_t{4294967304};
+  });
+  EXPECT_EQ(ErrorOf([&] { ExecutionFromJson(text, "e.json"); }),
+            "e.json: field 'runs[0].colliding_waypoints' must hold waypoint indices (integers "
+            "from 0 to 2147483647)");
 }
 
 }  // namespace
