@@ -84,10 +84,13 @@ std::map<int, json> Records(const std::string& dir) {
 constexpr int kCases = 5;
 constexpr int kRuns = 20;
 
-// the smoke preset, smaller: 5 cases, 20 runs, Gauss-Hermite with 2 nodes, the tests' roadmap
+// the smoke preset, smaller: 5 cases, 20 runs, Gauss-Hermite with 2 nodes, the tests' roadmap;
+// no time limit, so that two runs plan alike however slow the machine (under the sanitizers a
+// TrajOpt solve could hit its 5 s in one run and not in the other)
 std::string Args(const std::string& out, int threads, const std::string& extra = "") {
-  return std::string(" experiment --scene pole --preset smoke --cases ") + std::to_string(kCases) +
-         " --runs " + std::to_string(kRuns) + " --roadmap-nodes 300 --cache-dir " +
+  return std::string(" experiment --scene pole --preset smoke --no-time-limit --cases ") +
+         std::to_string(kCases) + " --runs " + std::to_string(kRuns) +
+         " --roadmap-nodes 300 --cache-dir " +
          "/tmp/pchekov_test_cache --threads " + std::to_string(threads) + " --out " + out + " " +
          extra;
 }
@@ -274,7 +277,14 @@ TEST_F(ExperimentSmoke, MpiRunEqualsSingleProcessRun) {
   // as root, OpenMPI needs both variables; no CMA in containers
   const std::string env =
       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-      "OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 ";
+      "OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 "
+#if defined(__SANITIZE_ADDRESS__)
+      // OpenMPI's own MPI_Init/MPI_Finalize leave about 120 KB per rank unfreed (a program that
+      // does nothing else leaks the same under ASan), mostly in components it has unloaded by
+      // exit, so LeakSanitizer cannot suppress them by library; the ranks skip leak checking
+      "ASAN_OPTIONS=detect_leaks=0 "
+#endif
+      ;
   const Result r =
       Shell(env + "mpirun -np 2 " + std::string(PCHEKOV_CLI_PATH) + Args(dir, 1, "--no-plots"));
   ASSERT_EQ(r.status, 0) << r.out << r.err;

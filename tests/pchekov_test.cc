@@ -82,6 +82,8 @@ PChekovSettings QuickSettings(RiskMode mode) {
   PChekovSettings s;
   s.risk.nodes = 2;
   s.risk.mode = mode;
+  // no wall-clock limits: results must not depend on the machine's speed (sanitizer builds)
+  s.time_limit = s.chekov.time_limit = s.chekov.trajopt.time_limit = 1e9;
   return s;
 }
 

@@ -5,7 +5,6 @@
 #include <time.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <functional>
 #include <numeric>
@@ -377,19 +376,24 @@ TEST(TrajOpt, EnclosedGoalFailsQuickly) {
   ASSERT_FALSE(scene.checker.InCollision(goal));
   const TrajOptProblem problem = StraightProblem(ArmQ(-1.2), goal);
   ASSERT_FALSE(scene.checker.InCollision(problem.start));
-  const auto t0 = std::chrono::steady_clock::now();
-  const TrajOptResult r = SolveTrajOpt(scene.checker, problem, TrajOptSettings{});
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_NE(r.status, TrajOptStatus::kSuccess) << r.message;
-  EXPECT_NE(r.status, TrajOptStatus::kInvalidInput) << r.message;
-  EXPECT_LT(seconds, 3.0);
+  // "quickly": it gives up by itself (penalty or iteration limit), not by the wall clock,
+  // however slow the machine
+  TrajOptSettings settings;
+  settings.time_limit = 1e9;
+  const TrajOptResult r = SolveTrajOpt(scene.checker, problem, settings);
+  EXPECT_TRUE(r.status == TrajOptStatus::kInfeasible ||
+              r.status == TrajOptStatus::kIterationLimit)
+      << ToString(r.status) << ": " << r.message;
+  EXPECT_LE(r.iterations, settings.max_iterations) << r.message;
   EXPECT_FALSE(r.message.empty());
 }
 
 TEST(TrajOpt, ConcurrentSolvesOnOneCheckerMatchSequentialOnes) {
   Scene scene(kBall);
-  const TrajOptSettings settings;
+  // no wall-clock limit: the solves share Ipopt's mutex and, slowed down (a sanitizer build, a
+  // loaded machine), could stop at the limit with other iterates than the sequential ones
+  TrajOptSettings settings;
+  settings.time_limit = 1e9;
   const TrajOptProblem a = StraightProblem(ArmQ(-0.8), ArmQ(0.8));
   const TrajOptProblem b = StraightProblem(ArmQ(0.9, 0.1), ArmQ(-0.7, -0.1, 0.2));
   const TrajOptResult ra = SolveTrajOpt(scene.checker, a, settings);

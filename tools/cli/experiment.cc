@@ -35,6 +35,7 @@ struct ExperimentOptions {
   std::string out;
   std::string cache_dir;  // empty: DefaultCacheDir()
   bool no_plots = false;
+  bool no_time_limit = false;
   CLI::Option* cases = nullptr;
   CLI::Option* runs = nullptr;
   CLI::Option* nodes = nullptr;
@@ -57,6 +58,10 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   s.cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   s.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   s.pchekov.risk.mode = RiskModeFromString(o.mode);
+  if (o.no_time_limit) {
+    // finite (TrajOpt needs that) but never reached; config.json records it as time_limit
+    s.pchekov.time_limit = s.pchekov.chekov.trajopt.time_limit = 1e9;
+  }
   s.pchekov.chekov.time_limit = s.pchekov.time_limit;
   // the default noise model, scaled (as pchekov plan --noise-scale)
   const Robot robot = Robot::Load(s.scene);
@@ -429,6 +434,10 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
                   "planning time limit of each planner on each case (s)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-time-limit", o->no_time_limit,
+                "no wall-clock limit in planning (TrajOpt's included), so that results do not "
+                "depend on the machine's speed (the sanitizer builds' tests use it)")
+      ->excludes("--time-limit");
   cmd->add_option("--noise-scale", o->noise_scale,
                   "multiplies every std of the default noise model (README, Noise model)")
       ->capture_default_str()
