@@ -3,13 +3,13 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
 #include "ipopt_solver.h"
 #include "pchekov/error.h"
+#include "timing.h"
 
 namespace pchekov {
 
@@ -98,7 +98,6 @@ std::vector<StateDistance> LinearizeState(const CollisionChecker& checker, const
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using internal::StateDistance;
 
 // sco constants; trajopt's defaults (Schulman et al. 2014) where marked
@@ -236,7 +235,7 @@ class Solver {
   }
   double Merit(const Evaluation& e) const { return e.cost + mu_ * e.violation; }
   double Seconds() const {
-    return std::chrono::duration<double>(Clock::now() - start_time_).count();
+    return Since(start_time_);
   }
   int Variables() const { return (T_ - 2) * dof_; }
   // column of waypoint t's joint i, or -1 for the fixed start and goal
@@ -270,16 +269,6 @@ class Solver {
   mutable double distance_seconds_ = 0, subproblem_seconds_ = 0, edge_check_seconds_ = 0;
 };
 
-// adds the time from construction to destruction to `total` (s)
-class StageTimer {
- public:
-  explicit StageTimer(double& total) : total_(total), start_(Clock::now()) {}
-  ~StageTimer() { total_ += std::chrono::duration<double>(Clock::now() - start_).count(); }
-
- private:
-  double& total_;
-  Clock::time_point start_;
-};
 
 Evaluation Solver::Evaluate(const Path& q) const {
   StageTimer timer(distance_seconds_);
@@ -1092,7 +1081,7 @@ TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem
       result.cost = internal::TrajOptCost(q, problem.penalties, settings);
       result.clearance.resize(T);
       for (int t = 0; t < T; ++t) result.clearance[t] = checker.MinDistance(q[t], query);
-      result.seconds = std::chrono::duration<double>(Clock::now() - start_time).count();
+      result.seconds = Since(start_time);
       spdlog::info("trajopt: infeasible: {}", message);
       return result;
     }
