@@ -198,11 +198,13 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
                                 iteration, result.risk.total, s.chance));
     }
 
-    // plan: the previous solution as the seed first, then Chekov's own seeds
+    // plan: the previous solution as the seed first, then Chekov's own seeds (or the given
+    // first iteration)
+    const PChekovResult* reused = iteration == 0 ? first : nullptr;
     const auto t_plan = Clock::now();
     PlanResult plan;
-    if (iteration == 0 && first) {
-      plan = first->plan;
+    if (reused) {
+      plan = reused->plan;
     } else if (iteration > 0) {
       TrajOptProblem problem;
       problem.start = start;
@@ -226,13 +228,12 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
         plan.timings.total = Since(t_plan);
       }
     }
-    if (plan.status != PlanStatus::kSuccess && !(iteration == 0 && first)) {
+    if (plan.status != PlanStatus::kSuccess && !reused) {
       ChekovSettings chekov_settings = s.chekov;
       chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(left, 0.1));
       plan = Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
     }
-    const double planning_seconds =
-        iteration == 0 && first ? first->plan.timings.total : Since(t_plan);
+    const double planning_seconds = reused ? reused->plan.timings.total : Since(t_plan);
     if (plan.status != PlanStatus::kSuccess) {
       if (iteration == 0) {
         result.plan = std::move(plan);
@@ -249,9 +250,9 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     // LQG-MP and the risk of the new trajectory
     const auto t_risk = Clock::now();
     Assessment a;
-    if (iteration == 0 && first) {
-      a.lqg = first->lqg;
-      a.risk = first->risk;
+    if (reused) {
+      a.lqg = reused->lqg;
+      a.risk = reused->risk;
     } else {
       a = Assess(checker_, plan.trajectory, noise, s);
     }
@@ -267,7 +268,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     it.penalties = static_cast<int>(penalties.size());
     it.total_risk = result.risk.total;
     it.planning_seconds = planning_seconds;
-    it.risk_seconds = iteration == 0 && first ? first->iterations[0].risk_seconds : Since(t_risk);
+    it.risk_seconds = reused ? reused->iterations[0].risk_seconds : Since(t_risk);
     result.iterations.push_back(it);
     spdlog::debug("p-chekov iteration {}: total risk {:.4f}; risks {}; bounds {}", iteration + 1,
                   result.risk.total, FormatRisks(risks), FormatRisks(bound));
