@@ -274,7 +274,8 @@ void AddBenchPlanCommand(CLI::App& bench, Run& run) {
   CLI::App* cmd = bench.add_subcommand(
       "plan",
       "Chekov, OMPL RRTConnect + simplification, and TrajOpt from a straight line on "
-      "the same sampled queries: success rate, planning time median/p90, path length");
+      "the same sampled queries: success rate, planning time median/p90, path length, and "
+      "where Chekov's time goes (Ipopt subproblems, distances, edge checks)");
   AddSceneOption(*cmd, o->scene);
   cmd->add_option("--queries", o->queries, "sampled start/goal queries")
       ->capture_default_str()
