@@ -263,6 +263,7 @@ std::string Experiment::ConfigJson() const {
        {{"waypoints", t.waypoints},
         {"roadmap_paths", p.chekov.roadmap_paths},
         {"straight_line_seed", p.chekov.straight_line_seed},
+        {"torque_fraction", t.torque_fraction},
         {"chekov_time_limit", p.chekov.time_limit},
         {"time_limit", p.time_limit},
         {"max_iterations", p.max_iterations},

@@ -2,10 +2,12 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "pchekov/error.h"
@@ -84,6 +86,23 @@ Robot::Robot(ModelPtr model, std::string scene_path, std::string arm)
                   vname + "'>");
     }
     vmax_[i] = m->numeric_data[m->numeric_adr[v]];
+  }
+  // motor torque per joint: infinite when a motor on it is unlimited, or when it has none
+  torque_limit_.setZero(n);
+  for (int i = 0; i < n; ++i) {
+    bool limited = true, driven = false;
+    for (int u = 0; u < m->nu; ++u) {
+      if (m->actuator_trntype[u] != mjTRN_JOINT ||
+          m->jnt_qposadr[m->actuator_trnid[2 * u]] != qpos_adr_[i]) {
+        continue;
+      }
+      driven = true;
+      limited = limited && m->actuator_ctrllimited[u];
+      const double reach = std::min(std::abs(m->actuator_ctrlrange[2 * u]),
+                                    std::abs(m->actuator_ctrlrange[2 * u + 1]));
+      torque_limit_[i] += std::abs(m->actuator_gear[6 * u]) * reach;
+    }
+    if (!limited || !driven) torque_limit_[i] = std::numeric_limits<double>::infinity();
   }
   // a body belongs to the arm when one of the arm's joints is on its path to the world
   for (int b = 1; b < m->nbody; ++b) {

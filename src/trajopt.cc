@@ -9,6 +9,7 @@
 
 #include "ipopt_solver.h"
 #include "pchekov/error.h"
+#include "pchekov/time_scaling.h"
 #include "timing.h"
 
 namespace pchekov {
@@ -517,6 +518,8 @@ TrajOptResult Solver::Finish(TrajOptStatus status, const std::string& message,
   result.status = status;
   result.message = message;
   result.trajectory = TimeParameterize(q_, dt_);
+  const double slow_dt = TorqueFeasibleDt(robot_, result.trajectory, settings_.torque_fraction);
+  if (slow_dt > dt_) result.trajectory = TimeParameterize(q_, slow_dt);
   result.cost = e.cost;
   result.iterations = iterations_;
   result.ipopt_iterations = qp_iterations_;
@@ -936,6 +939,9 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
   }
   if (!positive(s.velocity_fraction)) {
     return "settings.velocity_fraction = " + Num(s.velocity_fraction) + " is not > 0";
+  }
+  if (!(s.torque_fraction > 0 && s.torque_fraction <= 1)) {
+    return "settings.torque_fraction = " + Num(s.torque_fraction) + " is not in (0, 1]";
   }
   if (!positive(s.min_dt)) return "settings.min_dt = " + Num(s.min_dt) + " s is not > 0";
   if (!nonnegative(s.penalty_weight)) {

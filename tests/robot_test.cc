@@ -59,6 +59,30 @@ TEST(Robot, FindsJointsLimitsAndHome) {
   EXPECT_FALSE(robot.IsArmBody(0));
 }
 
+TEST(Robot, TorqueLimitsSumTheJointsLimitedMotors) {
+  std::string xml = ProbeArmXml("type='sphere' size='0.05'", "");
+  xml.replace(xml.find("</mujoco>"), 9, R"(<actuator>
+    <motor joint="right_s0" gear="2" ctrlrange="-3 5"/>
+    <motor joint="right_s1" ctrlrange="-4 4"/>
+    <motor joint="right_s1" gear="-1" ctrlrange="-4 4"/>
+    <motor joint="right_e0" ctrllimited="false"/>
+    <motor joint="right_e0" ctrlrange="-1 1"/>
+  </actuator></mujoco>)");
+  TempFile file(xml);
+  const Robot robot = Robot::Load(file.path());
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_DOUBLE_EQ(robot.torque_limits()[0], 6.0);  // gear 2 times the smaller end, 3
+  EXPECT_DOUBLE_EQ(robot.torque_limits()[1], 8.0);  // two motors, |gear| 1 each
+  EXPECT_EQ(robot.torque_limits()[2], inf);         // one of its motors is unlimited
+  EXPECT_EQ(robot.torque_limits()[3], inf);         // no motor
+}
+
+TEST(Robot, BaxterTorqueLimitsAreTheUrdfEfforts) {
+  const Robot robot = Robot::Load(test::SourcePath("scenes/tabletop_pole.xml"));
+  const double expected[] = {50, 100, 50, 50, 15, 15, 15};  // baxter.urdf, right arm
+  for (int i = 0; i < 7; ++i) EXPECT_DOUBLE_EQ(robot.torque_limits()[i], expected[i]) << i;
+}
+
 TEST(Robot, ModelHashIdentifiesTheCompiledScene) {
   TempFile a(ProbeArmXml("type='sphere' size='0.05'", ""));
   TempFile b(ProbeArmXml("type='sphere' size='0.05'", ""));

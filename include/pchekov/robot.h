@@ -39,6 +39,10 @@ class Robot {
   const Eigen::VectorXd& lower_limits() const { return lower_; }      // (dof) rad
   const Eigen::VectorXd& upper_limits() const { return upper_; }      // (dof) rad
   const Eigen::VectorXd& velocity_limits() const { return vmax_; }    // (dof) rad/s
+  // (dof) N m: what the motors on each joint can exert (|gear| times the smaller end of a
+  // limited ctrlrange, summed over the joint's motors); infinity for a joint with no motor or
+  // with an unlimited one
+  const Eigen::VectorXd& torque_limits() const { return torque_limit_; }
   const std::vector<int>& qpos_address() const { return qpos_adr_; }  // (dof) into qpos
   const std::vector<int>& dof_address() const { return dof_adr_; }    // (dof) into qvel
   int end_effector_site() const { return ee_site_; }
@@ -79,7 +83,7 @@ class Robot {
   std::string model_hash_;
   std::vector<std::string> joint_names_;
   std::vector<int> qpos_adr_, dof_adr_;
-  Eigen::VectorXd lower_, upper_, vmax_;
+  Eigen::VectorXd lower_, upper_, vmax_, torque_limit_;
   Eigen::VectorXd home_qpos_;
   std::vector<bool> arm_body_;
   int ee_site_ = -1;

@@ -19,6 +19,9 @@ struct TrajOptSettings {
   double safety_distance = 0.02;   // signed distance every waypoint keeps from obstacles (m)
   double velocity_fraction = 0.5;  // share of each joint's velocity limit the trajectory may use
   double min_dt = 0.05;            // smallest waypoint spacing (s)
+  double torque_fraction = 0.5;    // share of each motor's torque beyond holding the arm that
+                                   // the nominal motion may use (TorqueFeasibleDt); the rest is
+                                   // left to feedback and noise
   double penalty_weight = 1.0;     // weight of each penalized-configuration cost term
   double penalty_radius = 0.3;     // joint-space radius of a penalty term's influence (rad)
   double edge_resolution = 0.01;   // continuous-time check between waypoints (m), as CheckEdge
@@ -92,7 +95,10 @@ struct TrajOptResult {
 // resampled path uses at most 2/3 of the velocity limit and the initial waypoints at most all
 // of it: dt = max(min_dt, 1.5 S(resampled), S(initial)) with S = max_{t,i} |dq_{t,i}| /
 // (velocity_fraction vmax_i); the margin leaves the optimizer room to lengthen steps to bend
-// the path; every later iterate keeps the velocity constraint. A penalty is the smooth bump
+// the path; every later iterate keeps the velocity constraint. The returned trajectory's dt is
+// then lengthened, if needed, to TorqueFeasibleDt(torque_fraction) so that the executor's
+// motors can follow it (the waypoints, hence the path's shape and clearance, are unchanged). A
+// penalty is the smooth bump
 // penalty_weight * exp(-|q_w - p|^2 / (2 penalty_radius^2)); the subproblem takes its slope and
 // its convex curvature, and on its flat top the slope at 0.1 radius, pointing away from p (or,
 // at p, away from the nearest obstacle), so that penalizing a waypoint's current configuration
