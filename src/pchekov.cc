@@ -12,6 +12,9 @@
 namespace pchekov {
 namespace {
 
+// share of chance left to the motion between a start and goal that alone exceed chance
+constexpr double kRestShare = 0.1;
+
 bool Discrete(const PChekovSettings& s) { return s.risk.mode == RiskMode::kDiscrete; }
 
 // the risks the chance constraint sums: waypoints (discrete) or segments (continuous)
@@ -176,7 +179,36 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   const int T = s.chekov.trajopt.waypoints;
   PChekovResult result;
   result.noise = noise;
+  // the lowest-risk iteration so far: returned when the loop ends without meeting its bounds
+  struct Snapshot {
+    int iteration = -1;
+    PlanResult plan;
+    LqgResult lqg;
+    TrajectoryRisk risk;
+    std::vector<double> bound;
+  } best;
+  // a start and goal whose own risk exceeds chance: the allocation shares out that risk plus
+  // kRestShare * chance for the rest of the motion, and the result says the start or goal is
+  // too risky unless a later plan (with a safer goal) meets chance after all
+  double budget = s.chance;
+  std::string too_risky;
+  auto against = [&] { return fmt::format("{} {}", too_risky.empty() ? "chance" : "budget", budget); };
   auto finish = [&](PChekovStatus status, std::string message) {
+    if (status != PChekovStatus::kSuccess && best.iteration >= 0 &&
+        best.iteration + 1 != static_cast<int>(result.iterations.size())) {
+      result.plan = std::move(best.plan);
+      result.lqg = std::move(best.lqg);
+      result.risk = std::move(best.risk);
+      result.bound = std::move(best.bound);
+      message += fmt::format("; the plan returned is iteration {}'s, the lowest estimated risk "
+                             "({:.4f})", best.iteration + 1, result.risk.total);
+    }
+    if (!too_risky.empty()) {
+      // the goal's risk depends on the trajectory: a later plan may still meet chance
+      const bool met = result.risk.total <= s.chance;
+      message = too_risky + "; " + message + (met ? "; that meets chance" : "");
+      status = met ? PChekovStatus::kSuccess : PChekovStatus::kStartOrGoalTooRisky;
+    }
     result.status = status;
     result.message = std::move(message);
     result.seconds = Since(t0);
@@ -194,8 +226,8 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     const double left = s.time_limit - Since(t0);
     if (left <= 0 && iteration > 0) {
       return finish(PChekovStatus::kRiskNotMet,
-                    fmt::format("time limit after {} iterations; estimated risk {:.4f} > chance {}",
-                                iteration, result.risk.total, s.chance));
+                    fmt::format("time limit after {} iterations; estimated risk {:.4f} > {}",
+                                iteration, result.risk.total, against()));
     }
 
     // plan: the previous solution as the seed first, then Chekov's own seeds (or the given
@@ -243,8 +275,8 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       }
       return finish(PChekovStatus::kRiskNotMet,
                     fmt::format("re-planning with larger hit-in distances failed at iteration {} "
-                                "({}); the last plan's estimated risk is {:.4f} > chance {}",
-                                iteration + 1, plan.message, result.risk.total, s.chance));
+                                "({}); the last plan's estimated risk is {:.4f} > {}",
+                                iteration + 1, plan.message, result.risk.total, against()));
     }
 
     // LQG-MP and the risk of the new trajectory
@@ -257,6 +289,16 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       a = Assess(checker_, plan.trajectory, noise, s);
     }
     const std::vector<double> risks = TestedRisks(a.risk, s);
+    // the start and goal are fixed: their own risk cannot be planned away
+    const double endpoints = a.risk.waypoint.front() + a.risk.waypoint.back();
+    if (iteration == 0 && endpoints > s.chance) {
+      too_risky = fmt::format("the start and goal of the first plan alone have estimated risk "
+                              "{:.4f} > chance {}", endpoints, s.chance);
+      budget = endpoints + kRestShare * s.chance;
+      bound.assign(n, kRestShare * s.chance / n);
+      bound.front() += a.risk.waypoint.front();
+      bound.back() += a.risk.waypoint.back();
+    }
     result.plan = std::move(plan);
     result.lqg = std::move(a.lqg);
     result.risk = std::move(a.risk);
@@ -272,15 +314,8 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     result.iterations.push_back(it);
     spdlog::debug("p-chekov iteration {}: total risk {:.4f}; risks {}; bounds {}", iteration + 1,
                   result.risk.total, FormatRisks(risks), FormatRisks(bound));
-
-    // the start and goal are fixed: their own risk cannot be planned away
-    const double endpoint_risk = std::max(result.risk.waypoint.front(), result.risk.waypoint.back());
-    if (endpoint_risk > s.chance) {
-      return finish(PChekovStatus::kStartOrGoalTooRisky,
-                    fmt::format("the {} alone has estimated risk {:.4f} > chance {}",
-                                result.risk.waypoint.front() >= result.risk.waypoint.back()
-                                    ? "start" : "goal",
-                                endpoint_risk, s.chance));
+    if (best.iteration < 0 || result.risk.total < best.risk.total) {
+      best = {iteration, result.plan, result.lqg, result.risk, result.bound};
     }
 
     // risk test
@@ -288,10 +323,16 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     for (int i = 0; i < n; ++i) {
       if (risks[i] > bound[i]) violated.push_back(i);
     }
+    // the chance constraint is on the sum: a total within budget meets it even when single
+    // entries exceed their bounds, whose slack then goes evenly to every entry
+    if (!violated.empty() && result.risk.total <= budget) {
+      for (int i = 0; i < n; ++i) result.bound[i] = risks[i] + (budget - result.risk.total) / n;
+      violated.clear();
+    }
     if (violated.empty()) {
       return finish(PChekovStatus::kSuccess,
-                    fmt::format("estimated {} risk {:.4f} <= chance {}", ToString(s.risk.mode),
-                                result.risk.total, s.chance));
+                    fmt::format("estimated {} risk {:.4f} <= {}", ToString(s.risk.mode),
+                                result.risk.total, against()));
     }
 
     // hit-in distances and penalties at the offending interior waypoints; reallocation
@@ -305,11 +346,11 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       hit_in[w] += s.d_step;
       penalties.push_back({w, result.plan.trajectory.q[w]});
     }
-    bound = ReallocateRisk(bound, risks, s.chance, s.alpha, s.eta);
+    bound = ReallocateRisk(bound, risks, budget, s.alpha, s.eta);
   }
   return finish(PChekovStatus::kRiskNotMet,
-                fmt::format("iteration limit {}; estimated risk {:.4f} > chance {}",
-                            s.max_iterations, result.risk.total, s.chance));
+                fmt::format("iteration limit {}; estimated risk {:.4f} > {}",
+                            s.max_iterations, result.risk.total, against()));
 }
 
 }  // namespace pchekov

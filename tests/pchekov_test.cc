@@ -103,9 +103,18 @@ TEST_P(PChekovScenes, MeetsTheChanceConstraintWhereDeterministicChekovDoesNot) {
     if (det.plan.status != PlanStatus::kSuccess || det.risk.total <= settings.chance) continue;
     EXPECT_EQ(det.status, PChekovStatus::kRiskNotMet);
     const PChekovResult r = pchekov.Plan(q.start, q.goal);
-    // the experiment filters these too: no trajectory can lower a fixed end's own risk
-    if (r.status == PChekovStatus::kStartOrGoalTooRisky) {
-      EXPECT_GT(std::max(r.risk.waypoint.front(), r.risk.waypoint.back()), settings.chance);
+    // no trajectory lowers the start's own risk (the goal's barely changes): the loop shares
+    // out their risk plus a tenth of chance and returns its lowest-risk plan, reported as such
+    const double ends = det.risk.waypoint.front() + det.risk.waypoint.back();
+    if (ends > settings.chance) {
+      EXPECT_EQ(r.status == PChekovStatus::kSuccess ? r.risk.total <= settings.chance
+                                                    : r.status == PChekovStatus::kStartOrGoalTooRisky,
+                true) << ToString(r.status);
+      EXPECT_NE(r.message.find("start and goal"), std::string::npos) << r.message;
+      EXPECT_LE(r.risk.total, det.risk.total);  // at worst, the deterministic plan
+      for (const PChekovIteration& it : r.iterations) {
+        EXPECT_NEAR(Sum(it.bound), ends + 0.1 * settings.chance, 1e-12);
+      }
       ++filtered;
       continue;
     }
@@ -136,6 +145,10 @@ TEST_P(PChekovScenes, MeetsTheChanceConstraintWhereDeterministicChekovDoesNot) {
       for (size_t i = 0; i < r.bound.size(); ++i) EXPECT_LE(r.risk.segment[i], r.bound[i]);
       EXPECT_GT(r.iterations.size(), 1u);  // deterministic Chekov's plan was not enough
     } else {
+      // the plan returned is the lowest-risk one the loop found
+      double lowest = r.iterations[0].total_risk;
+      for (const PChekovIteration& it : r.iterations) lowest = std::min(lowest, it.total_risk);
+      EXPECT_EQ(r.risk.total, lowest);
       EXPECT_FALSE(r.message.empty());
     }
     if (risky == 2) break;

@@ -46,9 +46,9 @@ struct PChekovIteration {
 };
 
 enum class PChekovStatus {
-  kSuccess,            // every bound holds: the estimated total risk is within chance
+  kSuccess,            // the estimated total risk is within chance (and so every final bound)
   kRiskNotMet,         // a plan exists but the iteration or time limit came first
-  kStartOrGoalTooRisky,  // the start's or goal's own risk exceeds its share of chance
+  kStartOrGoalTooRisky,  // the start's and goal's own risks sum to more than chance
   kPlanningFailure,    // deterministic Chekov failed (see the plan status)
 };
 std::string ToString(PChekovStatus status);
@@ -56,7 +56,8 @@ std::string ToString(PChekovStatus status);
 struct PChekovResult {
   PChekovStatus status = PChekovStatus::kPlanningFailure;
   std::string message;
-  PlanResult plan;             // the last deterministic plan (trajectory, timings, ...)
+  PlanResult plan;             // the chosen deterministic plan (trajectory, timings, ...): the
+                               // last one, or on failure the lowest-risk one
   NoiseModel noise;            // the noise model used (settings.noise, or the default)
   LqgResult lqg;               // LQG-MP along plan.trajectory
   TrajectoryRisk risk;         // its risks
@@ -79,12 +80,18 @@ class PChekov {
   PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PChekovSettings settings = {});
 
   // Algorithm 2: plans with Chekov, runs LQG-MP and the risk estimate on the trajectory, and
-  // while a risk exceeds its bound, raises the hit-in distance of the offending waypoints by
+  // while a risk exceeds its bound and the total exceeds chance (a total within chance meets the
+  // chance constraint whatever the single bounds say; the final allocation then shares its slack
+  // evenly), raises the hit-in distance of the offending waypoints by
   // d_step, adds their configurations to the penalty list, reallocates (Algorithm 1) and
   // re-plans (TrajOpt from the previous solution first, which keeps the waypoint numbering that
-  // hit-in distances and penalties refer to; Chekov's seeds when that fails). A start or goal
-  // whose own risk (waypoint 0 or T - 1) exceeds chance ends the loop at once
-  // (kStartOrGoalTooRisky). Thread-safe.
+  // hit-in distances and penalties refer to; Chekov's seeds when that fails). When the loop ends
+  // without meeting its bounds (kRiskNotMet), the result holds the iteration with the lowest
+  // estimated total risk, and its message says so. A start and goal whose own risks (waypoints 0
+  // and T - 1, which no plan can change) sum to more than chance cannot meet it: the loop then
+  // allocates that sum plus a tenth of chance (the rest of the motion's share; the endpoints'
+  // entries get their own risk on top) and runs as usual, and the result is
+  // kStartOrGoalTooRisky, with the best plan it found. Thread-safe.
   //
   // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the
   // same start and goal with these settings: it is the loop's first iteration, so it is used
