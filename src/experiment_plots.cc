@@ -111,8 +111,8 @@ std::string Num(double v) {
 
 }  // namespace
 
-void WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
-                const ExperimentSummary& summary) {
+std::vector<std::string> WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
+                                    const ExperimentSummary& summary) {
   std::vector<const CaseRecord*> done;
   for (const CaseRecord& r : records) {
     if (r.status == CaseStatus::kDone) done.push_back(&r);
@@ -257,6 +257,7 @@ void WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
     std::filesystem::rename(t + "/" + name, dir + "/" + name, ec);
     if (ec) throw Error("WritePlots: cannot write '" + dir + "/" + name + "': " + ec.message());
   }
+  return outputs;
 }
 
 }  // namespace pchekov

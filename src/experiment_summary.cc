@@ -229,7 +229,8 @@ std::string SummaryToJson(const ExperimentSummary& s) {
         {"satisfied_mean_collision_rate_over_chance", Number(s.satisfied_mean_rate_over_chance)},
         {"path_length_ratio_pchekov_over_chekov", Number(s.path_length_ratio)},
         {"pchekov_no_plan", s.pchekov_no_plan},
-        {"pchekov_time_limit", s.pchekov_time_limit}}}};
+        {"pchekov_time_limit", s.pchekov_time_limit}}},
+      {"plots", s.plots}};
   return j.dump(2) + "\n";
 }
 
@@ -289,7 +290,11 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
       Format(s.satisfied_mean_rate_over_chance, true).c_str(),
       Format(s.path_length_ratio, false).c_str(), s.pchekov_no_plan, s.pchekov_time_limit);
   md += text;
-  md += "\nPlots: planning_time.png, collision_rates.png, calibration.png, breakdown.png.\n";
+  if (!s.plots.empty()) {
+    md += "\nPlots:";
+    for (size_t i = 0; i < s.plots.size(); ++i) md += (i ? ", " : " ") + s.plots[i];
+    md += ".\n";
+  }
   return md;
 }
 

@@ -188,6 +188,10 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
   EXPECT_NE(md.find("| Planning Time (s) | deterministic Chekov |"), std::string::npos) << md;
   EXPECT_NE(md.find("87.60%"), std::string::npos) << md;
   EXPECT_NE(md.find("satisfied after iterations"), std::string::npos) << md;
+  // the figures written are listed
+  EXPECT_EQ(s.at("plots"), json({"planning_time.png", "collision_rates.png", "calibration.png",
+                                 "breakdown.png"}));
+  EXPECT_NE(md.find("Plots: planning_time.png, collision_rates.png"), std::string::npos) << md;
 }
 
 // a results folder given relative to the working directory: gnuplot runs in a temporary folder
@@ -246,6 +250,9 @@ TEST_F(ExperimentSmoke, ResumesWithoutRedoingFinishedCases) {
   ASSERT_EQ(again.status, 0) << again.err;
   EXPECT_NE(again.err.find("0 to run"), std::string::npos) << again.err;
   EXPECT_EQ(Lines(dir + "/cases.jsonl"), after);
+  // without plots, the rewritten summary lists none
+  EXPECT_TRUE(json::parse(ReadText(dir + "/summary.json")).at("plots").empty());
+  EXPECT_EQ(ReadText(dir + "/summary.md").find("Plots:"), std::string::npos);
 }
 
 TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {

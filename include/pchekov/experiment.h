@@ -188,6 +188,8 @@ struct ExperimentSummary {
   double path_length_ratio = 0;            // mean p-Chekov / Chekov path length (both planned)
   int pchekov_no_plan = 0;                 // evaluated cases where p-Chekov had no trajectory
   int pchekov_time_limit = 0;              // ... whose plan hit a time limit
+  std::vector<std::string> plots;          // figures written next to the summary (set by the
+                                           // caller from WritePlots; listed only when written)
 };
 
 // The table from the records (any order) of an experiment with `settings` in a `kind` scene.
@@ -201,9 +203,10 @@ std::string SummaryToMarkdown(const ExperimentSummary& summary);
 void WriteSummary(const std::string& dir, const ExperimentSummary& summary);
 
 // Writes planning_time.png, collision_rates.png, calibration.png and breakdown.png into `dir`
-// with gnuplot (pngcairo), each through a temporary file renamed on success. Throws
-// pchekov::Error when gnuplot is missing or fails (its last message line included).
-void WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
-                const ExperimentSummary& summary);
+// with gnuplot (pngcairo), each through a temporary file renamed on success, and returns their
+// names. Throws pchekov::Error when gnuplot is missing or fails (its last message line
+// included).
+std::vector<std::string> WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
+                                    const ExperimentSummary& summary);
 
 }  // namespace pchekov

@@ -124,8 +124,17 @@ std::string Pct(double v) {
 
 // summary, plots and the final report; the exit status
 int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots) {
-  const ExperimentSummary s =
-      Summarize(folder.records(), experiment.settings(), experiment.scene_kind());
+  ExperimentSummary s = Summarize(folder.records(), experiment.settings(), experiment.scene_kind());
+  // the plots first, so that the summary lists only those written; a gnuplot failure is
+  // reported after the summary is saved
+  std::string plot_error;
+  if (plots && s.evaluated > 0) {
+    try {
+      s.plots = WritePlots(folder.dir(), folder.records(), s);
+    } catch (const Error& e) {
+      plot_error = e.what();
+    }
+  }
   WriteSummary(folder.dir(), s);
   std::printf("%s: %d cases, %d filtered (start or goal risk above %g), %d errors, %d evaluated\n",
               s.scene_name.c_str(), s.finished, s.filtered, s.tolerance * s.chance, s.errors,
@@ -137,14 +146,12 @@ int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots
                 Pct(s.table[6].value).c_str(), Pct(s.table[13].value).c_str());
   }
   std::printf("wrote %s/summary.md and summary.json\n", folder.dir().c_str());
-  if (plots) {
-    if (s.evaluated == 0) {
-      std::printf("no evaluated case: no plots\n");
-    } else {
-      WritePlots(folder.dir(), folder.records(), s);
-      std::printf("wrote %s/planning_time.png, collision_rates.png, calibration.png, "
-                  "breakdown.png\n", folder.dir().c_str());
-    }
+  if (plots && s.evaluated == 0) std::printf("no evaluated case: no plots\n");
+  if (!plot_error.empty()) throw Error(plot_error);
+  if (!s.plots.empty()) {
+    std::string names;
+    for (const std::string& name : s.plots) names += (names.empty() ? "" : ", ") + name;
+    std::printf("wrote %s/%s\n", folder.dir().c_str(), names.c_str());
   }
   return s.errors > 0 ? 6 : 0;
 }
