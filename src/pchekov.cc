@@ -192,7 +192,9 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   // too risky unless a later plan (with a safer goal) meets chance after all
   double budget = s.chance;
   std::string too_risky;
-  auto against = [&] { return fmt::format("{} {}", too_risky.empty() ? "chance" : "budget", budget); };
+  auto against = [&] {
+    return fmt::format("{} {}", too_risky.empty() ? "chance" : "budget", budget);
+  };
   auto finish = [&](PChekovStatus status, std::string message) {
     if (status != PChekovStatus::kSuccess && best.iteration >= 0 &&
         best.iteration + 1 != static_cast<int>(result.iterations.size())) {

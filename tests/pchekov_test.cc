@@ -107,9 +107,11 @@ TEST_P(PChekovScenes, MeetsTheChanceConstraintWhereDeterministicChekovDoesNot) {
     // out their risk plus a tenth of chance and returns its lowest-risk plan, reported as such
     const double ends = det.risk.waypoint.front() + det.risk.waypoint.back();
     if (ends > settings.chance) {
-      EXPECT_EQ(r.status == PChekovStatus::kSuccess ? r.risk.total <= settings.chance
-                                                    : r.status == PChekovStatus::kStartOrGoalTooRisky,
-                true) << ToString(r.status);
+      if (r.status == PChekovStatus::kSuccess) {
+        EXPECT_LE(r.risk.total, settings.chance);  // a later plan's goal was safer
+      } else {
+        EXPECT_EQ(r.status, PChekovStatus::kStartOrGoalTooRisky) << ToString(r.status);
+      }
       EXPECT_NE(r.message.find("start and goal"), std::string::npos) << r.message;
       EXPECT_LE(r.risk.total, det.risk.total);  // at worst, the deterministic plan
       for (const PChekovIteration& it : r.iterations) {
