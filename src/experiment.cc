@@ -264,6 +264,7 @@ std::string Experiment::ConfigJson() const {
         {"roadmap_paths", p.chekov.roadmap_paths},
         {"straight_line_seed", p.chekov.straight_line_seed},
         {"torque_fraction", t.torque_fraction},
+        {"joint_limit_margin", t.joint_limit_margin},
         {"chekov_time_limit", p.chekov.time_limit},
         {"time_limit", p.time_limit},
         {"max_iterations", p.max_iterations},

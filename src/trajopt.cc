@@ -116,6 +116,17 @@ constexpr double kEndSlack = 5e-3;  // states next to a fixed end may be this mu
 constexpr double kEndRamp = 5e-3;   // from there the bound grows by this per waypoint (m)
 constexpr int kMaxStatesPerEdge = 6;        // interpolated states per edge, incl. the midpoint
 
+// The box interior waypoints keep to: the joint limits narrowed by `margin`, but never past the
+// fixed start or goal, which may lie closer to a limit.
+struct JointBox {
+  Eigen::VectorXd lower, upper;
+};
+JointBox InteriorBox(const Robot& robot, const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                     double margin) {
+  return {(robot.lower_limits().array() + margin).matrix().cwiseMin(start).cwiseMin(goal),
+          (robot.upper_limits().array() - margin).matrix().cwiseMax(start).cwiseMax(goal)};
+}
+
 // a state between waypoints a and a + 1: q = (1 - s) q_a + s q_{a+1}; s = 0 is waypoint a
 struct State {
   int a = 0;
@@ -207,7 +218,8 @@ class Solver {
         hit_(std::move(hit)),
         query_(query),
         start_time_(start_time),
-        q_(std::move(q)) {
+        q_(std::move(q)),
+        box_(InteriorBox(robot_, q_.front(), q_.back(), settings.joint_limit_margin)) {
     vlim_ = settings.velocity_fraction * robot_.velocity_limits() * dt_;
     // a fixed end closer to an obstacle than the safety distance caps the bounds near it: the
     // cap starts kEndSlack below the end's own clearance and grows by kEndRamp per waypoint
@@ -263,6 +275,7 @@ class Solver {
   Eigen::VectorXd vlim_;  // (dof) largest change per step (rad)
   std::vector<State> states_;
   Path q_;
+  const JointBox box_;  // interior waypoints' joint bounds
   double mu_ = 0, trust_ = 0;
   int iterations_ = 0;
   int qp_iterations_ = 0;  // ipopt iterations over all subproblems
@@ -368,8 +381,8 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
   Eigen::VectorXd x0(nq);
   for (int t = 1; t <= T_ - 2; ++t) x0.segment(Column(t, 0), dof_) = q_[t];
   for (int t = 1; t <= T_ - 2; ++t) {
-    Eigen::VectorXd lo = robot_.lower_limits().cwiseMax((q_[t].array() - trust_).matrix());
-    Eigen::VectorXd hi = robot_.upper_limits().cwiseMin((q_[t].array() + trust_).matrix());
+    Eigen::VectorXd lo = box_.lower.cwiseMax((q_[t].array() - trust_).matrix());
+    Eigen::VectorXd hi = box_.upper.cwiseMin((q_[t].array() + trust_).matrix());
     if (t == 1) {
       lo = lo.cwiseMax(q_[0] - vlim_);
       hi = hi.cwiseMin(q_[0] + vlim_);
@@ -677,7 +690,7 @@ class WholeNlp : public ipopt::Nlp {
     x_upper.resize(nq);
     x_start.resize(nq);
     for (int t = 1; t <= T - 2; ++t) {
-      Eigen::VectorXd lo = s_.robot_.lower_limits(), hi = s_.robot_.upper_limits();
+      Eigen::VectorXd lo = s_.box_.lower, hi = s_.box_.upper;
       if (t == 1) {
         lo = lo.cwiseMax(s_.q_[0] - s_.vlim_);
         hi = hi.cwiseMin(s_.q_[0] + s_.vlim_);
@@ -883,7 +896,7 @@ TrajOptResult Solver::RunNlp() {
           round, rows.size(), r.message, r.iterations, nlp.evaluations());
       q_ = ToPath(r.x.data());
       for (int t = 1; t + 1 < T_; ++t) {
-        q_[t] = q_[t].cwiseMax(robot_.lower_limits()).cwiseMin(robot_.upper_limits());
+        q_[t] = q_[t].cwiseMax(box_.lower).cwiseMin(box_.upper);
       }
       e = Evaluate(q_);
     }
@@ -939,6 +952,9 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
   }
   if (!positive(s.velocity_fraction)) {
     return "settings.velocity_fraction = " + Num(s.velocity_fraction) + " is not > 0";
+  }
+  if (!nonnegative(s.joint_limit_margin)) {
+    return "settings.joint_limit_margin = " + Num(s.joint_limit_margin) + " rad is not >= 0";
   }
   if (!(s.torque_fraction > 0 && s.torque_fraction <= 1)) {
     return "settings.torque_fraction = " + Num(s.torque_fraction) + " is not in (0, 1]";
@@ -1044,8 +1060,8 @@ TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem
 
   // initial waypoints: start, the seed, goal (ends not repeated); kept as they are when that
   // makes T waypoints (a previous solution keeps its waypoint numbering, which hit_in and the
-  // penalties refer to), else resampled evenly by arc length; interior clamped to the limits
-  // (a per-joint clamp never lengthens a step)
+  // penalties refer to), else resampled evenly by arc length; interior clamped to the joint
+  // box (a per-joint clamp to a box holding both ends never lengthens a step)
   Path path;
   path.push_back(problem.start);
   for (const auto& q : problem.seed) {
@@ -1056,9 +1072,9 @@ TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem
   Path q = static_cast<int>(path.size()) == T ? path : even;
   q.front() = problem.start;
   q.back() = problem.goal;
-  for (int t = 1; t + 1 < T; ++t) {
-    q[t] = q[t].cwiseMax(robot.lower_limits()).cwiseMin(robot.upper_limits());
-  }
+  const JointBox box =
+      InteriorBox(robot, problem.start, problem.goal, settings.joint_limit_margin);
+  for (int t = 1; t + 1 < T; ++t) q[t] = q[t].cwiseMax(box.lower).cwiseMin(box.upper);
 
   // dt: the evenly resampled path uses at most 2/3 of the velocity limit, leaving the optimizer
   // room to lengthen steps around obstacles; the initial waypoints must satisfy it too

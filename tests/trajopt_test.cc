@@ -64,10 +64,14 @@ void ExpectValidTrajectory(const CollisionChecker& checker, const TrajOptProblem
   EXPECT_TRUE((traj.q.front().array() == problem.start.array()).all());
   EXPECT_TRUE((traj.q.back().array() == problem.goal.array()).all());
   EXPECT_GE(traj.dt, settings.min_dt);
+  // interior waypoints keep joint_limit_margin inside the limits, or at least as far as an end
+  const Eigen::ArrayXd lower = (robot.lower_limits().array() + settings.joint_limit_margin)
+                                   .min(problem.start.array()).min(problem.goal.array());
+  const Eigen::ArrayXd upper = (robot.upper_limits().array() - settings.joint_limit_margin)
+                                   .max(problem.start.array()).max(problem.goal.array());
   for (int t = 0; t < traj.size(); ++t) {
-    // joint limits
-    EXPECT_TRUE((traj.q[t].array() >= robot.lower_limits().array()).all()) << t;
-    EXPECT_TRUE((traj.q[t].array() <= robot.upper_limits().array()).all()) << t;
+    EXPECT_TRUE((traj.q[t].array() >= lower - 1e-9).all()) << t;
+    EXPECT_TRUE((traj.q[t].array() <= upper + 1e-9).all()) << t;
     // waypoint clearance (the reported one and an independent query)
     const double bound =
         settings.safety_distance + (problem.hit_in.empty() ? 0.0 : problem.hit_in[t]);
@@ -126,6 +130,43 @@ TEST(TrajOpt, StraightSeedThroughObstacleSucceeds) {
   for (int t = 0; t < settings.waypoints; ++t) {
     EXPECT_LT((f.trajectory.q[t] - straight[t]).norm(), 1e-3) << t;
   }
+}
+
+// Clearing the ball takes a lift that the shortest motion shares between s1 (about 0.1 rad),
+// e1 and the others; with s1's lower limit at -0.06 it uses s1 up to the limit, and the margin
+// keeps it 0.05 rad away
+TEST(TrajOpt, InteriorWaypointsKeepTheMarginFromJointLimits) {
+  std::string xml = ProbeArmXml(kCapsuleProbe, kBall);
+  const std::string s1_range = R"(name="right_s1" axis="0 1 0" range="-1.5 1.5")";
+  ASSERT_NE(xml.find(s1_range), std::string::npos);
+  xml.replace(xml.find(s1_range), s1_range.size(),
+              R"(name="right_s1" axis="0 1 0" range="-0.06 1.5")");
+  TempFile file(xml);
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  const TrajOptProblem problem = StraightProblem(ArmQ(-0.8), ArmQ(0.8));
+  auto lowest_s1 = [](const TrajOptResult& r) {
+    double lowest = 0;
+    for (const auto& q : r.trajectory.q) lowest = std::min(lowest, q[1]);
+    return lowest;
+  };
+  TrajOptSettings no_margin;
+  no_margin.joint_limit_margin = 0;
+  const TrajOptResult at_limit = SolveTrajOpt(checker, problem, no_margin);
+  ASSERT_EQ(at_limit.status, TrajOptStatus::kSuccess) << at_limit.message;
+  EXPECT_LT(lowest_s1(at_limit), -0.06 + 0.05) << "the test needs a motion that uses the limit";
+  TrajOptSettings margin;
+  margin.joint_limit_margin = 0.05;
+  const TrajOptResult kept = SolveTrajOpt(checker, problem, margin);
+  ASSERT_EQ(kept.status, TrajOptStatus::kSuccess) << kept.message;
+  ExpectValidTrajectory(checker, problem, margin, kept);
+  EXPECT_GE(lowest_s1(kept), -0.06 + 0.05 - 1e-9);
+  // a negative margin is refused by name
+  TrajOptSettings bad;
+  bad.joint_limit_margin = -0.01;
+  const TrajOptResult refused = SolveTrajOpt(checker, problem, bad);
+  EXPECT_EQ(refused.status, TrajOptStatus::kInvalidInput);
+  EXPECT_NE(refused.message.find("joint_limit_margin"), std::string::npos) << refused.message;
 }
 
 // the alternative: the whole problem as one nlp (exact distances, fixed constraint set)

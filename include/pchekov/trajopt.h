@@ -19,6 +19,10 @@ struct TrajOptSettings {
   double safety_distance = 0.02;   // signed distance every waypoint keeps from obstacles (m)
   double velocity_fraction = 0.5;  // share of each joint's velocity limit the trajectory may use
   double min_dt = 0.05;            // smallest waypoint spacing (s)
+  double joint_limit_margin = 0.05;  // interior waypoints keep this far inside the joint
+                                     // limits (rad), unless the start or goal is closer: the
+                                     // executed spline and the noise around it must not reach
+                                     // the limit stops, which the linear models do not know
   double torque_fraction = 0.5;    // share of each motor's torque beyond holding the arm that
                                    // the nominal motion may use (TorqueFeasibleDt); the rest is
                                    // left to feedback and noise
@@ -78,7 +82,7 @@ struct TrajOptResult {
 };
 
 // Optimizes the waypoints: minimizes sum_t |q_{t+1} - q_t|^2 plus the penalty terms, subject to
-// joint limits, |q_{t+1} - q_t| <= velocity_fraction * vmax * dt per joint, and the signed
+// joint limits narrowed by joint_limit_margin (not past the start or goal), |q_{t+1} - q_t| <= velocity_fraction * vmax * dt per joint, and the signed
 // distance >= safety_distance + hit_in[t] at each interior waypoint and at interpolated states
 // between waypoints (near a fixed start or goal that is itself closer than that, the bound is
 // capped at the end's clearance less 5 mm, growing by 5 mm per waypoint away from it), by
@@ -91,7 +95,7 @@ struct TrajOptResult {
 // The initial waypoints are start, the seed and goal (seed ends equal to start or goal are not
 // repeated): kept as they are when that makes T configurations (a previous solution keeps its
 // waypoint numbering, to which hit_in and the penalties refer), else resampled to T by arc
-// length; interior ones are clamped to the joint limits. dt is chosen so that the arc-length
+// length; interior ones are clamped to that narrowed box. dt is chosen so that the arc-length
 // resampled path uses at most 2/3 of the velocity limit and the initial waypoints at most all
 // of it: dt = max(min_dt, 1.5 S(resampled), S(initial)) with S = max_{t,i} |dq_{t,i}| /
 // (velocity_fraction vmax_i); the margin leaves the optimizer room to lengthen steps to bend
