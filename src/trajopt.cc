@@ -283,7 +283,6 @@ class Solver {
   mutable double distance_seconds_ = 0, subproblem_seconds_ = 0, edge_check_seconds_ = 0;
 };
 
-
 Evaluation Solver::Evaluate(const Path& q) const {
   StageTimer timer(distance_seconds_);
   Evaluation e;
