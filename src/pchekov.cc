@@ -222,7 +222,11 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   std::vector<double> hit_in(T, 0.0);
   std::vector<ConfigurationPenalty> penalties;
   const int n = Discrete(s) ? T : T - 1;  // entries of the allocation
-  std::vector<double> bound(n, s.chance / n);
+  std::vector<double> bound(n, s.chance / n);  // set from the first plan's endpoint risks
+  // TrajOpt queries distances up to the checker's max_query_distance: hit-in distances stop
+  // growing a millimetre short of what that allows
+  const double max_hit_in = checker_.settings().max_query_distance -
+                            s.chekov.trajopt.safety_distance - 1e-3;
 
   for (int iteration = 0; iteration < s.max_iterations; ++iteration) {
     const double left = s.time_limit - Since(t0);
@@ -291,13 +295,20 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       a = Assess(checker_, plan.trajectory, noise, s);
     }
     const std::vector<double> risks = TestedRisks(a.risk, s);
-    // the start and goal are fixed: their own risk cannot be planned away
-    const double endpoints = a.risk.waypoint.front() + a.risk.waypoint.back();
-    if (iteration == 0 && endpoints > s.chance) {
-      too_risky = fmt::format("the start and goal of the first plan alone have estimated risk "
-                              "{:.4f} > chance {}", endpoints, s.chance);
-      budget = endpoints + kRestShare * s.chance;
-      bound.assign(n, kRestShare * s.chance / n);
+    if (iteration == 0) {
+      // the start and goal are fixed: their own risk cannot be planned away, so the first and
+      // last entries hold it on top of an even share of the rest. (An even share of all of
+      // chance would leave the goal's segment violated whatever the plan, and the hit-in
+      // distance next to the goal growing until the motion into it takes a detour.)
+      const double endpoints = a.risk.waypoint.front() + a.risk.waypoint.back();
+      double rest = s.chance - endpoints;
+      if (endpoints > s.chance) {
+        too_risky = fmt::format("the start and goal of the first plan alone have estimated "
+                                "risk {:.4f} > chance {}", endpoints, s.chance);
+        budget = endpoints + kRestShare * s.chance;
+        rest = kRestShare * s.chance;
+      }
+      bound.assign(n, rest / n);
       bound.front() += a.risk.waypoint.front();
       bound.back() += a.risk.waypoint.back();
     }
@@ -345,7 +356,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     }
     for (int w = 1; w + 1 < T; ++w) {
       if (!offending[w]) continue;
-      hit_in[w] += s.d_step;
+      hit_in[w] = std::min(hit_in[w] + s.d_step, max_hit_in);
       penalties.push_back({w, result.plan.trajectory.q[w]});
     }
     bound = ReallocateRisk(bound, risks, budget, s.alpha, s.eta);

@@ -138,6 +138,13 @@ TEST_P(PChekovScenes, MeetsTheChanceConstraintWhereDeterministicChekovDoesNot) {
       EXPECT_NEAR(Sum(it.bound), settings.chance, 1e-12);
       EXPECT_EQ(it.risk.size(), static_cast<size_t>(r.plan.trajectory.size() - 1));
     }
+    // the first allocation: the start's and goal's risks on the end segments, the rest of
+    // chance shared evenly
+    const std::vector<double>& first = r.iterations[0].bound;
+    const double share = (settings.chance - ends) / first.size();
+    EXPECT_NEAR(first.front(), share + det.risk.waypoint.front(), 1e-12);
+    EXPECT_NEAR(first.back(), share + det.risk.waypoint.back(), 1e-12);
+    for (size_t i = 1; i + 1 < first.size(); ++i) EXPECT_NEAR(first[i], share, 1e-12);
     std::printf("deterministic risk %.4f; p-chekov: %s, risk %.4f after %zu iterations, %.2f s\n",
                 det.risk.total, ToString(r.status).c_str(), r.risk.total, r.iterations.size(),
                 r.seconds);
@@ -172,6 +179,38 @@ INSTANTIATE_TEST_SUITE_P(BothScenes, PChekovScenes,
                            return std::string(info.param).find("pole") != std::string::npos
                                       ? "pole" : "container";
                          });
+
+// Hit-in distances stop 1 mm short of what the checker's query range allows, so a step that
+// would overshoot it re-plans with the largest distance TrajOpt accepts instead of ending the
+// loop with a refused input.
+TEST(PChekov, HitInDistancesStopShortOfTheQueryRange) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  settings.d_step = 0.5;  // beyond the 0.3 m query range at the first violation
+  settings.max_iterations = 2;
+  const double cap =
+      checker.settings().max_query_distance - settings.chekov.trajopt.safety_distance - 1e-3;
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  const PChekov pchekov(checker, scene.roadmap, settings);
+  for (const Query& q : SampleQueries(checker, 12, 7)) {
+    const PChekovResult det = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);
+    if (det.plan.status != PlanStatus::kSuccess || det.risk.total <= settings.chance) continue;
+    const PChekovResult r = pchekov.Plan(q.start, q.goal, &det);
+    // re-planning at that distance may fail (the arm cannot keep 0.3 m from everything), but
+    // as an infeasible problem, not as an input TrajOpt refuses
+    EXPECT_EQ(r.message.find("rejected its input"), std::string::npos) << r.message;
+    if (r.iterations.size() == 2) {
+      const std::vector<double>& hit_in = r.iterations[1].hit_in;
+      EXPECT_DOUBLE_EQ(*std::max_element(hit_in.begin(), hit_in.end()), cap);
+    } else {
+      EXPECT_NE(r.message.find("re-planning with larger hit-in distances failed at iteration 2"),
+                std::string::npos) << r.message;
+    }
+    return;
+  }
+  FAIL() << "no sampled query was risky for deterministic Chekov";
+}
 
 TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
