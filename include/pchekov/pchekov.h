@@ -86,9 +86,9 @@ class PChekov {
   // chance constraint whatever the single bounds say; the final allocation then shares its slack
   // evenly), raises the hit-in distance of the offending waypoints by d_step (up to 1 mm short
   // of what the checker's max_query_distance allows), adds their configurations to the penalty
-  // list, reallocates (Algorithm 1) and
-  // re-plans (TrajOpt from the previous solution first, which keeps the waypoint numbering that
-  // hit-in distances and penalties refer to; Chekov's seeds when that fails). When the loop ends
+  // list, reallocates (Algorithm 1) and re-plans (TrajOpt from the previous solution first,
+  // which keeps the waypoint numbering that hit-in distances and penalties refer to; Chekov's
+  // seeds when that fails). When the loop ends
   // without meeting its bounds (kRiskNotMet), the result holds the iteration with the lowest
   // estimated total risk, and its message says so. A start and goal whose own risks sum to more
   // than chance cannot meet it: the loop then allocates that sum plus a tenth of chance (the
