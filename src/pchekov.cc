@@ -222,7 +222,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   std::vector<double> hit_in(T, 0.0);
   std::vector<ConfigurationPenalty> penalties;
   const int n = Discrete(s) ? T : T - 1;  // entries of the allocation
-  std::vector<double> bound(n, s.chance / n);  // set from the first plan's endpoint risks
+  std::vector<double> bound;  // set by the first iteration, from its start and goal risks
   // TrajOpt queries distances up to the checker's max_query_distance: hit-in distances stop
   // growing a millimetre short of what that allows
   const double max_hit_in = checker_.settings().max_query_distance -

@@ -206,8 +206,8 @@ class WholeNlp;
 class Solver {
  public:
   Solver(const CollisionChecker& checker, const TrajOptProblem& problem,
-         const TrajOptSettings& settings, Path q, double dt, std::vector<double> hit, double query,
-         Clock::time_point start_time)
+         const TrajOptSettings& settings, Path q, JointBox box, double dt,
+         std::vector<double> hit, double query, Clock::time_point start_time)
       : checker_(checker),
         robot_(checker.robot()),
         settings_(settings),
@@ -219,7 +219,7 @@ class Solver {
         query_(query),
         start_time_(start_time),
         q_(std::move(q)),
-        box_(InteriorBox(robot_, q_.front(), q_.back(), settings.joint_limit_margin)) {
+        box_(std::move(box)) {
     vlim_ = settings.velocity_fraction * robot_.velocity_limits() * dt_;
     // a fixed end closer to an obstacle than the safety distance caps the bounds near it: the
     // cap starts kEndSlack below the end's own clearance and grows by kEndRamp per waypoint
@@ -1108,7 +1108,8 @@ TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem
     }
   }
 
-  Solver solver(checker, problem, settings, std::move(q), dt, std::move(hit), query, start_time);
+  Solver solver(checker, problem, settings, std::move(q), box, dt, std::move(hit), query,
+                start_time);
   return settings.whole_nlp ? solver.RunNlp() : solver.RunSco();
 }
 

@@ -81,18 +81,17 @@ class PChekov {
 
   // Algorithm 2: plans with Chekov, runs LQG-MP and the risk estimate on the trajectory, and
   // allocates chance: the first and last entries get the first plan's start and goal risks
-  // (waypoints 0 and T - 1, which no plan can change) on top of an even share of the rest.
-  // While a risk exceeds its bound and the total exceeds chance (a total within chance meets the
-  // chance constraint whatever the single bounds say; the final allocation then shares its slack
-  // evenly), raises the hit-in distance of the offending waypoints by d_step (up to 1 mm short
-  // of what the checker's max_query_distance allows), adds their configurations to the penalty
-  // list, reallocates (Algorithm 1) and re-plans (TrajOpt from the previous solution first,
-  // which keeps the waypoint numbering that hit-in distances and penalties refer to; Chekov's
-  // seeds when that fails). When the loop ends
-  // without meeting its bounds (kRiskNotMet), the result holds the iteration with the lowest
-  // estimated total risk, and its message says so. A start and goal whose own risks sum to more
-  // than chance cannot meet it: the loop then allocates that sum plus a tenth of chance (the
-  // rest of the motion's share) and runs as usual, and the result is
+  // (waypoints 0 and T - 1, which no plan can change) on top of an even share of the rest. While a
+  // risk exceeds its bound and the total exceeds chance (a total within chance meets the chance
+  // constraint whatever the single bounds say; the final allocation then shares its slack evenly),
+  // raises the hit-in distance of the offending waypoints by d_step (up to 1 mm short of what the
+  // checker's max_query_distance allows), adds their configurations to the penalty list,
+  // reallocates (Algorithm 1) and re-plans (TrajOpt from the previous solution first, which keeps
+  // the waypoint numbering that hit-in distances and penalties refer to; Chekov's seeds when that
+  // fails). When the loop ends without meeting its bounds (kRiskNotMet), the result holds the
+  // iteration with the lowest estimated total risk, and its message says so. A start and goal whose
+  // own risks sum to more than chance cannot meet it: the loop then allocates that sum plus a tenth
+  // of chance (the rest of the motion's share) and runs as usual, and the result is
   // kStartOrGoalTooRisky, with the best plan it found. Thread-safe.
   //
   // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the

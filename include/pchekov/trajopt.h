@@ -82,15 +82,15 @@ struct TrajOptResult {
 };
 
 // Optimizes the waypoints: minimizes sum_t |q_{t+1} - q_t|^2 plus the penalty terms, subject to
-// joint limits narrowed by joint_limit_margin (not past the start or goal), |q_{t+1} - q_t| <= velocity_fraction * vmax * dt per joint, and the signed
-// distance >= safety_distance + hit_in[t] at each interior waypoint and at interpolated states
-// between waypoints (near a fixed start or goal that is itself closer than that, the bound is
-// capped at the end's clearance less 5 mm, growing by 5 mm per waypoint away from it), by
-// sequential convex optimization (TrajOpt, Schulman et al. 2014): the
-// distances are linearized with the collision checker's exact gradients, each convex
-// subproblem (quadratic cost, linear constraints, l1 penalty on distance violations, box trust
-// region) is solved with Ipopt, and the step is accepted by the ratio of true to predicted merit
-// improvement.
+// joint limits narrowed by joint_limit_margin (not past the start or goal), |q_{t+1} - q_t| <=
+// velocity_fraction * vmax * dt per joint, and the signed distance >= safety_distance + hit_in[t]
+// at each interior waypoint and at interpolated states between waypoints (near a fixed start or
+// goal that is itself closer than that, the bound is capped at the end's clearance less 5 mm,
+// growing by 5 mm per waypoint away from it), by sequential convex optimization (TrajOpt, Schulman
+// et al. 2014): the distances are linearized with the collision checker's exact gradients, each
+// convex subproblem (quadratic cost, linear constraints, l1 penalty on distance violations, box
+// trust region) is solved with Ipopt, and the step is accepted by the ratio of true to predicted
+// merit improvement.
 //
 // The initial waypoints are start, the seed and goal (seed ends equal to start or goal are not
 // repeated): kept as they are when that makes T configurations (a previous solution keeps its
