@@ -16,6 +16,7 @@
 #include <sstream>
 #include <thread>
 
+#include "joint_drive.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 
@@ -165,17 +166,10 @@ struct Executor::Impl {
   bool encoders = false;
 
   std::vector<int> arm_qpos, arm_dof;
-  std::vector<bool> arm_geom;    // (ngeom)
-  std::vector<int> act_dof;      // (nu) dof driven by each actuator, -1 for none
-  std::vector<double> act_gear;  // (nu)
-  std::vector<bool> act_arm;     // (nu) drives a planning-arm joint
-  struct Hold {
-    int qpos, dof;
-    double home;
-  };
-  std::vector<Hold> hold;       // non-arm hinge and slide joints held at home
+  std::vector<bool> arm_geom;   // (ngeom)
+  internal::JointDrive drive;   // motors, held joints and implicit damping of `physics`
+  std::vector<bool> act_arm;    // (nu) drives a planning-arm joint
   std::vector<int> other_qpos;  // every non-arm qpos index (to detect their motion)
-  Eigen::VectorXd hd;           // (nv) h * damping when Euler integrates damping implicitly
   std::vector<int> arm_geoms;   // ids of the planning arm's collision geoms
   std::vector<int> arm_index;   // (ngeom) index into arm_geoms, -1 for other geoms
   Eigen::MatrixXd reach;        // (arm geoms x dof) bound on a geom point's distance from
@@ -318,34 +312,15 @@ void Executor::Impl::Build() {
   }
   arm_geom.resize(m0->ngeom);
   for (int g = 0; g < m0->ngeom; ++g) arm_geom[g] = robot.IsArmBody(m0->geom_bodyid[g]);
-  for (int j = 0; j < m0->njnt; ++j) {
-    const int type = m0->jnt_type[j];
-    const int dof_j = m0->jnt_dofadr[j];
-    if (is_arm_dof[dof_j] || (type != mjJNT_HINGE && type != mjJNT_SLIDE)) continue;
-    hold.push_back({m0->jnt_qposadr[j], dof_j, robot.home_qpos()[m0->jnt_qposadr[j]]});
-  }
 
   // actuators: joint motors map ctrl to one dof through their gear
-  act_dof.assign(m0->nu, -1);
-  act_gear.assign(m0->nu, 0);
+  drive = internal::MakeJointDrive(robot, physics.get());
   act_arm.assign(m0->nu, false);
   std::vector<int> arm_motors(m0->nv, 0);
   for (int a = 0; a < m0->nu; ++a) {
-    const int trntype = m0->actuator_trntype[a];
-    if (trntype != mjTRN_JOINT && trntype != mjTRN_JOINTINPARENT) continue;
-    const double gear = m0->actuator_gear[6 * a];
-    // a plain motor: force = gain * ctrl with no bias
-    const bool motor = m0->actuator_gaintype[a] == mjGAIN_FIXED &&
-                       m0->actuator_biastype[a] == mjBIAS_NONE &&
-                       m0->actuator_dyntype[a] == mjDYN_NONE && gear != 0 &&
-                       m0->actuator_gainprm[a * mjNGAIN] == 1;
-    if (!motor) continue;
-    const int j = m0->actuator_trnid[2 * a];
-    if (m0->jnt_type[j] != mjJNT_HINGE && m0->jnt_type[j] != mjJNT_SLIDE) continue;
-    act_dof[a] = m0->jnt_dofadr[j];
-    act_gear[a] = gear;
-    act_arm[a] = is_arm_dof[act_dof[a]];
-    ++arm_motors[act_dof[a]];
+    if (drive.motor_dof[a] < 0) continue;
+    act_arm[a] = is_arm_dof[drive.motor_dof[a]];
+    ++arm_motors[drive.motor_dof[a]];
   }
   for (int i = 0; i < dof; ++i) {
     if (arm_motors[arm_dof[i]] != 1) {
@@ -353,12 +328,6 @@ void Executor::Impl::Build() {
                   std::to_string(arm_motors[arm_dof[i]]) +
                   " joint motors (gain 1, no bias or dynamics), expected 1");
     }
-  }
-
-  // euler integrates joint damping implicitly: (M + h D) qacc_new = M qacc
-  hd = Eigen::VectorXd::Zero(m0->nv);
-  if (m0->opt.integrator == mjINT_EULER) {
-    for (int v = 0; v < m0->nv; ++v) hd[v] = h * m0->dof_damping[v];
   }
 
   // per-geom reach from every arm joint, for the bound that lets contact checks be skipped
@@ -637,19 +606,20 @@ ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
     // computed torque: (M + h D) a + bias - passive, through the motors
     a.setZero();
     for (int i = 0; i < dof; ++i) a[arm_dof[i]] = a_ref(i, k) + u[i];
-    for (const Hold& j : hold) {
+    for (const internal::JointDrive::Hold& j : drive.hold) {
       a[j.dof] = settings.hold_stiffness * (j.home - d->qpos[j.qpos]) -
                  settings.hold_damping * d->qvel[j.dof];
     }
     mj_mulM(mp, d, Ma.data(), a.data());
+    const Eigen::VectorXd& hd = drive.implicit_damping;
     for (int v = 0; v < nv; ++v) f[v] = Ma[v] + hd[v] * a[v] + d->qfrc_bias[v] - d->qfrc_passive[v];
     bool saturated = false;
     for (int i = 0; i < mp->nu; ++i) {
-      if (act_dof[i] < 0) {
+      if (drive.motor_dof[i] < 0) {
         d->ctrl[i] = 0;
         continue;
       }
-      double c = f[act_dof[i]] / act_gear[i];
+      double c = f[drive.motor_dof[i]] / drive.motor_gear[i];
       if (mp->actuator_ctrllimited[i]) {
         const double lo = mp->actuator_ctrlrange[2 * i], hi = mp->actuator_ctrlrange[2 * i + 1];
         if (c < lo || c > hi) {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "joint_drive.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
@@ -70,35 +71,7 @@ void CheckSettings(const ValidationSettings& s) {
 class ComputedTorque {
  public:
   ComputedTorque(const Robot& robot, const mjModel* m, const ExecutionSettings& es)
-      : robot_(robot), m_(m), es_(es) {
-    std::vector<bool> is_arm(m->nv, false);
-    for (int v : robot.dof_address()) is_arm[v] = true;
-    for (int j = 0; j < m->njnt; ++j) {
-      const int type = m->jnt_type[j];
-      if (is_arm[m->jnt_dofadr[j]] || (type != mjJNT_HINGE && type != mjJNT_SLIDE)) continue;
-      hold_.push_back({m->jnt_qposadr[j], m->jnt_dofadr[j],
-                       robot.home_qpos()[m->jnt_qposadr[j]]});
-    }
-    act_dof_.assign(m->nu, -1);
-    act_gear_.assign(m->nu, 0);
-    for (int a = 0; a < m->nu; ++a) {
-      const int trntype = m->actuator_trntype[a];
-      if (trntype != mjTRN_JOINT && trntype != mjTRN_JOINTINPARENT) continue;
-      const double gear = m->actuator_gear[6 * a];
-      const bool motor = m->actuator_gaintype[a] == mjGAIN_FIXED &&
-                         m->actuator_biastype[a] == mjBIAS_NONE &&
-                         m->actuator_dyntype[a] == mjDYN_NONE && gear != 0 &&
-                         m->actuator_gainprm[a * mjNGAIN] == 1;
-      const int j = m->actuator_trnid[2 * a];
-      if (!motor || (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE)) continue;
-      act_dof_[a] = m->jnt_dofadr[j];
-      act_gear_[a] = gear;
-    }
-    hd_ = Eigen::VectorXd::Zero(m->nv);
-    if (m->opt.integrator == mjINT_EULER) {
-      for (int v = 0; v < m->nv; ++v) hd_[v] = m->opt.timestep * m->dof_damping[v];
-    }
-  }
+      : robot_(robot), m_(m), es_(es), drive_(internal::MakeJointDrive(robot, m)) {}
 
   // ctrl (nu) at d's state; runs mj_forward on d
   Eigen::VectorXd Ctrl(mjData* d, const Eigen::VectorXd& a_arm) const {
@@ -106,15 +79,17 @@ class ComputedTorque {
     const int nv = m_->nv;
     Eigen::VectorXd a = Eigen::VectorXd::Zero(nv), Ma(nv);
     for (int i = 0; i < robot_.dof(); ++i) a[robot_.dof_address()[i]] = a_arm[i];
-    for (const Hold& j : hold_) {
-      a[j.dof] = es_.hold_stiffness * (j.home - d->qpos[j.qpos]) - es_.hold_damping * d->qvel[j.dof];
+    for (const internal::JointDrive::Hold& j : drive_.hold) {
+      a[j.dof] =
+          es_.hold_stiffness * (j.home - d->qpos[j.qpos]) - es_.hold_damping * d->qvel[j.dof];
     }
     mj_mulM(m_, d, Ma.data(), a.data());
     Eigen::VectorXd ctrl = Eigen::VectorXd::Zero(m_->nu);
     for (int i = 0; i < m_->nu; ++i) {
-      if (act_dof_[i] < 0) continue;
-      const int v = act_dof_[i];
-      double c = (Ma[v] + hd_[v] * a[v] + d->qfrc_bias[v] - d->qfrc_passive[v]) / act_gear_[i];
+      const int v = drive_.motor_dof[i];
+      if (v < 0) continue;
+      const double hd = drive_.implicit_damping[v];
+      double c = (Ma[v] + hd * a[v] + d->qfrc_bias[v] - d->qfrc_passive[v]) / drive_.motor_gear[i];
       if (m_->actuator_ctrllimited[i]) {
         c = std::clamp(c, m_->actuator_ctrlrange[2 * i], m_->actuator_ctrlrange[2 * i + 1]);
       }
@@ -124,17 +99,10 @@ class ComputedTorque {
   }
 
  private:
-  struct Hold {
-    int qpos, dof;
-    double home;
-  };
   const Robot& robot_;
   const mjModel* m_;
   ExecutionSettings es_;
-  std::vector<Hold> hold_;
-  std::vector<int> act_dof_;
-  std::vector<double> act_gear_;
-  Eigen::VectorXd hd_;
+  internal::JointDrive drive_;
 };
 
 // one physics step under computed torque, linearized at waypoint t's nominal state
