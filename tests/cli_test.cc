@@ -85,6 +85,18 @@ TEST(Cli, NoiseScaleMustBePositiveAndFinite) {
   EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
 }
 
+// plan's --no-time-limit lifts TrajOpt's own limit too; it cannot be combined with --time-limit
+TEST(Cli, PlanNoTimeLimitExcludesTimeLimit) {
+  const Result help = RunCli("plan --help");
+  EXPECT_NE(help.out.find("--no-time-limit"), std::string::npos) << help.out;
+  const Result both = RunCli(
+      "plan --goal 0,0,0,0,0,0,0 --no-time-limit --time-limit 5 --out "
+      "/tmp/pchekov_cli_test_never.json");
+  EXPECT_GE(both.status, 105) << both.err;
+  EXPECT_NE(both.err.find("--time-limit excludes --no-time-limit"), std::string::npos) << both.err;
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
+}
+
 TEST(Cli, CheckReportsFreeAndCollidingConfigurations) {
   const Result home = RunCli("check --scene pole --json");
   ASSERT_EQ(home.status, 0) << home.err;

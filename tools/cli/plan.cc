@@ -26,6 +26,7 @@ struct PlanOptions {
   std::string estimator = "gh";
   std::string mode = "continuous";
   double noise_scale = 1;  // multiplies every noise std of the default model
+  bool no_time_limit = false;
 };
 
 void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
@@ -39,6 +40,10 @@ void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
 int RunPlan(PlanOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
+  if (o.no_time_limit) {
+    // finite (TrajOpt needs that) but never reached, as in pchekov experiment --no-time-limit
+    o.pchekov.time_limit = o.pchekov.chekov.trajopt.time_limit = 1e9;
+  }
   o.pchekov.chekov.time_limit = o.pchekov.time_limit;
   const Robot robot = Robot::Load(ResolveScene(o.scene));
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
@@ -138,9 +143,14 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   cmd->add_option("--waypoints", o->pchekov.chekov.trajopt.waypoints, "TrajOpt waypoints T")
       ->capture_default_str()
       ->check(CLI::Range(3, 1000));
-  cmd->add_option("--time-limit", o->pchekov.time_limit, "planning time limit (s)")
+  cmd->add_option("--time-limit", o->pchekov.time_limit,
+                  "planning time limit (s); each TrajOpt solve also stops after its own 5 s")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-time-limit", o->no_time_limit,
+                "no wall-clock limit in planning (TrajOpt's included), so that the plan does not "
+                "depend on the machine's speed or load")
+      ->excludes("--time-limit");
   cmd->callback([&run, o] { run = [o] { return RunPlan(*o); }; });
 }
 
