@@ -7,6 +7,10 @@
 #include <functional>
 #include <string>
 
+namespace pchekov {
+struct PChekovSettings;
+}
+
 namespace pchekov::cli {
 
 using Run = std::function<int()>;
@@ -41,5 +45,10 @@ const CLI::Validator& PositiveFinite();
 
 // Adds --scene with its help text and the default scene.
 CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);
+
+// --no-time-limit (plan, experiment): when `none`, every wall-clock limit of planning, TrajOpt's
+// own included, becomes finite (TrajOpt needs that) but never reached; then Chekov's limit is
+// set to p-Chekov's.
+void ApplyTimeLimit(bool none, PChekovSettings& s);
 
 }  // namespace pchekov::cli

@@ -58,11 +58,7 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   s.cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   s.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   s.pchekov.risk.mode = RiskModeFromString(o.mode);
-  if (o.no_time_limit) {
-    // finite (TrajOpt needs that) but never reached; config.json records it as time_limit
-    s.pchekov.time_limit = s.pchekov.chekov.trajopt.time_limit = 1e9;
-  }
-  s.pchekov.chekov.time_limit = s.pchekov.time_limit;
+  ApplyTimeLimit(o.no_time_limit, s.pchekov);  // config.json records 1e9 as time_limit
   // the default noise model, scaled (as pchekov plan --noise-scale)
   const Robot robot = Robot::Load(s.scene);
   s.pchekov.noise = NoiseModel::Default(robot.dof()).Scaled(o.noise_scale);

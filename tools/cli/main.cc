@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "pchekov/error.h"
+#include "pchekov/pchekov.h"
 
 namespace pchekov::cli {
 
@@ -30,6 +31,11 @@ CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene) {
   return cmd.add_option("--scene", scene,
                         "scene MJCF file, or 'pole' / 'container' for the scenes in scenes/")
       ->capture_default_str();
+}
+
+void ApplyTimeLimit(bool none, PChekovSettings& s) {
+  if (none) s.time_limit = s.chekov.trajopt.time_limit = 1e9;
+  s.chekov.time_limit = s.time_limit;
 }
 
 const CLI::Validator& PositiveFinite() {

@@ -1,4 +1,6 @@
 // pchekov plan: plan a motion from a start to a goal configuration.
+#include <spdlog/fmt/fmt.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -40,11 +42,7 @@ void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
 int RunPlan(PlanOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
-  if (o.no_time_limit) {
-    // finite (TrajOpt needs that) but never reached, as in pchekov experiment --no-time-limit
-    o.pchekov.time_limit = o.pchekov.chekov.trajopt.time_limit = 1e9;
-  }
-  o.pchekov.chekov.time_limit = o.pchekov.time_limit;
+  ApplyTimeLimit(o.no_time_limit, o.pchekov);
   const Robot robot = Robot::Load(ResolveScene(o.scene));
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
   const Eigen::VectorXd goal = ParseVector(o.goal, "--goal");
@@ -144,7 +142,8 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(3, 1000));
   cmd->add_option("--time-limit", o->pchekov.time_limit,
-                  "planning time limit (s); each TrajOpt solve also stops after its own 5 s")
+                  "planning time limit (s); each TrajOpt solve also stops after its own " +
+                      fmt::format("{:g} s", TrajOptSettings{}.time_limit))
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-time-limit", o->no_time_limit,
