@@ -32,12 +32,13 @@ Eigen::VectorXd ParseVector(const std::string& text, const std::string& what) {
     }
     const std::string token = text.substr(i, end - i);
     char* stop = nullptr;
-    errno = 0;
     const double v = std::strtod(token.c_str(), &stop);
     if (stop != token.c_str() + token.size() || token.empty()) {
       throw Error(what + ": '" + token + "' is not a number");
     }
-    if (!std::isfinite(v) || errno == ERANGE) {
+    // overflow gives +-inf; underflow gives a subnormal or zero, which is a value like any other
+    // (rejecting it made a subnormal fail to parse once printed in decimal)
+    if (!std::isfinite(v)) {
       throw Error(what + ": '" + token + "' is not a finite number");
     }
     values.push_back(v);

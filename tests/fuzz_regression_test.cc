@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -116,6 +117,18 @@ TEST(FuzzRegression, AnyWhiteSpaceSeparatesVectorValues) {
   ASSERT_EQ(v.size(), 3);
   EXPECT_EQ(v[2], 3);
   EXPECT_EQ(ErrorOf([] { ParseVector("\v", "--q"); }), "--q: no values given");
+}
+
+// found by CI's vector_fuzz run (its round-trip property): "0x1p-1050" parsed to an exact
+// subnormal, but its 17-digit decimal form underflows in strtod (ERANGE) and was refused as "not
+// a finite number"; underflow is a value (subnormal or zero), only overflow is an error
+TEST(FuzzRegression, UnderflowingValuesParseAndRoundTrip) {
+  const Eigen::VectorXd exact = ParseVector("1e0 39 0x1p-1050 .4", "--q");
+  ASSERT_EQ(exact.size(), 4);
+  EXPECT_EQ(exact[2], std::ldexp(1.0, -1050));
+  EXPECT_EQ(ParseVector("1 39 8.289046058458095e-317 0.40000000000000002", "--q"), exact);
+  EXPECT_EQ(ParseVector("1e-400,-1e-400", "--q"), Eigen::VectorXd::Zero(2));
+  EXPECT_EQ(ErrorOf([] { ParseVector("1e400", "--q"); }), "--q: '1e400' is not a finite number");
 }
 
 // a committed seed, edited: the first field of `edit` replaced (the rest of the seed stays valid)
