@@ -3,6 +3,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -167,6 +168,61 @@ Ipopt::IpoptApplication& Application() {
 }
 
 }  // namespace
+
+double QuadraticProgram::Objective(const double* x) {
+  double f = 0;
+  for (int i = 0; i < num_variables(); ++i) f += c[i] * x[i];
+  for (size_t k = 0; k < hess_val.size(); ++k) {
+    const int i = hess_row[k], j = hess_col[k];
+    f += (i == j ? 0.5 : 1.0) * hess_val[k] * x[i] * x[j];
+  }
+  return f;
+}
+
+void QuadraticProgram::Gradient(const double* x, double* g) {
+  for (int i = 0; i < num_variables(); ++i) g[i] = c[i];
+  for (size_t k = 0; k < hess_val.size(); ++k) {
+    const int i = hess_row[k], j = hess_col[k];
+    g[i] += hess_val[k] * x[j];
+    if (i != j) g[j] += hess_val[k] * x[i];
+  }
+}
+
+void QuadraticProgram::Constraints(const double* x, double* g) {
+  for (int r = 0; r < num_constraints(); ++r) g[r] = 0;
+  for (size_t k = 0; k < jac_val.size(); ++k) g[jac_row[k]] += jac_val[k] * x[jac_col[k]];
+}
+
+void QuadraticProgram::Jacobian(const double*, double* values) {
+  std::copy(jac_val.begin(), jac_val.end(), values);
+}
+
+void QuadraticProgram::Hessian(const double*, double obj_factor, const double*, double* values) {
+  for (size_t k = 0; k < hess_val.size(); ++k) values[k] = obj_factor * hess_val[k];
+}
+
+void QuadraticProgram::AddJacobian(int row, int col, double value) {
+  jac_row.push_back(row);
+  jac_col.push_back(col);
+  jac_val.push_back(value);
+}
+
+void QuadraticProgram::AddHessian(int row, int col, double value) {
+  hess_row.push_back(row);
+  hess_col.push_back(col);
+  hess_val.push_back(value);
+}
+
+Options StepOptions() {
+  Options options;
+  options.quadratic = true;
+  options.tol = 1e-4;
+  options.acceptable_tol = 1e-3;
+  options.min_refinement_steps = 0;
+  options.constr_viol_tol = 1e-7;
+  options.max_iter = 100;
+  return options;
+}
 
 Result Solve(Nlp& nlp, const Options& options) {
   const int n = nlp.num_variables();

@@ -34,6 +34,25 @@ class Nlp {
   std::vector<int> hess_row, hess_col;
 };
 
+// A convex quadratic program 0.5 x^T H x + c^T x with linear rows and box bounds, assembled
+// triplet by triplet (TrajOpt's convex subproblem).
+class QuadraticProgram : public Nlp {
+ public:
+  std::vector<double> hess_val;  // lower triangle of H, at hess_row/hess_col
+  std::vector<double> jac_val;   // the rows' coefficients, at jac_row/jac_col
+  Eigen::VectorXd c;
+
+  double Objective(const double* x) override;
+  void Gradient(const double* x, double* gradient) override;
+  void Constraints(const double* x, double* g) override;
+  void Jacobian(const double* x, double* values) override;
+  void Hessian(const double* x, double obj_factor, const double* lambda,
+               double* values) override;
+
+  void AddJacobian(int row, int col, double value);
+  void AddHessian(int row, int col, double value);
+};
+
 struct Options {
   double tol = 1e-7;              // ipopt tol (scaled kkt error)
   double acceptable_tol = 1e-5;   // ipopt acceptable_tol
@@ -45,6 +64,10 @@ struct Options {
   double mu_init = 0.1;           // ipopt mu_init (initial barrier parameter)
   int min_refinement_steps = 0;   // ipopt min_refinement_steps (each costs a mumps solve)
 };
+
+// For a QuadraticProgram whose solution is a step that only needs to be good, not exact (TrajOpt's
+// subproblems): constant derivatives with Mehrotra's predictor-corrector, loose optimality.
+Options StepOptions();
 
 struct Result {
   bool solved = false;  // ipopt reported an optimal or acceptable point

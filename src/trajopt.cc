@@ -154,53 +154,6 @@ std::string Num(double v) {
   return out.str();
 }
 
-// the convex subproblem: 0.5 x^T H x + c^T x, linear rows, box bounds (ipopt's view)
-class QuadraticProgram : public ipopt::Nlp {
- public:
-  std::vector<double> hess_val;  // lower triangle, at hess_row/hess_col
-  std::vector<double> jac_val;   // at jac_row/jac_col
-  Eigen::VectorXd c;
-
-  double Objective(const double* x) override {
-    double f = 0;
-    for (int i = 0; i < num_variables(); ++i) f += c[i] * x[i];
-    for (size_t k = 0; k < hess_val.size(); ++k) {
-      const int i = hess_row[k], j = hess_col[k];
-      f += (i == j ? 0.5 : 1.0) * hess_val[k] * x[i] * x[j];
-    }
-    return f;
-  }
-  void Gradient(const double* x, double* g) override {
-    for (int i = 0; i < num_variables(); ++i) g[i] = c[i];
-    for (size_t k = 0; k < hess_val.size(); ++k) {
-      const int i = hess_row[k], j = hess_col[k];
-      g[i] += hess_val[k] * x[j];
-      if (i != j) g[j] += hess_val[k] * x[i];
-    }
-  }
-  void Constraints(const double* x, double* g) override {
-    for (int r = 0; r < num_constraints(); ++r) g[r] = 0;
-    for (size_t k = 0; k < jac_val.size(); ++k) g[jac_row[k]] += jac_val[k] * x[jac_col[k]];
-  }
-  void Jacobian(const double*, double* values) override {
-    std::copy(jac_val.begin(), jac_val.end(), values);
-  }
-  void Hessian(const double*, double obj_factor, const double*, double* values) override {
-    for (size_t k = 0; k < hess_val.size(); ++k) values[k] = obj_factor * hess_val[k];
-  }
-
-  void AddJacobian(int row, int col, double value) {
-    jac_row.push_back(row);
-    jac_col.push_back(col);
-    jac_val.push_back(value);
-  }
-  void AddHessian(int row, int col, double value) {
-    hess_row.push_back(row);
-    hess_col.push_back(col);
-    hess_val.push_back(value);
-  }
-};
-
 class WholeNlp;
 
 class Solver {
@@ -315,7 +268,7 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> slack_start;
 
-  QuadraticProgram qp;
+  ipopt::QuadraticProgram qp;
   qp.c = Eigen::VectorXd::Zero(n);
   qp.x_lower.resize(n);
   qp.x_upper.resize(n);
@@ -447,15 +400,8 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
   qp.g_lower = Eigen::Map<Eigen::VectorXd>(g_lo.data(), g_lo.size());
   qp.g_upper = Eigen::Map<Eigen::VectorXd>(g_hi.data(), g_hi.size());
 
-  ipopt::Options options;
-  options.quadratic = true;
   // the step only needs to be good, not exact: the model merit is recomputed from x below
-  options.tol = 1e-4;
-  options.acceptable_tol = 1e-3;
-  options.min_refinement_steps = 0;
-  options.constr_viol_tol = 1e-7;
-  options.max_iter = 100;
-  const ipopt::Result r = ipopt::Solve(qp, options);
+  const ipopt::Result r = ipopt::Solve(qp, ipopt::StepOptions());
   *qp_iterations = r.iterations;
   qp_iterations_ += r.iterations;
   if (!r.solved) {
