@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "../../src/ipopt_solver.h"
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/baseline.h"
@@ -96,6 +97,69 @@ Goals GoalsFor(SceneKind kind) {
 
 const char* Met(bool ok) { return ok ? "met" : "NOT met"; }
 
+// Ipopt's cost on the cheapest subproblem TrajOpt poses for a query: the path-length QP over
+// the interior waypoints with trust-region bounds and velocity rows, without collision rows,
+// solved from a perturbed straight line with TrajOpt's options. What Ipopt costs per SCO
+// iteration whatever the obstacles.
+struct IpoptFloor {
+  int variables = 0, rows = 0;
+  double iterations = NAN;        // per solve
+  double ms_per_solve = NAN;      // median over the repeats
+  double ms_per_iteration = NAN;  // ms_per_solve / iterations
+};
+
+IpoptFloor MeasureIpoptFloor(const Query& q, const TrajOptSettings& s, int repeats) {
+  const int T = s.waypoints, dof = static_cast<int>(q.start.size()), interior = T - 2;
+  const auto col = [&](int t, int i) { return (t - 1) * dof + i; };  // t = 1 .. T-2
+  ipopt::QuadraticProgram qp;
+  const int n = interior * dof;
+  qp.c = Eigen::VectorXd::Zero(n);
+  qp.x_lower.resize(n);
+  qp.x_upper.resize(n);
+  qp.x_start.resize(n);
+  std::vector<double> lo, hi;
+  for (int t = 1; t <= interior; ++t) {
+    const Eigen::VectorXd line = q.start + (q.goal - q.start) * t / (T - 1.0);
+    for (int i = 0; i < dof; ++i) {
+      qp.AddHessian(col(t, i), col(t, i), 4.0);
+      if (t < interior) qp.AddHessian(col(t + 1, i), col(t, i), -2.0);
+      qp.x_lower[col(t, i)] = line[i] - s.trust_region;
+      qp.x_upper[col(t, i)] = line[i] + s.trust_region;
+      qp.x_start[col(t, i)] = line[i] + 0.5 * s.trust_region * std::sin(1.0 + t + 3.0 * i);
+    }
+  }
+  qp.c.head(dof) -= 2 * q.start;
+  qp.c.tail(dof) -= 2 * q.goal;
+  int row = 0;
+  for (int t = 1; t < interior; ++t) {
+    for (int i = 0; i < dof; ++i, ++row) {
+      qp.AddJacobian(row, col(t + 1, i), 1.0);
+      qp.AddJacobian(row, col(t, i), -1.0);
+      lo.push_back(-2 * s.trust_region);
+      hi.push_back(2 * s.trust_region);
+    }
+  }
+  qp.g_lower = Eigen::Map<Eigen::VectorXd>(lo.data(), row);
+  qp.g_upper = Eigen::Map<Eigen::VectorXd>(hi.data(), row);
+
+  IpoptFloor f;
+  f.variables = n;
+  f.rows = row;
+  if (n == 0) return f;
+  std::vector<double> ms;
+  int iterations = 0;
+  for (int k = 0; k < repeats; ++k) {
+    const auto t0 = Clock::now();
+    const ipopt::Result r = ipopt::Solve(qp, ipopt::StepOptions());
+    ms.push_back(1e3 * SecondsSince(t0));
+    iterations += r.iterations;
+  }
+  f.iterations = static_cast<double>(iterations) / repeats;
+  f.ms_per_solve = Median(ms);
+  f.ms_per_iteration = f.iterations > 0 ? f.ms_per_solve / f.iterations : NAN;
+  return f;
+}
+
 int RunBenchPlan(const BenchPlanOptions& o) {
   const Robot robot = Robot::Load(ResolveScene(o.scene));
   const CollisionChecker checker(robot);
@@ -127,7 +191,7 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   std::vector<std::vector<Outcome>> outcomes(3);
   // where Chekov's planning time went, summed over the queries (s), and its Ipopt iterations
   double chekov_total = 0, chekov_ipopt = 0, chekov_distances = 0, chekov_edges = 0;
-  long ipopt_iterations = 0;
+  long ipopt_iterations = 0, sco_iterations = 0;
   for (int i = 0; i < o.queries; ++i) {
     const Query& q = queries[i];
     Outcome c, r, t;
@@ -143,6 +207,7 @@ int RunBenchPlan(const BenchPlanOptions& o) {
       chekov_distances += p.timings.trajopt_distances;
       chekov_edges += p.timings.trajopt_edge_checks;
       ipopt_iterations += p.ipopt_iterations;
+      sco_iterations += p.trajopt_iterations;
     }
     {
       const auto t0 = Clock::now();
@@ -181,6 +246,17 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   const auto share = [&](double part) { return chekov_total > 0 ? part / chekov_total : NAN; };
   const double ms_per_ipopt_iteration =
       ipopt_iterations > 0 ? 1e3 * chekov_ipopt / ipopt_iterations : NAN;
+  const IpoptFloor floor = queries.empty() ? IpoptFloor{}
+                                           : MeasureIpoptFloor(queries[0], trajopt_settings, 21);
+  const double subproblems_per_query = static_cast<double>(sco_iterations) / o.queries;
+  const nlohmann::json ipopt_floor = {
+      {"variables", floor.variables},
+      {"rows", floor.rows},
+      {"iterations_per_solve", Number(floor.iterations)},
+      {"ms_per_solve", Number(floor.ms_per_solve)},
+      {"ms_per_iteration", Number(floor.ms_per_iteration)},
+      {"chekov_subproblems_per_query", subproblems_per_query},
+      {"ms_per_query_at_floor", Number(subproblems_per_query * floor.ms_per_solve)}};
   const nlohmann::json chekov_split = {
       {"ipopt_subproblems_share", Number(share(chekov_ipopt))},
       {"distances_share", Number(share(chekov_distances))},
@@ -191,6 +267,7 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   if (o.json) {
     nlohmann::json out = {{"scene", robot.scene_path()},
                           {"chekov_time_split", chekov_split},
+                          {"ipopt_floor", ipopt_floor},
                           {"scene_kind", goals.scene},
                           {"queries", o.queries},
                           {"seed", o.seed},
@@ -251,6 +328,12 @@ int RunBenchPlan(const BenchPlanOptions& o) {
       "each), %.0f%% distance linearizations, %.0f%% edge checks\n",
       100 * share(chekov_ipopt), static_cast<double>(ipopt_iterations) / o.queries,
       ms_per_ipopt_iteration, 100 * share(chekov_distances), 100 * share(chekov_edges));
+  std::printf(
+      "  Ipopt floor: TrajOpt's subproblem without collision rows (%d variables, %d velocity "
+      "rows) takes %.0f Ipopt iterations, %.2f ms per solve (%.2f ms per iteration; median of "
+      "21); Chekov's %.1f subproblems per query cost %.0f ms at that rate\n",
+      floor.variables, floor.rows, floor.iterations, floor.ms_per_solve, floor.ms_per_iteration,
+      subproblems_per_query, subproblems_per_query * floor.ms_per_solve);
   if (have_goals) {
     std::printf(
         "  goals (%s): Chekov success >= %.0f%%: %.0f%% %s; median Chekov time <= %.0f "
