@@ -7,6 +7,9 @@
 # New interesting inputs go to build-fuzz/corpus/<name>/ (not committed), crashes to
 # build-fuzz/artifacts/. Exits 1 when any target crashed; each crash should become a case in
 # tests/fuzz_regression_test.cc. PCHEKOV_FUZZ_BUILD overrides the build folder.
+# PCHEKOV_FUZZ_SEED (default 1) seeds libFuzzer's mutations, so that a run from the committed
+# seeds (CI's, on a clean clone) explores the same inputs each time, as far as its time allows;
+# PCHEKOV_FUZZ_SEED=0 lets libFuzzer pick a new seed (to explore further).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 seconds="${1:-60}"
@@ -41,7 +44,8 @@ for t in "${targets[@]}"; do
   dict=()
   [[ -f "$root/tests/fuzz/$name.dict" ]] && dict=(-dict="$root/tests/fuzz/$name.dict")
   echo "fuzz: $t for ${seconds}s (seeds: ${seeds#"$root"/})"
-  if "$build/$t" "$work" "$seeds" "${dict[@]}" -max_total_time="$seconds" -timeout=20 \
+  if "$build/$t" "$work" "$seeds" "${dict[@]}" -seed="${PCHEKOV_FUZZ_SEED:-1}" \
+       -max_total_time="$seconds" -timeout=20 \
        -rss_limit_mb=2560 -max_len=16384 -print_final_stats=1 \
        -artifact_prefix="$build/artifacts/$t-" >"$build/$t.log" 2>&1; then
     grep -E "^stat::number_of_executed_units|^stat::new_units_added" "$build/$t.log" |
