@@ -46,8 +46,7 @@ class QuadraticProgram : public Nlp {
   void Gradient(const double* x, double* gradient) override;
   void Constraints(const double* x, double* g) override;
   void Jacobian(const double* x, double* values) override;
-  void Hessian(const double* x, double obj_factor, const double* lambda,
-               double* values) override;
+  void Hessian(const double* x, double obj_factor, const double* lambda, double* values) override;
 
   void AddJacobian(int row, int col, double value);
   void AddHessian(int row, int col, double value);

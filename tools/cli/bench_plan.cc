@@ -108,6 +108,8 @@ struct IpoptFloor {
   double ms_per_iteration = NAN;  // ms_per_solve / iterations
 };
 
+constexpr int kFloorRepeats = 21;
+
 IpoptFloor MeasureIpoptFloor(const Query& q, const TrajOptSettings& s, int repeats) {
   const int T = s.waypoints, dof = static_cast<int>(q.start.size()), interior = T - 2;
   const auto col = [&](int t, int i) { return (t - 1) * dof + i; };  // t = 1 .. T-2
@@ -246,8 +248,9 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   const auto share = [&](double part) { return chekov_total > 0 ? part / chekov_total : NAN; };
   const double ms_per_ipopt_iteration =
       ipopt_iterations > 0 ? 1e3 * chekov_ipopt / ipopt_iterations : NAN;
-  const IpoptFloor floor = queries.empty() ? IpoptFloor{}
-                                           : MeasureIpoptFloor(queries[0], trajopt_settings, 21);
+  const IpoptFloor floor = queries.empty()
+                               ? IpoptFloor{}
+                               : MeasureIpoptFloor(queries[0], trajopt_settings, kFloorRepeats);
   const double subproblems_per_query = static_cast<double>(sco_iterations) / o.queries;
   const nlohmann::json ipopt_floor = {
       {"variables", floor.variables},
@@ -331,9 +334,9 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   std::printf(
       "  Ipopt floor: TrajOpt's subproblem without collision rows (%d variables, %d velocity "
       "rows) takes %.0f Ipopt iterations, %.2f ms per solve (%.2f ms per iteration; median of "
-      "21); Chekov's %.1f subproblems per query cost %.0f ms at that rate\n",
+      "%d); Chekov's %.1f subproblems per query cost %.0f ms at that rate\n",
       floor.variables, floor.rows, floor.iterations, floor.ms_per_solve, floor.ms_per_iteration,
-      subproblems_per_query, subproblems_per_query * floor.ms_per_solve);
+      kFloorRepeats, subproblems_per_query, subproblems_per_query * floor.ms_per_solve);
   if (have_goals) {
     std::printf(
         "  goals (%s): Chekov success >= %.0f%%: %.0f%% %s; median Chekov time <= %.0f "
