@@ -122,6 +122,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
         {"chance", o.pchekov.chance},
         {"estimator", o.estimator},
         {"nodes", o.pchekov.risk.nodes},
+        {"samples", o.pchekov.risk.samples},
         {"mode", o.mode},
         {"chekov", {{"median_seconds", Median(chekov_times)}, {"p90_seconds", P90(chekov_times)}}},
         {"pchekov",
@@ -137,10 +138,18 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
-  std::printf("p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s n=%d %s mode, "
-              "%u cores\n",
-              robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance,
-              o.estimator.c_str(), o.pchekov.risk.nodes, o.mode.c_str(), cores);
+  // GH: n nodes per dimension; MC/QMC: --samples checks per waypoint (0: as many as GH's nodes)
+  const RiskSettings& risk = o.pchekov.risk;
+  const long nodes = std::lround(std::pow(static_cast<double>(risk.nodes), robot.dof()));
+  const std::string budget =
+      risk.estimator == RiskEstimator::kGaussHermite
+          ? "n=" + std::to_string(risk.nodes)
+          : std::to_string(risk.samples > 0 ? risk.samples : nodes) + " samples";
+  std::printf(
+      "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s mode, "
+      "%u cores\n",
+      robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance, o.estimator.c_str(),
+      budget.c_str(), o.mode.c_str(), cores);
   std::printf("  %-30s %10s %10s\n", "planning time (s)", "median", "p90");
   std::printf("  %-30s %10.3f %10.3f\n", "deterministic Chekov", Median(chekov_times),
               P90(chekov_times));
@@ -180,6 +189,10 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   cmd->add_option("--nodes", o->pchekov.risk.nodes, "Gauss-Hermite nodes per dimension")
       ->capture_default_str()
       ->check(CLI::Range(1, 20));
+  cmd->add_option("--samples", o->pchekov.risk.samples,
+                  "MC/QMC collision checks per waypoint (0: nodes^7)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--mode", o->mode, "risk mode: discrete or continuous")
       ->capture_default_str()
       ->check(CLI::IsMember({"discrete", "continuous"}));

@@ -150,12 +150,14 @@ int RunBenchRisk(const BenchRiskOptions& o) {
 
   // the estimators
   std::vector<Row> rows;
-  auto add = [&](const std::string& name, RiskEstimator e, int nodes, bool shortcut) {
+  // samples: MC/QMC collision checks per waypoint (GH: nodes^7)
+  auto add = [&](const std::string& name, RiskEstimator e, int nodes, bool shortcut,
+                 int samples = 0) {
     Row r;
     r.name = name;
     r.settings.estimator = e;
     r.settings.nodes = nodes;
-    r.settings.samples = e == RiskEstimator::kGaussHermite ? 0 : 2187;
+    r.settings.samples = samples;
     r.settings.threads = o.threads;
     r.settings.shortcut = shortcut;
     rows.push_back(r);
@@ -163,8 +165,10 @@ int RunBenchRisk(const BenchRiskOptions& o) {
   add("gh n=2 (128 nodes)", RiskEstimator::kGaussHermite, 2, true);
   add("gh n=3 (2187 nodes)", RiskEstimator::kGaussHermite, 3, true);
   add("gh n=4 (16384 nodes)", RiskEstimator::kGaussHermite, 4, true);
-  add("mc 2187 samples", RiskEstimator::kMonteCarlo, 3, true);
-  add("qmc 2187 samples", RiskEstimator::kQuasiMonteCarlo, 3, true);
+  add("mc 2187 samples", RiskEstimator::kMonteCarlo, 3, true, 2187);
+  add("qmc 2187 samples", RiskEstimator::kQuasiMonteCarlo, 3, true, 2187);
+  add("qmc 512 samples", RiskEstimator::kQuasiMonteCarlo, 3, true, 512);
+  add("qmc 256 samples", RiskEstimator::kQuasiMonteCarlo, 3, true, 256);
   add("gh n=3, no shortcut", RiskEstimator::kGaussHermite, 3, false);
   for (Row& r : rows) {
     for (const TestWaypoint& w : tests) {
