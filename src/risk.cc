@@ -163,9 +163,7 @@ class PointCache {
         }
       }
     } else {
-      const long count = settings_.samples > 0
-                             ? settings_.samples
-                             : std::lround(std::pow(static_cast<double>(settings_.nodes), dof_));
+      const long count = SamplePoints(settings_, dof_);
       p.y = settings_.estimator == RiskEstimator::kMonteCarlo
                 ? RandomNormalPoints(dof_, static_cast<int>(count), settings_.seed)
                 : SobolNormalPoints(dof_, static_cast<int>(count), settings_.seed);
@@ -341,6 +339,11 @@ RiskMode RiskModeFromString(const std::string& name) {
   if (name == "discrete") return RiskMode::kDiscrete;
   if (name == "continuous") return RiskMode::kContinuous;
   throw Error("RiskModeFromString: unknown mode '" + name + "' (discrete or continuous)");
+}
+
+long SamplePoints(const RiskSettings& settings, int dof) {
+  if (settings.samples > 0) return settings.samples;
+  return std::lround(std::pow(static_cast<double>(settings.nodes), dof));
 }
 
 namespace {

@@ -217,6 +217,16 @@ TEST_F(RiskProbeTest, MonteCarloAndQuasiMonteCarloMatchALargeReference) {
   EXPECT_LT(gh, 3 * ref.p);
 }
 
+TEST(SamplePoints, SamplesOrAsManyAsTheGaussHermiteGrid) {
+  RiskSettings s;
+  s.estimator = RiskEstimator::kQuasiMonteCarlo;
+  EXPECT_EQ(SamplePoints(s, 7), 2187);  // samples 0: 3^7
+  s.nodes = 2;
+  EXPECT_EQ(SamplePoints(s, 3), 8);
+  s.samples = 512;
+  EXPECT_EQ(SamplePoints(s, 7), 512);
+}
+
 // every field but the timing
 void ExpectSameRisk(const TrajectoryRisk& a, const TrajectoryRisk& b, const std::string& what) {
   EXPECT_EQ(a.waypoint, b.waypoint) << what;

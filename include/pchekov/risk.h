@@ -39,6 +39,10 @@ struct RiskSettings {
                               // and advance along segments by clearance (see below)
 };
 
+// MC/QMC sample points per waypoint that `settings` asks for: `samples`, or nodes^dof when it
+// is 0 (as many as the Gauss-Hermite grid).
+long SamplePoints(const RiskSettings& settings, int dof);
+
 // Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of
 // P(c(q) = 1), integrated in the Cholesky basis of the covariance. Throws pchekov::Error for
 // wrong sizes, a covariance that is not symmetric positive semi-definite, or bad settings.

@@ -138,13 +138,11 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
   }
-  // GH: n nodes per dimension; MC/QMC: --samples checks per waypoint (0: as many as GH's nodes)
+  // GH: n nodes per dimension; MC/QMC: sample points per waypoint
   const RiskSettings& risk = o.pchekov.risk;
-  const long nodes = std::lround(std::pow(static_cast<double>(risk.nodes), robot.dof()));
-  const std::string budget =
-      risk.estimator == RiskEstimator::kGaussHermite
-          ? "n=" + std::to_string(risk.nodes)
-          : std::to_string(risk.samples > 0 ? risk.samples : nodes) + " samples";
+  const std::string budget = risk.estimator == RiskEstimator::kGaussHermite
+                                 ? "n=" + std::to_string(risk.nodes)
+                                 : std::to_string(SamplePoints(risk, robot.dof())) + " samples";
   std::printf(
       "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s mode, "
       "%u cores\n",
