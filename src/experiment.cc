@@ -269,6 +269,8 @@ std::string Experiment::ConfigJson() const {
         {"time_limit", p.time_limit},
         {"max_iterations", p.max_iterations},
         {"d_step", p.d_step},
+        {"screen_samples", p.screen_samples},
+        {"screen_factor", p.screen_factor},
         {"alpha", p.alpha},
         {"eta", p.eta}}},
       {"risk",

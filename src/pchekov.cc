@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 
 #include "pchekov/error.h"
 #include "timing.h"
@@ -42,6 +43,10 @@ void CheckSettings(const PChekovSettings& s, int dof) {
   if (!(s.d_step > 0) || !std::isfinite(s.d_step)) fail("d_step must be > 0 (m), got", s.d_step);
   if (s.max_iterations < 1) fail("max_iterations must be >= 1, got", s.max_iterations);
   if (!(s.time_limit > 0)) fail("time_limit must be > 0 (s), got", s.time_limit);
+  if (s.screen_samples < 0) fail("screen_samples must be >= 0, got", s.screen_samples);
+  if (!(s.screen_factor >= 1) || !std::isfinite(s.screen_factor)) {
+    fail("screen_factor must be finite and >= 1, got", s.screen_factor);
+  }
   ResolvedNoise(s, dof).Validate(dof);
 }
 
@@ -50,14 +55,27 @@ struct Assessment {
   TrajectoryRisk risk;
 };
 
+std::vector<Eigen::MatrixXd> PositionCovariances(const LqgResult& lqg) {
+  std::vector<Eigen::MatrixXd> out;
+  for (int t = 0; t < lqg.size(); ++t) out.push_back(lqg.PositionCovariance(t));
+  return out;
+}
+
 Assessment Assess(const CollisionChecker& checker, const Trajectory& trajectory,
                   const NoiseModel& noise, const PChekovSettings& s) {
   Assessment a;
   a.lqg = ComputeLqgMp(checker.robot(), trajectory, noise, s.lqg);
-  std::vector<Eigen::MatrixXd> covariances;
-  for (int t = 0; t < a.lqg.size(); ++t) covariances.push_back(a.lqg.PositionCovariance(t));
-  a.risk = EstimateTrajectoryRisk(checker, trajectory, covariances, s.risk);
+  a.risk = EstimateTrajectoryRisk(checker, trajectory, PositionCovariances(a.lqg), s.risk);
   return a;
+}
+
+// the screen's risk settings, or nullopt when the screen is off or no cheaper than the estimate
+std::optional<RiskSettings> ScreenSettings(const PChekovSettings& s, int dof) {
+  if (s.screen_samples == 0 || s.screen_samples >= SamplePoints(s.risk, dof)) return {};
+  RiskSettings screen = s.risk;
+  screen.estimator = RiskEstimator::kQuasiMonteCarlo;
+  screen.samples = s.screen_samples;
+  return screen;
 }
 
 std::string FormatRisks(const std::vector<double>& v) {
@@ -170,12 +188,15 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       throw Error("PChekov::Plan: `first` must be EvaluatePlanRisk's result for this start and goal");
     }
   }
-  // the reused first iteration's time counts as already spent
-  const auto t0 = Clock::now() - std::chrono::duration_cast<Clock::duration>(
-                                     std::chrono::duration<double>(
-                                         first ? first->plan.timings.total + first->seconds : 0.0));
+  // the reused first plan's time counts as already spent, its estimate's once the loop uses it
+  const auto t0 =
+      Clock::now() - std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(first ? first->plan.timings.total : 0.0));
+  double reused_seconds = 0;
+  auto elapsed = [&] { return Since(t0) + reused_seconds; };
   const PChekovSettings& s = settings_;
   const NoiseModel noise = ResolvedNoise(s, checker_.robot().dof());
+  const std::optional<RiskSettings> screen = ScreenSettings(s, checker_.robot().dof());
   const int T = s.chekov.trajopt.waypoints;
   PChekovResult result;
   result.noise = noise;
@@ -186,7 +207,9 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     LqgResult lqg;
     TrajectoryRisk risk;
     std::vector<double> bound;
+    bool screened = false;
   } best;
+  bool screened = false;  // result.risk is the screen's
   // a start and goal whose own risk exceeds chance: the allocation shares out that risk plus
   // kRestShare * chance for the rest of the motion, and the result says the start or goal is
   // too risky unless a later plan (with a safer goal) meets chance after all
@@ -195,6 +218,13 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   auto against = [&] {
     return fmt::format("{} {}", too_risky.empty() ? "chance" : "budget", budget);
   };
+  // a screened result.risk replaced by the full estimate: the plan returned carries that
+  auto settle = [&] {
+    if (!screened) return;
+    result.risk = EstimateTrajectoryRisk(checker_, result.plan.trajectory,
+                                         PositionCovariances(result.lqg), s.risk);
+    screened = false;
+  };
   auto finish = [&](PChekovStatus status, std::string message) {
     if (status != PChekovStatus::kSuccess && best.iteration >= 0 &&
         best.iteration + 1 != static_cast<int>(result.iterations.size())) {
@@ -202,6 +232,8 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       result.lqg = std::move(best.lqg);
       result.risk = std::move(best.risk);
       result.bound = std::move(best.bound);
+      screened = best.screened;
+      settle();
       message += fmt::format("; the plan returned is iteration {}'s, the lowest estimated risk "
                              "({:.4f})", best.iteration + 1, result.risk.total);
     }
@@ -213,7 +245,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     }
     result.status = status;
     result.message = std::move(message);
-    result.seconds = Since(t0);
+    result.seconds = elapsed();
     spdlog::info("p-chekov: {} ({}) after {} iterations in {:.3f} s", ToString(status),
                  result.message, result.iterations.size(), result.seconds);
     return std::move(result);
@@ -229,8 +261,9 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
                             s.chekov.trajopt.safety_distance - 1e-3;
 
   for (int iteration = 0; iteration < s.max_iterations; ++iteration) {
-    const double left = s.time_limit - Since(t0);
+    const double left = s.time_limit - elapsed();
     if (left <= 0 && iteration > 0) {
+      settle();
       return finish(PChekovStatus::kRiskNotMet,
                     fmt::format("time limit after {} iterations; estimated risk {:.4f} > {}",
                                 iteration, result.risk.total, against()));
@@ -279,28 +312,26 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
                       "deterministic Chekov: " + ToString(result.plan.status) + " (" +
                           result.plan.message + ")");
       }
+      settle();
       return finish(PChekovStatus::kRiskNotMet,
                     fmt::format("re-planning with larger hit-in distances failed at iteration {} "
                                 "({}); the last plan's estimated risk is {:.4f} > {}",
                                 iteration + 1, plan.message, result.risk.total, against()));
     }
 
-    // LQG-MP and the risk of the new trajectory
+    // LQG-MP and the risk of the new trajectory: the screen first, the full estimate unless
+    // the screen rejects the trajectory
     const auto t_risk = Clock::now();
     Assessment a;
-    if (reused) {
-      a.lqg = reused->lqg;
-      a.risk = reused->risk;
-    } else {
-      a = Assess(checker_, plan.trajectory, noise, s);
-    }
-    const std::vector<double> risks = TestedRisks(a.risk, s);
-    if (iteration == 0) {
-      // the start and goal are fixed: their own risk cannot be planned away, so the first and
-      // last entries hold it on top of an even share of the rest. (An even share of all of
-      // chance would leave the goal's segment violated whatever the plan, and the hit-in
-      // distance next to the goal growing until the motion into it takes a detour.)
-      const double endpoints = a.risk.waypoint.front() + a.risk.waypoint.back();
+    a.lqg = reused && !screen ? reused->lqg
+                              : ComputeLqgMp(checker_.robot(), plan.trajectory, noise, s.lqg);
+    const std::vector<Eigen::MatrixXd> covariances = PositionCovariances(a.lqg);
+    // the start and goal are fixed: their own risk cannot be planned away, so the first and
+    // last entries hold it on top of an even share of the rest. (An even share of all of
+    // chance would leave the goal's segment violated whatever the plan, and the hit-in
+    // distance next to the goal growing until the motion into it takes a detour.)
+    auto allocate = [&](double start_risk, double goal_risk) {
+      const double endpoints = start_risk + goal_risk;
       double rest = s.chance - endpoints;
       if (endpoints > s.chance) {
         too_risky = fmt::format("the start and goal of the first plan alone have estimated "
@@ -309,9 +340,31 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
         rest = kRestShare * s.chance;
       }
       bound.assign(n, rest / n);
-      bound.front() += a.risk.waypoint.front();
-      bound.back() += a.risk.waypoint.back();
+      bound.front() += start_risk;
+      bound.back() += goal_risk;
+    };
+    screened = false;
+    if (screen) {
+      if (iteration == 0) {
+        const Trajectory& tr = plan.trajectory;
+        allocate(WaypointRisk(checker_, tr.q.front(), covariances.front(), s.risk),
+                 WaypointRisk(checker_, tr.q.back(), covariances.back(), s.risk));
+      }
+      TrajectoryRisk quick =
+          EstimateTrajectoryRisk(checker_, plan.trajectory, covariances, *screen);
+      if (quick.total > s.screen_factor * budget) {
+        a.risk = std::move(quick);
+        screened = true;
+      }
     }
+    if (!screened && reused) {
+      a.risk = reused->risk;
+      reused_seconds = reused->seconds;
+    } else if (!screened) {
+      a.risk = EstimateTrajectoryRisk(checker_, plan.trajectory, covariances, s.risk);
+    }
+    if (iteration == 0 && !screen) allocate(a.risk.waypoint.front(), a.risk.waypoint.back());
+    const std::vector<double> risks = TestedRisks(a.risk, s);
     result.plan = std::move(plan);
     result.lqg = std::move(a.lqg);
     result.risk = std::move(a.risk);
@@ -322,13 +375,16 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     it.hit_in = hit_in;
     it.penalties = static_cast<int>(penalties.size());
     it.total_risk = result.risk.total;
+    it.screened = screened;
     it.planning_seconds = planning_seconds;
-    it.risk_seconds = reused ? reused->iterations[0].risk_seconds : Since(t_risk);
+    it.risk_seconds = reused && !screen ? reused->iterations[0].risk_seconds
+                                        : Since(t_risk) + (reused ? reused_seconds : 0.0);
     result.iterations.push_back(it);
-    spdlog::debug("p-chekov iteration {}: total risk {:.4f}; risks {}; bounds {}", iteration + 1,
-                  result.risk.total, FormatRisks(risks), FormatRisks(bound));
+    spdlog::debug("p-chekov iteration {}: total risk {:.4f}{}; risks {}; bounds {}", iteration + 1,
+                  result.risk.total, screened ? " (screen)" : "", FormatRisks(risks),
+                  FormatRisks(bound));
     if (best.iteration < 0 || result.risk.total < best.risk.total) {
-      best = {iteration, result.plan, result.lqg, result.risk, result.bound};
+      best = {iteration, result.plan, result.lqg, result.risk, result.bound, screened};
     }
 
     // risk test
@@ -361,6 +417,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     }
     bound = ReallocateRisk(bound, risks, budget, s.alpha, s.eta);
   }
+  settle();
   return finish(PChekovStatus::kRiskNotMet,
                 fmt::format("iteration limit {}; estimated risk {:.4f} > {}",
                             s.max_iterations, result.risk.total, against()));

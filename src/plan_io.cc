@@ -33,6 +33,7 @@ json ToJson(const PChekovIteration& it) {
           {"hit_in", it.hit_in},
           {"penalties", it.penalties},
           {"total_risk", it.total_risk},
+          {"screened", it.screened},
           {"planning_seconds", it.planning_seconds},
           {"risk_seconds", it.risk_seconds}};
 }
@@ -339,6 +340,8 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
     it.total_risk = r.Number(iterations[k], "total_risk", where);
     it.planning_seconds = r.Number(iterations[k], "planning_seconds", where);
     it.risk_seconds = r.Number(iterations[k], "risk_seconds", where);
+    // written before the screen existed: every iteration had the full estimate
+    if (iterations[k].contains("screened")) it.screened = r.Bool(iterations[k], "screened", where);
     plan.iterations.push_back(std::move(it));
   }
   if (!in.contains("noise")) return plan;  // written without uncertainty

@@ -212,6 +212,92 @@ TEST(PChekov, HitInDistancesStopShortOfTheQueryRange) {
   FAIL() << "no sampled query was risky for deterministic Chekov";
 }
 
+std::vector<Eigen::MatrixXd> Covariances(const LqgResult& lqg) {
+  std::vector<Eigen::MatrixXd> out;
+  for (int t = 0; t < lqg.size(); ++t) out.push_back(lqg.PositionCovariance(t));
+  return out;
+}
+
+// The screen only rejects: a trajectory leaves the loop with the full estimate of its risk,
+// whether it meets the chance constraint or not, and the allocation starts from the full
+// estimate of the start's and goal's risks.
+TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings = QuickSettings(RiskMode::kContinuous);  // 128-node full estimate
+  settings.screen_samples = 32;
+  RiskSettings screen = settings.risk;
+  screen.estimator = RiskEstimator::kQuasiMonteCarlo;
+  screen.samples = 32;
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  for (const Query& q : SampleQueries(checker, 12, 7)) {
+    const PChekovResult det = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);
+    if (det.plan.status != PlanStatus::kSuccess) continue;
+    const double ends = det.risk.waypoint.front() + det.risk.waypoint.back();
+    const TrajectoryRisk quick =
+        EstimateTrajectoryRisk(checker, det.plan.trajectory, Covariances(det.lqg), screen);
+    if (ends > settings.chance || !(quick.total > settings.screen_factor * settings.chance)) {
+      continue;
+    }
+    // one iteration: the screen rejects Chekov's plan, and the plan returned carries its full
+    // estimate, not the screen's
+    settings.max_iterations = 1;
+    const PChekovResult one = PChekov(checker, scene.roadmap, settings).Plan(q.start, q.goal, &det);
+    EXPECT_EQ(one.status, PChekovStatus::kRiskNotMet);
+    ASSERT_EQ(one.iterations.size(), 1u);
+    EXPECT_TRUE(one.iterations[0].screened);
+    EXPECT_EQ(one.iterations[0].risk, quick.segment);
+    EXPECT_EQ(one.iterations[0].total_risk, quick.total);
+    EXPECT_EQ(one.risk.total, det.risk.total);
+    EXPECT_EQ(one.risk.segment, det.risk.segment);
+    char total[32];
+    std::snprintf(total, sizeof total, "estimated risk %.4f", det.risk.total);
+    EXPECT_NE(one.message.find(total), std::string::npos) << one.message;
+    // the first allocation holds the full estimates of the start's and goal's risks
+    const std::vector<double>& bound = one.iterations[0].bound;
+    const double share = (settings.chance - ends) / bound.size();
+    EXPECT_NEAR(bound.front(), share + det.risk.waypoint.front(), 1e-12);
+    EXPECT_NEAR(bound.back(), share + det.risk.waypoint.back(), 1e-12);
+
+    // the whole loop: screened iterations are those far above chance, and the result's risk is
+    // the full estimate of the trajectory returned
+    settings.max_iterations = 10;
+    const PChekovResult r = PChekov(checker, scene.roadmap, settings).Plan(q.start, q.goal);
+    ASSERT_GE(r.iterations.size(), 2u);
+    for (const PChekovIteration& it : r.iterations) {
+      if (it.screened) EXPECT_GT(it.total_risk, settings.screen_factor * settings.chance);
+    }
+    const TrajectoryRisk full =
+        EstimateTrajectoryRisk(checker, r.plan.trajectory, Covariances(r.lqg), settings.risk);
+    EXPECT_EQ(r.risk.total, full.total);
+    if (r.status == PChekovStatus::kSuccess) {
+      EXPECT_FALSE(r.iterations.back().screened);
+      EXPECT_LE(r.risk.total, settings.chance);
+    }
+    return;
+  }
+  FAIL() << "no sampled query had a plan the screen rejects";
+}
+
+TEST(PChekov, RejectsBadScreenSettings) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  auto message = [&](int samples, double factor) {
+    PChekovSettings s;
+    s.screen_samples = samples;
+    s.screen_factor = factor;
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(-1, 2).find("screen_samples must be >= 0"), std::string::npos);
+  EXPECT_NE(message(128, 0.5).find("screen_factor must be finite and >= 1"), std::string::npos);
+  EXPECT_NE(message(128, NAN).find("screen_factor"), std::string::npos);
+  EXPECT_EQ(message(0, 1), "");
+}
+
 TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   const CollisionChecker& checker = scene.checker;
@@ -242,6 +328,16 @@ TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   EXPECT_EQ(back.risk_settings.nodes, 2);
   ASSERT_EQ(back.iterations.size(), 1u);
   EXPECT_EQ(back.iterations[0].risk, r.risk.segment);
+  EXPECT_FALSE(back.iterations[0].screened);
+  PlanFile screened = plan;
+  screened.iterations[0].screened = true;
+  EXPECT_TRUE(PlanFromJson(PlanToJson(screened), "plan.json").iterations[0].screened);
+  // a plan written before the screen existed: every iteration had the full estimate
+  std::string old = PlanToJson(screened);
+  const size_t key = old.find("\"screened\": true,");
+  ASSERT_NE(key, std::string::npos);
+  old.erase(key, std::string("\"screened\": true,").size());
+  EXPECT_FALSE(PlanFromJson(old, "plan.json").iterations[0].screened);
 
   // a covariance of the wrong shape names its field
   std::string text = PlanToJson(plan);

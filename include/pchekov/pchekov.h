@@ -23,6 +23,13 @@ struct PChekovSettings {
   double d_step = 0.02;        // hit-in distance increase per violation (m)
   int max_iterations = 10;     // planning iterations (Algorithm 2)
   double time_limit = 60.0;    // wall-clock limit of one Plan() call (s)
+  // The screen: each new trajectory is first estimated with this many QMC samples (risk's
+  // seed and mode); a screened total above screen_factor times the budget rejects it without
+  // the full estimate, and the screen's risks drive the reallocation. Acceptance, the start's
+  // and goal's risks and the risk of the plan returned always come from the full estimate
+  // (settings.risk). 0, or a full estimate no dearer than the screen: no screen.
+  int screen_samples = 128;
+  double screen_factor = 2.0;  // >= 1
 };
 
 // Risk reallocation (Algorithm 1). bounds and risks have one entry per waypoint (discrete
@@ -41,6 +48,7 @@ struct PChekovIteration {
   std::vector<double> hit_in;   // (T) hit-in distances TrajOpt used (m)
   int penalties = 0;            // size of the penalty list TrajOpt used
   double total_risk = 0;
+  bool screened = false;        // risk is the screen's (the full estimate was not needed)
   double planning_seconds = 0;  // Chekov
   double risk_seconds = 0;      // LQG-MP and risk estimation
 };
@@ -94,9 +102,14 @@ class PChekov {
   // of chance (the rest of the motion's share) and runs as usual, and the result is
   // kStartOrGoalTooRisky, with the best plan it found. Thread-safe.
   //
+  // Each new trajectory goes through the screen first (settings.screen_samples): an iteration
+  // the screen rejects is logged with the screen's risks and `screened`; the plan returned always
+  // carries the full estimate of its risk.
+  //
   // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the
-  // same start and goal with these settings: it is the loop's first iteration, so it is used
-  // instead of planned and estimated again, and its time counts in the result's.
+  // same start and goal with these settings: its plan is the loop's first, not planned again, and
+  // its full estimate is used where the screen lets the plan through; the time of what is used
+  // counts in the result's.
   PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                      const PChekovResult* first = nullptr) const;
 

@@ -41,6 +41,7 @@ struct Row {
   double pchekov_seconds = 0;
   PChekovStatus status = PChekovStatus::kPlanningFailure;
   int iterations = 0;
+  int screened = 0;  // iterations the screen rejected without the full estimate
   double total_risk = NAN;
   double risk_seconds = 0;  // LQG-MP and risk estimation, summed over the iterations
 };
@@ -80,20 +81,25 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     r.pchekov_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     r.status = p.status;
     r.iterations = static_cast<int>(p.iterations.size());
-    if (!p.iterations.empty()) r.total_risk = p.iterations.back().total_risk;
-    for (const auto& it : p.iterations) r.risk_seconds += it.risk_seconds;
+    if (!p.iterations.empty()) r.total_risk = p.risk.total;
+    for (const auto& it : p.iterations) {
+      r.risk_seconds += it.risk_seconds;
+      r.screened += it.screened;
+    }
     std::fprintf(stderr,
-                 "query %2d/%d: chekov %s %.3f s | p-chekov %s after %d iterations, risk %.4f, "
-                 "%.3f s (risk estimate %.3f s)\n",
+                 "query %2d/%d: chekov %s %.3f s | p-chekov %s after %d iterations (%d screened "
+                 "out), risk %.4f, %.3f s (risk estimate %.3f s)\n",
                  i + 1, o.queries, r.chekov_ok ? "ok  " : "FAIL", r.chekov_seconds,
-                 ToString(r.status).c_str(), r.iterations, r.total_risk, r.pchekov_seconds,
-                 r.risk_seconds);
+                 ToString(r.status).c_str(), r.iterations, r.screened, r.total_risk,
+                 r.pchekov_seconds, r.risk_seconds);
     rows.push_back(r);
   }
 
   std::vector<double> chekov_times, pchekov_times, risk_times, iterations;
-  int met = 0, too_risky = 0;
+  int met = 0, too_risky = 0, screened = 0, iteration_count = 0;
   for (const Row& r : rows) {
+    screened += r.screened;
+    iteration_count += r.iterations;
     chekov_times.push_back(r.chekov_seconds);
     pchekov_times.push_back(r.pchekov_seconds);
     risk_times.push_back(r.risk_seconds);
@@ -112,6 +118,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
                       {"pchekov_seconds", r.pchekov_seconds},
                       {"pchekov_risk_seconds", r.risk_seconds},
                       {"iterations", r.iterations},
+                      {"screened_iterations", r.screened},
                       {"total_risk", Number(r.total_risk)}});
     }
     nlohmann::json out = {
@@ -124,12 +131,16 @@ int RunBenchPChekov(BenchPChekovOptions o) {
         {"nodes", o.pchekov.risk.nodes},
         {"samples", o.pchekov.risk.samples},
         {"mode", o.mode},
+        {"screen_samples", o.pchekov.screen_samples},
+        {"screen_factor", o.pchekov.screen_factor},
         {"chekov", {{"median_seconds", Median(chekov_times)}, {"p90_seconds", P90(chekov_times)}}},
         {"pchekov",
          {{"median_seconds", median},
           {"p90_seconds", P90(pchekov_times)},
           {"median_risk_seconds", Median(risk_times)},
           {"median_iterations", Median(iterations)},
+          {"screened_iterations", screened},
+          {"all_iterations", iteration_count},
           {"chance_met", met},
           {"start_or_goal_too_risky", too_risky}}},
         {"goal_median_seconds", Number(goal.median_seconds)},
@@ -143,11 +154,16 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   const std::string budget = risk.estimator == RiskEstimator::kGaussHermite
                                  ? "n=" + std::to_string(risk.nodes)
                                  : std::to_string(SamplePoints(risk, robot.dof())) + " samples";
+  const std::string screen =
+      o.pchekov.screen_samples > 0 && o.pchekov.screen_samples < SamplePoints(risk, robot.dof())
+          ? "screen qmc " + std::to_string(o.pchekov.screen_samples) + " samples above " +
+                std::to_string(o.pchekov.screen_factor).substr(0, 4) + "x chance"
+          : "no screen";
   std::printf(
-      "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s mode, "
+      "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s, %s mode, "
       "%u cores\n",
       robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance, o.estimator.c_str(),
-      budget.c_str(), o.mode.c_str(), cores);
+      budget.c_str(), screen.c_str(), o.mode.c_str(), cores);
   std::printf("  %-30s %10s %10s\n", "planning time (s)", "median", "p90");
   std::printf("  %-30s %10.3f %10.3f\n", "deterministic Chekov", Median(chekov_times),
               P90(chekov_times));
@@ -155,6 +171,8 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   std::printf("  %-30s %10.3f %10.3f\n", "  of which risk estimation", Median(risk_times),
               P90(risk_times));
   std::printf("  %-30s %10.1f %10.1f\n", "p-Chekov iterations", Median(iterations), P90(iterations));
+  std::printf("  iterations the screen rejected without the full estimate: %d of %d\n", screened,
+              iteration_count);
   std::printf("  p-Chekov met the chance constraint (estimate) on %d of %d queries; start or goal "
               "too risky on %d\n", met, o.queries, too_risky);
   std::printf("  p-Chekov / Chekov median time: %.1fx\n", median / Median(chekov_times));
@@ -194,6 +212,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   cmd->add_option("--mode", o->mode, "risk mode: discrete or continuous")
       ->capture_default_str()
       ->check(CLI::IsMember({"discrete", "continuous"}));
+  AddScreenOptions(*cmd, o->pchekov);
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
                   "tree)");

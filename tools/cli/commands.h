@@ -46,6 +46,9 @@ const CLI::Validator& PositiveFinite();
 // Adds --scene with its help text and the default scene.
 CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);
 
+// --screen-samples and --screen-factor (plan, experiment, bench pchekov): p-Chekov's screen.
+void AddScreenOptions(CLI::App& cmd, PChekovSettings& s);
+
 // --no-time-limit (plan, experiment): when `none`, every wall-clock limit of planning, TrajOpt's
 // own included, becomes finite (TrajOpt needs that) but never reached; then Chekov's limit is
 // set to p-Chekov's.

@@ -429,6 +429,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
                   "hit-in distance increase per violation (m)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  AddScreenOptions(*cmd, o->settings.pchekov);
   cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,
                   "TrajOpt waypoints T")
       ->capture_default_str()

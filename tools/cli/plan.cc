@@ -129,6 +129,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   cmd->add_option("--d-step", o->pchekov.d_step, "hit-in distance increase per violation (m)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  AddScreenOptions(*cmd, o->pchekov);
   cmd->add_option("--threads", o->pchekov.risk.threads, "risk estimation threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
