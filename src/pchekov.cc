@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <optional>
 
 #include "pchekov/error.h"
 #include "timing.h"
@@ -69,15 +68,6 @@ Assessment Assess(const CollisionChecker& checker, const Trajectory& trajectory,
   return a;
 }
 
-// the screen's risk settings, or nullopt when the screen is off or no cheaper than the estimate
-std::optional<RiskSettings> ScreenSettings(const PChekovSettings& s, int dof) {
-  if (s.screen_samples == 0 || s.screen_samples >= SamplePoints(s.risk, dof)) return {};
-  RiskSettings screen = s.risk;
-  screen.estimator = RiskEstimator::kQuasiMonteCarlo;
-  screen.samples = s.screen_samples;
-  return screen;
-}
-
 std::string FormatRisks(const std::vector<double>& v) {
   std::string out;
   for (double x : v) out += fmt::format("{}{:.4f}", out.empty() ? "" : " ", x);
@@ -85,6 +75,14 @@ std::string FormatRisks(const std::vector<double>& v) {
 }
 
 }  // namespace
+
+std::optional<RiskSettings> ScreenSettings(const PChekovSettings& s, int dof) {
+  if (s.screen_samples == 0 || s.screen_samples >= SamplePoints(s.risk, dof)) return {};
+  RiskSettings screen = s.risk;
+  screen.estimator = RiskEstimator::kQuasiMonteCarlo;
+  screen.samples = s.screen_samples;
+  return screen;
+}
 
 std::string ToString(PChekovStatus status) {
   switch (status) {

@@ -279,6 +279,24 @@ TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
   FAIL() << "no sampled query had a plan the screen rejects";
 }
 
+TEST(ScreenSettings, QmcWithTheScreenBudgetOnlyWhereItIsCheaper) {
+  PChekovSettings s;  // Gauss-Hermite n = 3: 2187 points
+  s.risk.seed = 9;
+  const std::optional<RiskSettings> screen = ScreenSettings(s, 7);
+  ASSERT_TRUE(screen.has_value());
+  EXPECT_EQ(screen->estimator, RiskEstimator::kQuasiMonteCarlo);
+  EXPECT_EQ(screen->samples, 128);
+  EXPECT_EQ(screen->seed, 9u);
+  EXPECT_EQ(screen->mode, s.risk.mode);
+  s.risk.nodes = 2;  // 128 points: the screen would cost as much
+  EXPECT_FALSE(ScreenSettings(s, 7).has_value());
+  s.risk.estimator = RiskEstimator::kQuasiMonteCarlo;
+  s.risk.samples = 512;
+  EXPECT_TRUE(ScreenSettings(s, 7).has_value());
+  s.screen_samples = 0;
+  EXPECT_FALSE(ScreenSettings(s, 7).has_value());
+}
+
 TEST(PChekov, RejectsBadScreenSettings) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   auto message = [&](int samples, double factor) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,10 @@ struct PChekovSettings {
   int screen_samples = 128;
   double screen_factor = 2.0;  // >= 1
 };
+
+// The screen's risk settings (settings.risk with QMC and screen_samples), or nullopt when the
+// screen is off or would cost as many collision checks as the full estimate.
+std::optional<RiskSettings> ScreenSettings(const PChekovSettings& settings, int dof);
 
 // Risk reallocation (Algorithm 1). bounds and risks have one entry per waypoint (discrete
 // mode) or per segment (continuous mode); returns the new bounds, which sum to chance. Inactive

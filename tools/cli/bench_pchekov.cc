@@ -154,16 +154,16 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   const std::string budget = risk.estimator == RiskEstimator::kGaussHermite
                                  ? "n=" + std::to_string(risk.nodes)
                                  : std::to_string(SamplePoints(risk, robot.dof())) + " samples";
-  const std::string screen =
-      o.pchekov.screen_samples > 0 && o.pchekov.screen_samples < SamplePoints(risk, robot.dof())
-          ? "screen qmc " + std::to_string(o.pchekov.screen_samples) + " samples above " +
-                std::to_string(o.pchekov.screen_factor).substr(0, 4) + "x chance"
-          : "no screen";
+  char screen[64] = "no screen";
+  if (ScreenSettings(o.pchekov, robot.dof())) {
+    std::snprintf(screen, sizeof screen, "screen qmc %d samples above %.3gx chance",
+                  o.pchekov.screen_samples, o.pchekov.screen_factor);
+  }
   std::printf(
       "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s, %s mode, "
       "%u cores\n",
       robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance, o.estimator.c_str(),
-      budget.c_str(), screen.c_str(), o.mode.c_str(), cores);
+      budget.c_str(), screen, o.mode.c_str(), cores);
   std::printf("  %-30s %10s %10s\n", "planning time (s)", "median", "p90");
   std::printf("  %-30s %10.3f %10.3f\n", "deterministic Chekov", Median(chekov_times),
               P90(chekov_times));
