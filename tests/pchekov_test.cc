@@ -265,7 +265,9 @@ TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
     const PChekovResult r = PChekov(checker, scene.roadmap, settings).Plan(q.start, q.goal);
     ASSERT_GE(r.iterations.size(), 2u);
     for (const PChekovIteration& it : r.iterations) {
-      if (it.screened) EXPECT_GT(it.total_risk, settings.screen_factor * settings.chance);
+      if (it.screened) {
+        EXPECT_GT(it.total_risk, settings.screen_factor * settings.chance);
+      }
     }
     const TrajectoryRisk full =
         EstimateTrajectoryRisk(checker, r.plan.trajectory, Covariances(r.lqg), settings.risk);
