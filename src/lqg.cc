@@ -156,6 +156,12 @@ Eigen::MatrixXd LqgResult::PositionCovariance(int t) const {
   return R[t].topLeftCorner(dof, dof);
 }
 
+std::vector<Eigen::MatrixXd> LqgResult::PositionCovariances() const {
+  std::vector<Eigen::MatrixXd> out;
+  for (int t = 0; t < size(); ++t) out.push_back(PositionCovariance(t));
+  return out;
+}
+
 LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const NoiseModel& noise,
                        const LqgSettings& settings) {
   const int dof = robot.dof();

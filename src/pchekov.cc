@@ -54,17 +54,11 @@ struct Assessment {
   TrajectoryRisk risk;
 };
 
-std::vector<Eigen::MatrixXd> PositionCovariances(const LqgResult& lqg) {
-  std::vector<Eigen::MatrixXd> out;
-  for (int t = 0; t < lqg.size(); ++t) out.push_back(lqg.PositionCovariance(t));
-  return out;
-}
-
 Assessment Assess(const CollisionChecker& checker, const Trajectory& trajectory,
                   const NoiseModel& noise, const PChekovSettings& s) {
   Assessment a;
   a.lqg = ComputeLqgMp(checker.robot(), trajectory, noise, s.lqg);
-  a.risk = EstimateTrajectoryRisk(checker, trajectory, PositionCovariances(a.lqg), s.risk);
+  a.risk = EstimateTrajectoryRisk(checker, trajectory, a.lqg.PositionCovariances(), s.risk);
   return a;
 }
 
@@ -220,7 +214,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   auto settle = [&] {
     if (!screened) return;
     result.risk = EstimateTrajectoryRisk(checker_, result.plan.trajectory,
-                                         PositionCovariances(result.lqg), s.risk);
+                                         result.lqg.PositionCovariances(), s.risk);
     screened = false;
   };
   auto finish = [&](PChekovStatus status, std::string message) {
@@ -323,7 +317,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     Assessment a;
     a.lqg = reused && !screen ? reused->lqg
                               : ComputeLqgMp(checker_.robot(), plan.trajectory, noise, s.lqg);
-    const std::vector<Eigen::MatrixXd> covariances = PositionCovariances(a.lqg);
+    const std::vector<Eigen::MatrixXd> covariances = a.lqg.PositionCovariances();
     // the start and goal are fixed: their own risk cannot be planned away, so the first and
     // last entries hold it on top of an even share of the rest. (An even share of all of
     // chance would leave the goal's segment violated whatever the plan, and the hit-in

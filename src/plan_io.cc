@@ -179,7 +179,7 @@ PlanFile MakePlanFile(const Robot& robot, const PChekovResult& result,
   plan.lqg = settings.lqg;
   plan.lqr_gains = result.lqg.L;
   plan.kalman_gains = result.lqg.K;
-  for (int t = 0; t < result.lqg.size(); ++t) plan.covariance.push_back(result.lqg.PositionCovariance(t));
+  plan.covariance = result.lqg.PositionCovariances();
   plan.risk = result.risk.waypoint;
   plan.segment_risk = result.risk.segment;
   if (settings.risk.mode == RiskMode::kDiscrete) {

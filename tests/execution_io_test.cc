@@ -255,7 +255,7 @@ std::string PlanJson(const Robot& robot, const std::string& status) {
     const LqgResult lqg = ComputeLqgMp(robot, plan.trajectory, plan.noise, plan.lqg);
     plan.lqr_gains = lqg.L;
     plan.kalman_gains = lqg.K;
-    for (int t = 0; t < lqg.size(); ++t) plan.covariance.push_back(lqg.PositionCovariance(t));
+    plan.covariance = lqg.PositionCovariances();
     plan.risk.assign(lqg.size(), 0.0);
     plan.chance = 0.2;
   }

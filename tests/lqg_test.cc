@@ -369,6 +369,8 @@ TEST(LqgMp, CovariancesAreSymmetricPositiveSemiDefinite) {
   for (double encoder_std : {0.0, 0.002}) {
     noise.encoder_std = encoder_std;
     const LqgResult lqg = ComputeLqgMp(robot, ProbeTrajectory(30, 0.1), noise);
+    const std::vector<Eigen::MatrixXd> positions = lqg.PositionCovariances();
+    ASSERT_EQ(positions.size(), static_cast<size_t>(lqg.size()));
     for (int t = 0; t < lqg.size(); ++t) {
       for (const Eigen::MatrixXd* C : {&lqg.R[t], &lqg.P[t]}) {
         EXPECT_EQ(*C, C->transpose()) << "t " << t;
@@ -381,6 +383,7 @@ TEST(LqgMp, CovariancesAreSymmetricPositiveSemiDefinite) {
       ASSERT_EQ(Sq.rows(), 7);
       EXPECT_EQ(S, lqg.R[t].topLeftCorner(14, 14));
       EXPECT_EQ(Sq, S.topLeftCorner(7, 7));
+      EXPECT_EQ(positions[t], Sq);
       EXPECT_GT(Sq.diagonal().minCoeff(), 0);
     }
     // at t = 0 the state is the initial distribution

@@ -212,12 +212,6 @@ TEST(PChekov, HitInDistancesStopShortOfTheQueryRange) {
   FAIL() << "no sampled query was risky for deterministic Chekov";
 }
 
-std::vector<Eigen::MatrixXd> Covariances(const LqgResult& lqg) {
-  std::vector<Eigen::MatrixXd> out;
-  for (int t = 0; t < lqg.size(); ++t) out.push_back(lqg.PositionCovariance(t));
-  return out;
-}
-
 // The screen only rejects: a trajectory leaves the loop with the full estimate of its risk,
 // whether it meets the chance constraint or not, and the allocation starts from the full
 // estimate of the start's and goal's risks.
@@ -235,7 +229,7 @@ TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
     if (det.plan.status != PlanStatus::kSuccess) continue;
     const double ends = det.risk.waypoint.front() + det.risk.waypoint.back();
     const TrajectoryRisk quick =
-        EstimateTrajectoryRisk(checker, det.plan.trajectory, Covariances(det.lqg), screen);
+        EstimateTrajectoryRisk(checker, det.plan.trajectory, det.lqg.PositionCovariances(), screen);
     if (ends > settings.chance || !(quick.total > settings.screen_factor * settings.chance)) {
       continue;
     }
@@ -269,8 +263,8 @@ TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
         EXPECT_GT(it.total_risk, settings.screen_factor * settings.chance);
       }
     }
-    const TrajectoryRisk full =
-        EstimateTrajectoryRisk(checker, r.plan.trajectory, Covariances(r.lqg), settings.risk);
+    const TrajectoryRisk full = EstimateTrajectoryRisk(checker, r.plan.trajectory,
+                                                       r.lqg.PositionCovariances(), settings.risk);
     EXPECT_EQ(r.risk.total, full.total);
     if (r.status == PChekovStatus::kSuccess) {
       EXPECT_FALSE(r.iterations.back().screened);

@@ -83,6 +83,8 @@ struct LqgResult {
   Eigen::MatrixXd StateCovariance(int t) const;
   // Its joint-position block (dof x dof), the covariance that the risk estimate integrates over.
   Eigen::MatrixXd PositionCovariance(int t) const;
+  // PositionCovariance(t) for every waypoint, in order.
+  std::vector<Eigen::MatrixXd> PositionCovariances() const;
 };
 
 // LQG-MP along `trajectory` (T >= 2 waypoints of robot's arm): H_t from the end-effector
