@@ -37,11 +37,12 @@ void AddScreenOptions(CLI::App& cmd, PChekovSettings& s) {
   cmd.add_option("--screen-samples", s.screen_samples,
                  "p-Chekov's screen: QMC samples of a first, cheap risk estimate of each "
                  "trajectory, which rejects it without the full estimate when its total is above "
-                 "--screen-factor times the chance constraint (0: no screen)")
+                 "--screen-factor times the risk budget (the chance constraint, or more when the "
+                 "start and goal alone exceed it); 0: no screen")
       ->capture_default_str()
       ->check(CLI::Range(0, 1000000));
   cmd.add_option("--screen-factor", s.screen_factor,
-                 "screened totals above this many times the chance constraint reject a trajectory")
+                 "screened totals above this many times the risk budget reject a trajectory")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 1e6));
 }
