@@ -271,6 +271,7 @@ std::string Experiment::ConfigJson() const {
         {"d_step", p.d_step},
         {"screen_samples", p.screen_samples},
         {"screen_factor", p.screen_factor},
+        {"initial_hit_in", p.initial_hit_in},
         {"alpha", p.alpha},
         {"eta", p.eta}}},
       {"risk",
@@ -354,9 +355,11 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
     }
 
     stage = "p-Chekov";
-    // its first iteration is the deterministic plan and risk just computed; its time counts
+    // its first iteration is the deterministic plan and risk just computed (unless it starts
+    // from a plan of its own, with an initial hit-in distance); its time counts
+    const PChekovResult* first = s.pchekov.initial_hit_in > 0 ? nullptr : &assessed;
     const PChekovResult planned =
-        PChekov(impl_->checker, impl_->roadmap, s.pchekov).Plan(query.start, query.goal, &assessed);
+        PChekov(impl_->checker, impl_->roadmap, s.pchekov).Plan(query.start, query.goal, first);
     FillPlanned(&r.pchekov, planned, planned.seconds);
     for (const PChekovIteration& it : planned.iterations) r.pchekov.risk_seconds += it.risk_seconds;
 

@@ -89,6 +89,7 @@ ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
   s.runs = settings.runs;
   s.cases = settings.cases;
   s.risk_mode = ToString(settings.pchekov.risk.mode);
+  s.initial_hit_in = settings.pchekov.initial_hit_in;
   std::vector<const CaseRecord*> done;
   for (const CaseRecord& r : records) {
     ++s.finished;
@@ -216,6 +217,7 @@ std::string SummaryToJson(const ExperimentSummary& s) {
       {"chance", s.chance},
       {"tolerance", s.tolerance},
       {"risk_mode", s.risk_mode},
+      {"initial_hit_in", s.initial_hit_in},
       {"runs", s.runs},
       {"cases", {{"configured", s.cases}, {"finished", s.finished}, {"filtered", s.filtered},
                  {"errors", s.errors}, {"evaluated", s.evaluated}}},
@@ -274,9 +276,20 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
     md += std::string("| ") + labels[b] + " | " + Format(ours[b], true) + " | " +
           Format(s.paper_breakdown[b], true) + " |\n";
   }
-  md += "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its risk test, "
-        "so it is deterministic Chekov's. Edge collisions: the continuous-time rate violates the "
-        "constraint while the waypoint rate satisfies it.\n\n";
+  if (s.initial_hit_in > 0) {
+    std::snprintf(text, sizeof text,
+                  "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its "
+                  "risk test. That plan is Chekov's with an initial hit-in distance of %g m at "
+                  "every waypoint (Chekov's own only where that found no plan), not the paper's "
+                  "deterministic solution.",
+                  s.initial_hit_in);
+    md += text;
+  } else {
+    md += "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its risk "
+          "test, so it is deterministic Chekov's.";
+  }
+  md += " Edge collisions: the continuous-time rate violates the constraint while the waypoint "
+        "rate satisfies it.\n\n";
   md += "## Further figures\n\n";
   std::snprintf(
       text, sizeof text,

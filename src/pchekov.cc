@@ -40,6 +40,9 @@ void CheckSettings(const PChekovSettings& s, int dof) {
   if (!(s.alpha >= 0 && s.alpha <= 1)) fail("alpha must be in [0, 1], got", s.alpha);
   if (!(s.eta >= 0) || !std::isfinite(s.eta)) fail("eta must be >= 0, got", s.eta);
   if (!(s.d_step > 0) || !std::isfinite(s.d_step)) fail("d_step must be > 0 (m), got", s.d_step);
+  if (!(s.initial_hit_in >= 0) || !std::isfinite(s.initial_hit_in)) {
+    fail("initial_hit_in must be finite and >= 0 (m), got", s.initial_hit_in);
+  }
   if (s.max_iterations < 1) fail("max_iterations must be >= 1, got", s.max_iterations);
   if (!(s.time_limit > 0)) fail("time_limit must be > 0 (s), got", s.time_limit);
   if (s.screen_samples < 0) fail("screen_samples must be >= 0, got", s.screen_samples);
@@ -53,6 +56,12 @@ struct Assessment {
   LqgResult lqg;
   TrajectoryRisk risk;
 };
+
+// TrajOpt queries distances up to the checker's max_query_distance: hit-in distances stop
+// growing a millimetre short of what that allows
+double MaxHitIn(const CollisionChecker& checker, const PChekovSettings& s) {
+  return checker.settings().max_query_distance - s.chekov.trajopt.safety_distance - 1e-3;
+}
 
 Assessment Assess(const CollisionChecker& checker, const Trajectory& trajectory,
                   const NoiseModel& noise, const PChekovSettings& s) {
@@ -166,10 +175,22 @@ PChekov::PChekov(const CollisionChecker& checker, const Roadmap& roadmap,
                  PChekovSettings settings)
     : checker_(checker), roadmap_(roadmap), settings_(std::move(settings)) {
   CheckSettings(settings_, checker_.robot().dof());
+  const double max_hit_in = MaxHitIn(checker_, settings_);
+  if (settings_.initial_hit_in > max_hit_in + 1e-9) {
+    throw Error(
+        fmt::format("PChekov: initial_hit_in {} m is beyond the largest hit-in distance "
+                    "the collision checker's max_query_distance allows ({:.3f} m)",
+                    settings_.initial_hit_in, max_hit_in));
+  }
 }
 
 PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                             const PChekovResult* first) const {
+  if (first && settings_.initial_hit_in > 0) {
+    throw Error(
+        "PChekov::Plan: `first` (deterministic Chekov's plan) cannot be the first plan "
+        "with initial_hit_in > 0");
+  }
   if (first) {
     const Trajectory& tr = first->plan.trajectory;
     const bool failed = first->plan.status != PlanStatus::kSuccess && first->iterations.empty();
@@ -243,14 +264,11 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     return std::move(result);
   };
 
-  std::vector<double> hit_in(T, 0.0);
+  const double max_hit_in = MaxHitIn(checker_, s);
+  std::vector<double> hit_in(T, std::min(s.initial_hit_in, max_hit_in));
   std::vector<ConfigurationPenalty> penalties;
   const int n = Discrete(s) ? T : T - 1;  // entries of the allocation
   std::vector<double> bound;  // set by the first iteration, from its start and goal risks
-  // TrajOpt queries distances up to the checker's max_query_distance: hit-in distances stop
-  // growing a millimetre short of what that allows
-  const double max_hit_in = checker_.settings().max_query_distance -
-                            s.chekov.trajopt.safety_distance - 1e-3;
 
   for (int iteration = 0; iteration < s.max_iterations; ++iteration) {
     const double left = s.time_limit - elapsed();
@@ -294,7 +312,16 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
     if (plan.status != PlanStatus::kSuccess && !reused) {
       ChekovSettings chekov_settings = s.chekov;
       chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(left, 0.1));
-      plan = Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
+      const Chekov chekov(checker_, roadmap_, chekov_settings);
+      plan = chekov.Plan(start, goal, hit_in, penalties);
+      if (iteration == 0 && s.initial_hit_in > 0 && plan.status != PlanStatus::kSuccess) {
+        spdlog::info("p-chekov: no plan with initial hit-in distance {} m ({}); planning without",
+                     s.initial_hit_in, plan.message);
+        std::fill(hit_in.begin(), hit_in.end(), 0.0);
+        chekov_settings.time_limit =
+            std::min(s.chekov.time_limit, std::max(s.time_limit - elapsed(), 0.1));
+        plan = Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
+      }
     }
     const double planning_seconds = reused ? reused->plan.timings.total : Since(t_plan);
     if (plan.status != PlanStatus::kSuccess) {

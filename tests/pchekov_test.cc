@@ -312,6 +312,85 @@ TEST(PChekov, RejectsBadScreenSettings) {
   EXPECT_EQ(message(0, 1), "");
 }
 
+TEST(PChekov, RejectsBadInitialHitIn) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  auto message = [&](double h) {
+    PChekovSettings s;
+    s.initial_hit_in = h;
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(-0.01).find("initial_hit_in must be finite and >= 0"), std::string::npos);
+  EXPECT_NE(message(NAN).find("initial_hit_in must be finite"), std::string::npos);
+  // 0.3 m query range, 0.02 m safety distance, 1 mm short: at most 0.279 m
+  EXPECT_NE(message(0.2795).find("beyond the largest hit-in distance the collision checker's "
+                                 "max_query_distance allows (0.279 m)"),
+            std::string::npos)
+      << message(0.2795);
+  EXPECT_EQ(message(0.279), "");
+  // deterministic Chekov's plan cannot stand for a first plan with a hit-in distance
+  PChekovSettings s = QuickSettings(RiskMode::kContinuous);
+  const Query q = SampleQueries(scene.checker, 1, 7).front();
+  const PChekovResult det = EvaluatePlanRisk(
+      scene.checker, Chekov(scene.checker, scene.roadmap, s.chekov).Plan(q.start, q.goal), s);
+  s.initial_hit_in = 0.04;
+  try {
+    PChekov(scene.checker, scene.roadmap, s).Plan(q.start, q.goal, &det);
+    FAIL() << "accepted `first` with an initial hit-in distance";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("initial_hit_in > 0"), std::string::npos) << e.what();
+  }
+}
+
+// The first plan is Chekov's with the initial hit-in distance at every waypoint, or Chekov's
+// own where that finds none.
+TEST(PChekov, TheFirstPlanKeepsTheInitialHitInDistance) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  settings.max_iterations = 1;
+  settings.chekov.roadmap_paths = 1;  // one seed: a failure at 0.278 m comes quickly
+  settings.chekov.straight_line_seed = false;
+  const int T = settings.chekov.trajopt.waypoints;
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  bool kept = false, fell_back = false;
+  for (const Query& q : SampleQueries(checker, 12, 7)) {
+    for (double h : {0.04, 0.278}) {
+      settings.initial_hit_in = h;
+      const PChekovResult r = PChekov(checker, scene.roadmap, settings).Plan(q.start, q.goal);
+      const PlanResult with = chekov.Plan(q.start, q.goal, std::vector<double>(T, h), {});
+      const PlanResult without = chekov.Plan(q.start, q.goal);
+      if (with.status == PlanStatus::kSuccess) {
+        ASSERT_EQ(r.iterations.size(), 1u);
+        EXPECT_EQ(r.iterations[0].hit_in, std::vector<double>(T, h));
+        EXPECT_EQ(r.plan.trajectory.q, with.trajectory.q);
+        // every interior waypoint keeps the larger distance, less TrajOpt's ramp from the
+        // clearance of the fixed start and goal (5 mm below it, 5 mm more per waypoint)
+        const std::vector<double>& c = r.plan.clearance;
+        for (int t = 1; t + 1 < T; ++t) {
+          const double bound = std::min({settings.chekov.trajopt.safety_distance + h,
+                                         std::max(0.0, c.front() - 5e-3 + 5e-3 * t),
+                                         std::max(0.0, c.back() - 5e-3 + 5e-3 * (T - 1 - t))});
+          EXPECT_GE(c[t], bound - 1e-4) << t;
+        }
+        kept = true;
+      } else if (without.status == PlanStatus::kSuccess) {
+        ASSERT_EQ(r.iterations.size(), 1u);
+        EXPECT_EQ(r.iterations[0].hit_in, std::vector<double>(T, 0.0));
+        EXPECT_EQ(r.plan.trajectory.q, without.trajectory.q);
+        fell_back = true;
+      }
+      if (kept && fell_back) return;
+    }
+  }
+  FAIL() << "the sampled queries did not cover both cases: kept " << kept << ", fell back "
+         << fell_back;
+}
+
 TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   const CollisionChecker& checker = scene.checker;

@@ -168,6 +168,7 @@ struct ExperimentSummary {
   double chance = 0;
   double tolerance = 1.5;
   std::string risk_mode;           // p-Chekov's: "continuous" or "discrete"
+  double initial_hit_in = 0;       // p-Chekov's (m): > 0, its first plan is not Chekov's
   int runs = 0;
   int cases = 0;                   // in the configuration
   int finished = 0;                // with a record
@@ -176,8 +177,9 @@ struct ExperimentSummary {
   int evaluated = 0;               // done: the cases of the table
   std::vector<TableRow> table;
   // breakdown of the evaluated cases (fractions): p-Chekov continuous-satisfied with its first
-  // plan (the deterministic solution), satisfied after iterations, violated but discrete-
-  // satisfied (edge collisions), violated otherwise (including no plan); paper: container only
+  // plan (the deterministic solution, unless initial_hit_in > 0), satisfied after iterations,
+  // violated but discrete- satisfied (edge collisions), violated otherwise (including no plan);
+  // paper: container only
   double satisfied_deterministic = 0, satisfied_iterations = 0, failed_edge = 0,
          failed_other = 0;
   double paper_breakdown[4] = {0, 0, 0, 0};  // the same four, NaN unless the container scene

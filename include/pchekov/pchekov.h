@@ -22,6 +22,10 @@ struct PChekovSettings {
   double alpha = 0.7;          // Algorithm 1: inactive bounds shrink to alpha d + (1 - alpha) r
   double eta = 1e-3;           // Algorithm 1: a bound is inactive when d - r > eta
   double d_step = 0.02;        // hit-in distance increase per violation (m)
+  // hit-in distance of every waypoint in the first plan (m): 0 (the paper) starts from
+  // deterministic Chekov's plan; more starts from a plan that already keeps that far from the
+  // obstacles, and saves the iteration that would grow it (Chekov's plan when it fails)
+  double initial_hit_in = 0.0;
   int max_iterations = 10;     // planning iterations (Algorithm 2)
   double time_limit = 60.0;    // wall-clock limit of one Plan() call (s)
   // The screen: each new trajectory is first estimated with this many QMC samples (risk's
@@ -89,7 +93,8 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
 class PChekov {
  public:
   // The checker and roadmap must outlive the planner. Throws pchekov::Error for invalid
-  // settings (chance outside (0, 1), a bad noise model, ...).
+  // settings (chance outside (0, 1), a bad noise model, an initial_hit_in that is negative or
+  // beyond the largest hit-in distance the checker's max_query_distance allows, ...).
   PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PChekovSettings settings = {});
 
   // Algorithm 2: plans with Chekov, runs LQG-MP and the risk estimate on the trajectory, and
@@ -111,10 +116,13 @@ class PChekov {
   // the screen rejects is logged with the screen's risks and `screened`; the plan returned always
   // carries the full estimate of its risk.
   //
+  // With settings.initial_hit_in > 0 the first plan is Chekov's with that hit-in distance at
+  // every waypoint; if it fails, Chekov's own plan (no hit-in distance) is the first.
+  //
   // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the
   // same start and goal with these settings: its plan is the loop's first, not planned again, and
   // its full estimate is used where the screen lets the plan through; the time of what is used
-  // counts in the result's.
+  // counts in the result's. Only with initial_hit_in 0 (pchekov::Error otherwise).
   PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                      const PChekovResult* first = nullptr) const;
 

@@ -133,6 +133,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
         {"mode", o.mode},
         {"screen_samples", o.pchekov.screen_samples},
         {"screen_factor", o.pchekov.screen_factor},
+        {"initial_hit_in", o.pchekov.initial_hit_in},
         {"chekov", {{"median_seconds", Median(chekov_times)}, {"p90_seconds", P90(chekov_times)}}},
         {"pchekov",
          {{"median_seconds", median},
@@ -159,11 +160,15 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     std::snprintf(screen, sizeof screen, "screen qmc %d samples above %.3gx chance",
                   o.pchekov.screen_samples, o.pchekov.screen_factor);
   }
+  char first[48] = "first plan Chekov's";
+  if (o.pchekov.initial_hit_in > 0) {
+    std::snprintf(first, sizeof first, "initial hit-in %.3g m", o.pchekov.initial_hit_in);
+  }
   std::printf(
-      "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s, %s mode, "
+      "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s, %s, %s mode, "
       "%u cores\n",
       robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance, o.estimator.c_str(),
-      budget.c_str(), screen, o.mode.c_str(), cores);
+      budget.c_str(), screen, first, o.mode.c_str(), cores);
   std::printf("  %-30s %10s %10s\n", "planning time (s)", "median", "p90");
   std::printf("  %-30s %10.3f %10.3f\n", "deterministic Chekov", Median(chekov_times),
               P90(chekov_times));
@@ -213,6 +218,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
       ->capture_default_str()
       ->check(CLI::IsMember({"discrete", "continuous"}));
   AddScreenOptions(*cmd, o->pchekov);
+  AddInitialHitInOption(*cmd, o->pchekov);
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
                   "tree)");

@@ -49,6 +49,9 @@ CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);
 // --screen-samples and --screen-factor (plan, experiment, bench pchekov): p-Chekov's screen.
 void AddScreenOptions(CLI::App& cmd, PChekovSettings& s);
 
+// --initial-hit-in (plan, experiment, bench pchekov): the hit-in distance of p-Chekov's first plan.
+void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s);
+
 // --no-time-limit (plan, experiment): when `none`, every wall-clock limit of planning, TrajOpt's
 // own included, becomes finite (TrajOpt needs that) but never reached; then Chekov's limit is
 // set to p-Chekov's.

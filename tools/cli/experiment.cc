@@ -430,6 +430,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->settings.pchekov);
+  AddInitialHitInOption(*cmd, o->settings.pchekov);
   cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,
                   "TrajOpt waypoints T")
       ->capture_default_str()

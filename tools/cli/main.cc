@@ -47,6 +47,14 @@ void AddScreenOptions(CLI::App& cmd, PChekovSettings& s) {
       ->check(CLI::Range(1.0, 1e6));
 }
 
+void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
+  cmd.add_option("--initial-hit-in", s.initial_hit_in,
+                 "hit-in distance of every waypoint in p-Chekov's first plan (m); 0: the first "
+                 "plan is deterministic Chekov's, as in the paper")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+}
+
 void ApplyTimeLimit(bool none, PChekovSettings& s) {
   if (none) s.time_limit = s.chekov.trajopt.time_limit = 1e9;
   s.chekov.time_limit = s.time_limit;

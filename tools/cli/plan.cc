@@ -130,6 +130,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->pchekov);
+  AddInitialHitInOption(*cmd, o->pchekov);
   cmd->add_option("--threads", o->pchekov.risk.threads, "risk estimation threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
