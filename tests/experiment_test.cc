@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "pchekov/experiment.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -192,6 +193,23 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
   EXPECT_EQ(s.at("plots"), json({"planning_time.png", "collision_rates.png", "calibration.png",
                                  "breakdown.png"}));
   EXPECT_NE(md.find("Plots: planning_time.png, collision_rates.png"), std::string::npos) << md;
+}
+
+// with an initial hit-in distance, p-Chekov's first plan is not deterministic Chekov's: the
+// summary records the distance and says what the breakdown's first row then counts
+TEST(ExperimentSummary, SaysWhatTheFirstPlanWasWithAnInitialHitIn) {
+  ExperimentSettings settings;
+  const std::string paper = "so it is deterministic Chekov's";
+  const std::string hit_in = "an initial hit-in distance of 0.04 m at every waypoint";
+  ExperimentSummary s = Summarize({}, settings, SceneKind::kPole);
+  EXPECT_EQ(json::parse(SummaryToJson(s)).at("initial_hit_in"), 0.0);
+  EXPECT_NE(SummaryToMarkdown(s).find(paper), std::string::npos);
+  EXPECT_EQ(SummaryToMarkdown(s).find(hit_in), std::string::npos);
+  settings.pchekov.initial_hit_in = 0.04;
+  s = Summarize({}, settings, SceneKind::kPole);
+  EXPECT_EQ(json::parse(SummaryToJson(s)).at("initial_hit_in"), 0.04);
+  EXPECT_NE(SummaryToMarkdown(s).find(hit_in), std::string::npos) << SummaryToMarkdown(s);
+  EXPECT_EQ(SummaryToMarkdown(s).find(paper), std::string::npos);
 }
 
 // a results folder given relative to the working directory: gnuplot runs in a temporary folder

@@ -160,7 +160,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     std::snprintf(screen, sizeof screen, "screen qmc %d samples above %.3gx chance",
                   o.pchekov.screen_samples, o.pchekov.screen_factor);
   }
-  char first[48] = "first plan Chekov's";
+  char first[48] = "no initial hit-in";
   if (o.pchekov.initial_hit_in > 0) {
     std::snprintf(first, sizeof first, "initial hit-in %.3g m", o.pchekov.initial_hit_in);
   }
