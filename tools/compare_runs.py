@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Compares two `pchekov experiment` results folders on the cases both hold.
+
+Usage: tools/compare_runs.py RUN_A RUN_B [--cases N]
+
+Reads each folder's cases.jsonl and prints, for the first N cases (default: all that both
+folders hold), the figures of summary.md's table recomputed over those cases only, then the
+cases whose continuous-time satisfaction differs. Exit status 1 with a one-line message when a
+folder has no cases.jsonl or the two hold different starts and goals.
+"""
+import argparse
+import json
+import os
+import statistics
+import sys
+
+
+def load(folder, cases):
+    path = os.path.join(folder, "cases.jsonl")
+    try:
+        with open(path) as f:
+            records = [json.loads(line) for line in f if line.strip()]
+    except (OSError, ValueError) as e:
+        sys.exit(f"compare_runs: cannot read {path}: {e}")
+    return {r["case"]: r for r in records if cases is None or r["case"] < cases}
+
+
+def figures(records):
+    done = [r for r in records if r["status"] == "done"]
+    if not done:
+        return None
+    p = [r["pchekov"] for r in done]
+    c = [r["chekov"] for r in done]
+    satisfied = [x for x in p if x.get("satisfies_continuous")]
+    both = [r for r in done if r["pchekov"].get("executed") and r["chekov"].get("executed")]
+    executed = [x["continuous"]["rate"] for x in p if x.get("executed")]
+    return [
+        ("cases evaluated (filtered)",
+         f"{len(done)} ({sum(r['status'] == 'filtered' for r in records)})"),
+        ("planning time, Chekov / p-Chekov (median, s)",
+         f"{statistics.median(x['planning_seconds'] for x in c):.3f} / "
+         f"{statistics.median(x['planning_seconds'] for x in p):.3f}"),
+        ("p-Chekov's risk estimation (median, s)",
+         f"{statistics.median(x['risk_seconds'] for x in p):.3f}"),
+        ("p-Chekov iterations (mean)", f"{statistics.mean(x['iterations'] for x in p):.2f}"),
+        ("overall collision rate, p-Chekov",
+         f"{100 * statistics.mean(executed):.2f}%" if executed else "n/a"),
+        ("continuous-time chance constraint satisfied",
+         f"{len(satisfied)} ({100 * len(satisfied) / len(done):.2f}%)"),
+        ("satisfied cases: mean collision rate",
+         f"{100 * statistics.mean(x['continuous']['rate'] for x in satisfied):.2f}%"
+         if satisfied else "n/a"),
+        ("path length, p-Chekov / Chekov",
+         f"{sum(r['pchekov']['path_length'] for r in both) / sum(r['chekov']['path_length'] for r in both):.2f}"
+         if both else "n/a"),
+    ]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("run_a")
+    parser.add_argument("run_b")
+    parser.add_argument("--cases", type=int, help="only the first N cases")
+    args = parser.parse_args()
+    a, b = load(args.run_a, args.cases), load(args.run_b, args.cases)
+    common = sorted(set(a) & set(b))
+    if not common:
+        sys.exit("compare_runs: the two folders hold no case in common")
+    for k in common:
+        if a[k]["start"] != b[k]["start"] or a[k]["goal"] != b[k]["goal"]:
+            sys.exit(f"compare_runs: case {k} has another start or goal in {args.run_b}")
+    fa = figures([a[k] for k in common])
+    fb = figures([b[k] for k in common])
+    if fa is None or fb is None:
+        sys.exit("compare_runs: no evaluated case in common")
+    print(f"{len(common)} cases in common (0 to {common[-1]})")
+    width = max(len(name) for name, _ in fa)
+    print(f"{'':{width}}  {args.run_a:>24}  {args.run_b:>24}")
+    for (name, va), (_, vb) in zip(fa, fb):
+        print(f"{name:{width}}  {va:>24}  {vb:>24}")
+    print("cases whose continuous-time satisfaction differs:")
+    for k in common:
+        if a[k]["status"] != "done" or b[k]["status"] != "done":
+            continue
+        x, y = a[k]["pchekov"], b[k]["pchekov"]
+        if bool(x.get("satisfies_continuous")) != bool(y.get("satisfies_continuous")):
+            print(f"  case {k}: {x['pchekov_status']}, rate {x['continuous']['rate']:.2f} "
+                  f"(estimate {x['estimated_risk']:.3f}) against {y['pchekov_status']}, rate "
+                  f"{y['continuous']['rate']:.2f} (estimate {y['estimated_risk']:.3f})")
+
+
+if __name__ == "__main__":
+    main()
