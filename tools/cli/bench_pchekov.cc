@@ -12,6 +12,8 @@
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
+#include "pchekov/error.h"
+#include "pchekov/experiment.h"
 #include "pchekov/pchekov.h"
 #include "pchekov/planner.h"
 #include "pchekov/queries.h"
@@ -32,6 +34,7 @@ struct BenchPChekovOptions {
   std::string mode = "continuous";
   PChekovSettings pchekov;
   RoadmapSettings roadmap;
+  bool filter = false;  // skip queries the experiment would filter, sample on until enough pass
   bool json = false;
 };
 
@@ -66,18 +69,43 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   const SceneGoal goal = GoalFor(kind);
   const Roadmap roadmap = Roadmap::LoadOrBuild(
       checker, o.roadmap, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir);
-  const std::vector<Query> queries = SampleQueries(checker, o.queries, o.seed);
   const Chekov chekov(checker, roadmap, o.pchekov.chekov);
   const PChekov pchekov(checker, roadmap, o.pchekov);
+  // --filter: the experiment's rule, on deterministic Chekov's plan (its risk estimate is
+  // timed in neither planner); the sampled queries are a prefix of a longer sample
+  const double filter_limit = ExperimentSettings().tolerance * o.pchekov.chance;
+  constexpr int kMaxSampledPerQuery = 100;
+  std::vector<Query> queries = SampleQueries(checker, o.queries, o.seed);
+  int sampled = 0, filtered = 0;
 
   std::vector<Row> rows;
-  for (int i = 0; i < o.queries; ++i) {
+  for (int i = 0; i < o.queries;) {
+    if (sampled == static_cast<int>(queries.size())) {
+      if (sampled >= kMaxSampledPerQuery * o.queries) {
+        throw Error("bench pchekov --filter: only " + std::to_string(i) + " of " +
+                    std::to_string(sampled) + " sampled queries pass the experiment's filter");
+      }
+      queries = SampleQueries(checker, 2 * sampled, o.seed);
+    }
+    const Query& q = queries[sampled++];
     Row r;
     auto t0 = Clock::now();
-    r.chekov_ok = chekov.Plan(queries[i].start, queries[i].goal).status == PlanStatus::kSuccess;
+    const PlanResult plan = chekov.Plan(q.start, q.goal);
     r.chekov_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    r.chekov_ok = plan.status == PlanStatus::kSuccess;
+    if (o.filter && r.chekov_ok) {
+      const PChekovResult assessed = EvaluatePlanRisk(checker, plan, o.pchekov);
+      const TrajectoryRisk& risk = assessed.risk;
+      if (risk.waypoint.front() > filter_limit || risk.waypoint.back() > filter_limit) {
+        ++filtered;
+        std::fprintf(stderr, "sampled query %d: start risk %.4f, goal risk %.4f: filtered\n",
+                     sampled, risk.waypoint.front(), risk.waypoint.back());
+        continue;
+      }
+    }
+    ++i;
     t0 = Clock::now();
-    const PChekovResult p = pchekov.Plan(queries[i].start, queries[i].goal);
+    const PChekovResult p = pchekov.Plan(q.start, q.goal);
     r.pchekov_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     r.status = p.status;
     r.iterations = static_cast<int>(p.iterations.size());
@@ -89,7 +117,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     std::fprintf(stderr,
                  "query %2d/%d: chekov %s %.3f s | p-chekov %s after %d iterations (%d screened "
                  "out), risk %.4f, %.3f s (risk estimate %.3f s)\n",
-                 i + 1, o.queries, r.chekov_ok ? "ok  " : "FAIL", r.chekov_seconds,
+                 i, o.queries, r.chekov_ok ? "ok  " : "FAIL", r.chekov_seconds,
                  ToString(r.status).c_str(), r.iterations, r.screened, r.total_risk,
                  r.pchekov_seconds, r.risk_seconds);
     rows.push_back(r);
@@ -134,6 +162,9 @@ int RunBenchPChekov(BenchPChekovOptions o) {
         {"screen_samples", o.pchekov.screen_samples},
         {"screen_factor", o.pchekov.screen_factor},
         {"initial_hit_in", o.pchekov.initial_hit_in},
+        {"filter", o.filter},
+        {"sampled_queries", sampled},
+        {"filtered_queries", filtered},
         {"chekov", {{"median_seconds", Median(chekov_times)}, {"p90_seconds", P90(chekov_times)}}},
         {"pchekov",
          {{"median_seconds", median},
@@ -169,6 +200,12 @@ int RunBenchPChekov(BenchPChekovOptions o) {
       "%u cores\n",
       robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance, o.estimator.c_str(),
       budget.c_str(), screen, first, o.mode.c_str(), cores);
+  if (o.filter) {
+    std::printf(
+        "  filtered as the experiment (start or goal risk above %.3g on Chekov's plan): "
+        "%d of %d sampled queries\n",
+        filter_limit, filtered, sampled);
+  }
   std::printf("  %-30s %10s %10s\n", "planning time (s)", "median", "p90");
   std::printf("  %-30s %10.3f %10.3f\n", "deterministic Chekov", Median(chekov_times),
               P90(chekov_times));
@@ -222,6 +259,10 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
                   "tree)");
+  cmd->add_flag("--filter", o->filter,
+                "skip sampled queries whose start or goal risk on deterministic Chekov's plan "
+                "exceeds 150% of --chance, as the experiment does, and sample on until --queries "
+                "pass");
   cmd->add_flag("--json", o->json, "print JSON instead of the table");
   cmd->callback([&run, o] { run = [o] { return RunBenchPChekov(*o); }; });
 }
