@@ -200,10 +200,19 @@ std::uint64_t CaseExecutionSeed(std::uint64_t seed, int index, int planner) {
   return RunSeed(seed, 2 * index + planner);
 }
 
+namespace {
+
+// the roadmap, once p-Chekov's settings are known to be valid (building it can take a minute)
+Roadmap ValidatedRoadmap(const CollisionChecker& checker, const ExperimentSettings& s) {
+  ValidatePChekovSettings(checker, s.pchekov);
+  return Roadmap::LoadOrBuild(checker, s.roadmap, s.cache_dir);
+}
+
+}  // namespace
+
 struct Experiment::Impl {
   explicit Impl(const ExperimentSettings& s)
-      : robot(Robot::Load(s.scene)), checker(robot),
-        roadmap(Roadmap::LoadOrBuild(checker, s.roadmap, s.cache_dir)) {}
+      : robot(Robot::Load(s.scene)), checker(robot), roadmap(ValidatedRoadmap(checker, s)) {}
   Robot robot;
   CollisionChecker checker;
   Roadmap roadmap;
@@ -219,9 +228,6 @@ Experiment::Experiment(ExperimentSettings settings) : settings_(std::move(settin
     settings_.pchekov.noise = NoiseModel::Default(dof);
   }
   impl_->kind = DetectSceneKind(impl_->robot.model());
-  // validates chance, noise, risk and loop settings
-  const PChekov validated(impl_->checker, impl_->roadmap, settings_.pchekov);
-  (void)validated;
 }
 
 Experiment::~Experiment() = default;

@@ -171,17 +171,20 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
   return result;
 }
 
-PChekov::PChekov(const CollisionChecker& checker, const Roadmap& roadmap,
-                 PChekovSettings settings)
-    : checker_(checker), roadmap_(roadmap), settings_(std::move(settings)) {
-  CheckSettings(settings_, checker_.robot().dof());
-  const double max_hit_in = MaxHitIn(checker_, settings_);
-  if (settings_.initial_hit_in > max_hit_in + 1e-9) {
+void ValidatePChekovSettings(const CollisionChecker& checker, const PChekovSettings& settings) {
+  CheckSettings(settings, checker.robot().dof());
+  const double max_hit_in = MaxHitIn(checker, settings);
+  if (settings.initial_hit_in > max_hit_in + 1e-9) {
     throw Error(
         fmt::format("PChekov: initial_hit_in {} m is beyond the largest hit-in distance "
                     "the collision checker's max_query_distance allows ({:.3f} m)",
-                    settings_.initial_hit_in, max_hit_in));
+                    settings.initial_hit_in, max_hit_in));
   }
+}
+
+PChekov::PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PChekovSettings settings)
+    : checker_(checker), roadmap_(roadmap), settings_(std::move(settings)) {
+  ValidatePChekovSettings(checker_, settings_);
 }
 
 PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,

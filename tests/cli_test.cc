@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -80,6 +81,34 @@ TEST(Cli, NoiseScaleMustBePositiveAndFinite) {
                 std::string::npos)
           << r.err;
     }
+  }
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
+}
+
+// --initial-hit-in: a non-negative finite number (parser), within the checker's query range
+// (library), before any work, in every command that takes it
+TEST(Cli, InitialHitInMustBeNonNegativeAndWithinTheQueryRange) {
+  for (const char* command :
+       {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",
+        "experiment --out /tmp/pchekov_cli_test_never", "bench pchekov --queries 1"}) {
+    for (const char* value : {"-0.01", "inf", "x"}) {
+      const Result r = RunCli(std::string(command) + " --initial-hit-in " + value);
+      EXPECT_NE(r.status, 0) << command << " " << value;
+      EXPECT_NE(r.err.find(std::string("--initial-hit-in: must be a non-negative finite number, "
+                                       "got '") +
+                           value + "'"),
+                std::string::npos)
+          << r.err;
+    }
+    // refused before the roadmap is built (that takes half a minute): nothing is cached
+    const std::string cache = "/tmp/pchekov_cli_test_no_roadmap_" + std::to_string(::getpid());
+    const Result r = RunCli(std::string(command) + " --initial-hit-in 0.5 --cache-dir " + cache);
+    EXPECT_EQ(r.status, 1) << command;
+    EXPECT_NE(r.err.find("initial_hit_in 0.5 m is beyond the largest hit-in distance"),
+              std::string::npos)
+        << r.err;
+    EXPECT_FALSE(std::filesystem::exists(cache)) << command;
   }
   EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
   EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());

@@ -332,6 +332,9 @@ TEST(PChekov, RejectsBadInitialHitIn) {
             std::string::npos)
       << message(0.2795);
   EXPECT_EQ(message(0.279), "");
+  PChekovSettings beyond;
+  beyond.initial_hit_in = 0.2795;
+  EXPECT_THROW(ValidatePChekovSettings(scene.checker, beyond), Error);
   // deterministic Chekov's plan cannot stand for a first plan with a hit-in distance
   PChekovSettings s = QuickSettings(RiskMode::kContinuous);
   const Query q = SampleQueries(scene.checker, 1, 7).front();

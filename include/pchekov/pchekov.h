@@ -90,11 +90,16 @@ struct PChekovResult {
 PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
                                const PChekovSettings& settings);
 
+// Throws pchekov::Error naming the first invalid setting: what PChekov's constructor checks, for
+// callers that refuse bad settings before expensive work such as building a roadmap.
+void ValidatePChekovSettings(const CollisionChecker& checker, const PChekovSettings& settings);
+
 class PChekov {
  public:
   // The checker and roadmap must outlive the planner. Throws pchekov::Error for invalid
-  // settings (chance outside (0, 1), a bad noise model, an initial_hit_in that is negative or
-  // beyond the largest hit-in distance the checker's max_query_distance allows, ...).
+  // settings (ValidatePChekovSettings: chance outside (0, 1), a bad noise model, an
+  // initial_hit_in that is negative or beyond the largest hit-in distance the checker's
+  // max_query_distance allows, ...).
   PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PChekovSettings settings = {});
 
   // Algorithm 2: plans with Chekov, runs LQG-MP and the risk estimate on the trajectory, and

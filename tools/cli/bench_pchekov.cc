@@ -65,6 +65,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
   const Robot robot = Robot::Load(ResolveScene(o.scene));
   const CollisionChecker checker(robot);
+  ValidatePChekovSettings(checker, o.pchekov);
   const SceneKind kind = DetectSceneKind(robot.model());
   const SceneGoal goal = GoalFor(kind);
   const Roadmap roadmap = Roadmap::LoadOrBuild(

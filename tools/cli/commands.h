@@ -40,8 +40,9 @@ std::string ResolveScene(const std::string& scene);
 // The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
 std::string DefaultCacheDir();
 
-// Accepts a positive finite number; names the offending value otherwise.
+// Accepts a positive (non-negative) finite number; names the offending value otherwise.
 const CLI::Validator& PositiveFinite();
+const CLI::Validator& NonNegativeFinite();
 
 // Adds --scene with its help text and the default scene.
 CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);

@@ -52,7 +52,7 @@ void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
                  "hit-in distance of every waypoint in p-Chekov's first plan (m); 0: the first "
                  "plan is deterministic Chekov's, as in the paper")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(NonNegativeFinite());
 }
 
 void ApplyTimeLimit(bool none, PChekovSettings& s) {
@@ -60,15 +60,32 @@ void ApplyTimeLimit(bool none, PChekovSettings& s) {
   s.chekov.time_limit = s.time_limit;
 }
 
-const CLI::Validator& PositiveFinite() {
-  static const CLI::Validator validator(
-      [](std::string& text) -> std::string {
+namespace {
+
+// a finite number, above 0 (or at least 0 when zero_ok); the message names the value
+CLI::Validator FiniteNumber(bool zero_ok) {
+  return CLI::Validator(
+      [zero_ok](std::string& text) -> std::string {
         char* end = nullptr;
         const double v = std::strtod(text.c_str(), &end);
-        const bool ok = !text.empty() && *end == '\0' && v > 0 && std::isfinite(v);
-        return ok ? "" : "must be a positive finite number, got '" + text + "'";
+        const bool ok =
+            !text.empty() && *end == '\0' && std::isfinite(v) && (zero_ok ? v >= 0 : v > 0);
+        return ok ? ""
+                  : std::string("must be a ") + (zero_ok ? "non-negative" : "positive") +
+                        " finite number, got '" + text + "'";
       },
-      "POSITIVE");
+      zero_ok ? "NONNEGATIVE" : "POSITIVE");
+}
+
+}  // namespace
+
+const CLI::Validator& PositiveFinite() {
+  static const CLI::Validator validator = FiniteNumber(false);
+  return validator;
+}
+
+const CLI::Validator& NonNegativeFinite() {
+  static const CLI::Validator validator = FiniteNumber(true);
   return validator;
 }
 

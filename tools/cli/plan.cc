@@ -50,6 +50,7 @@ int RunPlan(PlanOptions o) {
   robot.CheckConfiguration(goal, "--goal");
   const CollisionChecker checker(robot);
   o.pchekov.noise = NoiseModel::Default(robot.dof()).Scaled(o.noise_scale);
+  ValidatePChekovSettings(checker, o.pchekov);
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
   if (!std::ifstream(cache).good()) {
