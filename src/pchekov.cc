@@ -313,17 +313,18 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
       }
     }
     if (plan.status != PlanStatus::kSuccess && !reused) {
-      ChekovSettings chekov_settings = s.chekov;
-      chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(left, 0.1));
-      const Chekov chekov(checker_, roadmap_, chekov_settings);
-      plan = chekov.Plan(start, goal, hit_in, penalties);
+      // Chekov's own seeds, within `seconds` (at least 0.1 s) and its own limit
+      auto plan_with_chekov = [&](double seconds) {
+        ChekovSettings chekov_settings = s.chekov;
+        chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(seconds, 0.1));
+        return Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
+      };
+      plan = plan_with_chekov(left);
       if (iteration == 0 && s.initial_hit_in > 0 && plan.status != PlanStatus::kSuccess) {
         spdlog::info("p-chekov: no plan with initial hit-in distance {} m ({}); planning without",
                      s.initial_hit_in, plan.message);
         std::fill(hit_in.begin(), hit_in.end(), 0.0);
-        chekov_settings.time_limit =
-            std::min(s.chekov.time_limit, std::max(s.time_limit - elapsed(), 0.1));
-        plan = Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
+        plan = plan_with_chekov(s.time_limit - elapsed());
       }
     }
     const double planning_seconds = reused ? reused->plan.timings.total : Since(t_plan);

@@ -293,18 +293,23 @@ TEST(ScreenSettings, QmcWithTheScreenBudgetOnlyWhereItIsCheaper) {
   EXPECT_FALSE(ScreenSettings(s, 7).has_value());
 }
 
+// the message of the error constructing a planner with these settings, or "" when none
+std::string ConstructionError(const test::PlanningScene& scene, const PChekovSettings& s) {
+  try {
+    PChekov(scene.checker, scene.roadmap, s);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(PChekov, RejectsBadScreenSettings) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   auto message = [&](int samples, double factor) {
     PChekovSettings s;
     s.screen_samples = samples;
     s.screen_factor = factor;
-    try {
-      PChekov(scene.checker, scene.roadmap, s);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
+    return ConstructionError(scene, s);
   };
   EXPECT_NE(message(-1, 2).find("screen_samples must be >= 0"), std::string::npos);
   EXPECT_NE(message(128, 0.5).find("screen_factor must be finite and >= 1"), std::string::npos);
@@ -317,12 +322,7 @@ TEST(PChekov, RejectsBadInitialHitIn) {
   auto message = [&](double h) {
     PChekovSettings s;
     s.initial_hit_in = h;
-    try {
-      PChekov(scene.checker, scene.roadmap, s);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
+    return ConstructionError(scene, s);
   };
   EXPECT_NE(message(-0.01).find("initial_hit_in must be finite and >= 0"), std::string::npos);
   EXPECT_NE(message(NAN).find("initial_hit_in must be finite"), std::string::npos);
