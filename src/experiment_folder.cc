@@ -45,8 +45,9 @@ std::string Short(const json& v) {
   return s.size() > 40 ? s.substr(0, 37) + "..." : s;
 }
 
-// throws naming the fields of `wanted` that differ from `found` (the scene path is informative)
-void CheckConfig(const std::string& dir, const std::string& found_text, const std::string& wanted_text) {
+// throws naming the fields of `wanted` that differ from `found` (the scene path is informative;
+// the case count is checked by the caller, since a folder may grow); returns found's case count
+int CheckConfig(const std::string& dir, const std::string& found_text, const std::string& wanted_text) {
   const std::string path = dir + "/" + kConfig;
   json found;
   try {
@@ -54,12 +55,15 @@ void CheckConfig(const std::string& dir, const std::string& found_text, const st
   } catch (const json::exception& e) {
     throw Error(path + ": not valid JSON (" + e.what() + ")");
   }
+  if (!found.is_object() || !found.contains("cases") || !found.at("cases").is_number_integer()) {
+    throw Error(path + ": has no integer \"cases\"; not a results folder of this program");
+  }
   std::map<std::string, json> a, b;
   Flatten(found, "", &a);
   Flatten(json::parse(wanted_text), "", &b);
   std::vector<std::string> diffs;
   for (const auto& [key, value] : b) {
-    if (key == "scene") continue;
+    if (key == "scene" || key == "cases") continue;
     auto it = a.find(key);
     if (it == a.end()) {
       diffs.push_back(key + " missing there");
@@ -70,7 +74,7 @@ void CheckConfig(const std::string& dir, const std::string& found_text, const st
   for (const auto& [key, value] : a) {
     if (!b.count(key)) diffs.push_back(key + " " + Short(value) + " there, absent now");
   }
-  if (diffs.empty()) return;
+  if (diffs.empty()) return found.at("cases").get<int>();
   std::string list;
   for (size_t i = 0; i < diffs.size() && i < 4; ++i) list += (i ? "; " : "") + diffs[i];
   if (diffs.size() > 4) list += "; and " + std::to_string(diffs.size() - 4) + " more";
@@ -87,6 +91,33 @@ void MakeDirs(const std::string& dir) {
   }
 }
 
+bool SameQuery(const Query& a, const Query& b) { return a.start == b.start && a.goal == b.goal; }
+
+// a folder of `configured` cases asked for more: the cases it holds must be the first of the
+// new ones (sampled cases are prefix-stable, a queries file's are its first ones); then the
+// new cases, and after them the new configuration, replace the old (queries.json first, so
+// that an interruption in between leaves a folder the next run grows again)
+std::vector<Query> Grow(const std::string& dir, const std::vector<Query>& held, int configured,
+                        const std::string& config_json,
+                        const std::function<std::vector<Query>()>& make_cases,
+                        const Robot& robot) {
+  const std::string queries_path = dir + "/" + kQueries;
+  // through JSON, as the folder will hold them
+  std::vector<Query> all = QueriesFromJson(QueriesToJson(make_cases()), robot, "the new cases");
+  bool prefix = held.size() <= all.size();
+  for (size_t i = 0; prefix && i < held.size(); ++i) prefix = SameQuery(held[i], all[i]);
+  if (!prefix) {
+    throw Error(queries_path + ": its " + std::to_string(held.size()) +
+                " cases are not the first of the " + std::to_string(all.size()) +
+                " cases now asked for; use another --out folder");
+  }
+  std::fprintf(stderr, "note: %s: growing from %d to %zu cases; finished cases are kept\n",
+               dir.c_str(), configured, all.size());
+  WriteFileAtomic(queries_path, QueriesToJson(all) + "\n");
+  WriteFileAtomic(dir + "/" + kConfig, config_json);
+  return all;
+}
+
 }  // namespace
 
 ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& config_json,
@@ -98,9 +129,17 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
   const std::string config_path = dir + "/" + kConfig;
   const std::string queries_path = dir + "/" + kQueries;
   const std::string records_path = dir + "/" + kRecords;
+  const int wanted = json::parse(config_json).at("cases").get<int>();
   MakeDirs(dir);
+  int configured = wanted;
   if (Exists(config_path)) {
-    CheckConfig(dir, ReadFile(config_path), config_json);
+    configured = CheckConfig(dir, ReadFile(config_path), config_json);
+    if (configured > wanted) {
+      throw Error(dir + ": holds results of another configuration (cases " +
+                  std::to_string(configured) + " there, " + std::to_string(wanted) +
+                  " now); a folder grows to more cases, never fewer: use --cases " +
+                  std::to_string(configured) + " or another --out folder");
+    }
   } else if (Exists(records_path)) {
     throw Error(dir + ": has " + kRecords + " but no " + kConfig +
                 "; not a results folder of this program (use another --out)");
@@ -113,7 +152,7 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
     WriteFileAtomic(queries_path, QueriesToJson(make_cases()) + "\n");
   }
   f.cases_ = QueriesFromJson(ReadFile(queries_path), robot, queries_path);
-  const int wanted = json::parse(config_json).at("cases").get<int>();
+  if (configured < wanted) f.cases_ = Grow(dir, f.cases_, configured, config_json, make_cases, robot);
   if (static_cast<int>(f.cases_.size()) != wanted) {
     throw Error(queries_path + ": holds " + std::to_string(f.cases_.size()) + " cases, the "
                 "configuration " + std::to_string(wanted));

@@ -1,5 +1,6 @@
-// pchekov experiment: the smoke preset end to end (output structure, summary, resume, refusal of
-// another configuration, p-Chekov against Chekov) and an mpirun -np 2 run equal to one process.
+// pchekov experiment: the smoke preset end to end (output structure, summary, resume, growth to
+// more cases, refusal of another configuration, p-Chekov against Chekov) and an mpirun -np 2
+// run equal to one process.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -88,9 +89,10 @@ constexpr int kRuns = 20;
 // the smoke preset, smaller: 5 cases, 20 runs, Gauss-Hermite with 2 nodes, the tests' roadmap;
 // no time limit, so that two runs plan alike however slow the machine (under the sanitizers a
 // TrajOpt solve could hit its 5 s in one run and not in the other)
-std::string Args(const std::string& out, int threads, const std::string& extra = "") {
+std::string Args(const std::string& out, int threads, const std::string& extra = "",
+                 int cases = kCases) {
   return std::string(" experiment --scene pole --preset smoke --no-time-limit --cases ") +
-         std::to_string(kCases) + " --runs " + std::to_string(kRuns) +
+         std::to_string(cases) + " --runs " + std::to_string(kRuns) +
          " --roadmap-nodes 300 --cache-dir " +
          "/tmp/pchekov_test_cache --threads " + std::to_string(threads) + " --out " + out + " " +
          extra;
@@ -271,6 +273,66 @@ TEST_F(ExperimentSmoke, ResumesWithoutRedoingFinishedCases) {
   // without plots, the rewritten summary lists none
   EXPECT_TRUE(json::parse(ReadText(dir + "/summary.json")).at("plots").empty());
   EXPECT_EQ(ReadText(dir + "/summary.md").find("Plots:"), std::string::npos);
+}
+
+// writes `dir` as a run of the first `cases` of the smoke folder's cases would have left it
+void WriteFirstCases(const std::string& smoke, const std::string& dir, int cases) {
+  fs::create_directories(dir);
+  json config = json::parse(ReadText(smoke + "/config.json"));
+  config["cases"] = cases;
+  std::ofstream(dir + "/config.json") << config.dump(2);
+  json queries = json::parse(ReadText(smoke + "/queries.json"));
+  queries.erase(queries.begin() + cases, queries.end());
+  std::ofstream(dir + "/queries.json") << queries.dump() << "\n";
+  std::ofstream records(dir + "/cases.jsonl");
+  for (const std::string& line : Lines(smoke + "/cases.jsonl")) {
+    if (json::parse(line).at("case").get<int>() < cases) records << line << "\n";
+  }
+}
+
+TEST_F(ExperimentSmoke, GrowsToMoreCasesKeepingTheFinishedOnes) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  constexpr int kFewer = 3;
+  const std::string dir = root_ + "/grow";
+  WriteFirstCases(smoke_, dir, kFewer);
+  const std::vector<std::string> before = Lines(dir + "/cases.jsonl");
+  ASSERT_EQ(before.size(), static_cast<size_t>(kFewer));
+  const Result r = Shell(std::string(PCHEKOV_CLI_PATH) + Args(dir, 2, "--no-plots"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("growing from 3 to 5 cases"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("3 finished before, 2 to run"), std::string::npos) << r.err;
+  const std::vector<std::string> after = Lines(dir + "/cases.jsonl");
+  ASSERT_EQ(after.size(), static_cast<size_t>(kCases));
+  for (int i = 0; i < kFewer; ++i) EXPECT_EQ(after[i], before[i]) << i;
+  // the grown folder is the 5-case run's, up to wall-clock times
+  EXPECT_EQ(Records(dir), Records(smoke_));
+  EXPECT_EQ(json::parse(ReadText(dir + "/config.json")),
+            json::parse(ReadText(smoke_ + "/config.json")));
+  EXPECT_EQ(json::parse(ReadText(dir + "/queries.json")),
+            json::parse(ReadText(smoke_ + "/queries.json")));
+
+  // never fewer cases than the folder holds
+  const Result fewer = Shell(std::string(PCHEKOV_CLI_PATH) + Args(dir, 2, "", kCases - 1));
+  EXPECT_EQ(fewer.status, 1) << fewer.err;
+  EXPECT_NE(fewer.err.find("cases 5 there, 4 now); a folder grows to more cases, never fewer"),
+            std::string::npos)
+      << fewer.err;
+  EXPECT_EQ(Lines(dir + "/cases.jsonl"), after);
+
+  // a folder whose cases are not the first of the new ones is refused and left as it was
+  const std::string other = root_ + "/grow_other";
+  WriteFirstCases(smoke_, other, kFewer);
+  json queries = json::parse(ReadText(other + "/queries.json"));
+  std::swap(queries[0], queries[1]);
+  std::ofstream(other + "/queries.json") << queries.dump() << "\n";
+  const std::string config = ReadText(other + "/config.json");
+  const Result mixed = Shell(std::string(PCHEKOV_CLI_PATH) + Args(other, 2));
+  EXPECT_EQ(mixed.status, 1) << mixed.err;
+  EXPECT_NE(mixed.err.find("its 3 cases are not the first of the 5 cases now asked for"),
+            std::string::npos)
+      << mixed.err;
+  EXPECT_EQ(ReadText(other + "/config.json"), config);
+  EXPECT_EQ(Lines(other + "/cases.jsonl").size(), static_cast<size_t>(kFewer));
 }
 
 TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {

@@ -128,9 +128,11 @@ class ResultsFolder {
  public:
   // Creates `dir` (and parents) or opens it. A new folder gets config.json and queries.json
   // (from make_cases()); an existing one must hold the same config (else pchekov::Error naming
-  // the folder and the fields that differ) and its queries.json is used. Reads cases.jsonl; a
-  // last line cut short by an interruption is dropped (and rewritten without it). Throws for a
-  // malformed record elsewhere, a duplicate or an out-of-range case index.
+  // the folder and the fields that differ) and its queries.json is used. A folder configured
+  // for fewer cases grows (its config.json and queries.json rewritten, its records kept) when
+  // its cases are the first of make_cases(); fewer cases than it holds are refused. Reads
+  // cases.jsonl; a last line cut short by an interruption is dropped (and rewritten without it).
+  // Throws for a malformed record elsewhere, a duplicate or an out-of-range case index.
   static ResultsFolder Open(const std::string& dir, const std::string& config_json,
                             const std::function<std::vector<Query>()>& make_cases,
                             const Robot& robot);

@@ -376,7 +376,8 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       "queries.json, cases.jsonl (one record per finished case, appended as it finishes), "
       "summary.json, summary.md (Table I layout beside the paper's numbers, and the "
       "breakdown) and four PNG plots (gnuplot). Rerunning the same command resumes: finished "
-      "cases are not redone; a folder of another configuration is refused. Results depend on "
+      "cases are not redone; with a larger --cases it grows, keeping them; a folder of another "
+      "configuration is refused. Results depend on "
       "the seed and settings, not on --threads or the number of MPI ranks (except where a "
       "planner hits its --time-limit). " + mpi +
       " Exit status: 0 every case finished, 6 every case finished but some recorded an error "
