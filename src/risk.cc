@@ -341,6 +341,13 @@ RiskMode RiskModeFromString(const std::string& name) {
   throw Error("RiskModeFromString: unknown mode '" + name + "' (discrete or continuous)");
 }
 
+RiskSettings QmcRiskSettings(int samples) {
+  RiskSettings s;
+  s.estimator = RiskEstimator::kQuasiMonteCarlo;
+  s.samples = samples;
+  return s;
+}
+
 long SamplePoints(const RiskSettings& settings, int dof) {
   if (settings.samples > 0) return settings.samples;
   return std::lround(std::pow(static_cast<double>(settings.nodes), dof));

@@ -86,7 +86,7 @@ std::map<int, json> Records(const std::string& dir) {
 constexpr int kCases = 5;
 constexpr int kRuns = 20;
 
-// the smoke preset, smaller: 5 cases, 20 runs, Gauss-Hermite with 2 nodes, the tests' roadmap;
+// the smoke preset, smaller: 5 cases, 20 runs, QMC with 128 samples, the tests' roadmap;
 // no time limit, so that two runs plan alike however slow the machine (under the sanitizers a
 // TrajOpt solve could hit its 5 s in one run and not in the other)
 std::string Args(const std::string& out, int threads, const std::string& extra = "",
@@ -201,6 +201,7 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
 // summary records the distance and says what the breakdown's first row then counts
 TEST(ExperimentSummary, SaysWhatTheFirstPlanWasWithAnInitialHitIn) {
   ExperimentSettings settings;
+  settings.pchekov.initial_hit_in = 0;  // the paper's first plan
   const std::string paper = "so it is deterministic Chekov's";
   const std::string hit_in = "an initial hit-in distance of 0.04 m at every waypoint";
   ExperimentSummary s = Summarize({}, settings, SceneKind::kPole);

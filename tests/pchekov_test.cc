@@ -77,10 +77,13 @@ TEST(PChekov, RejectsBadSettings) {
   EXPECT_THROW(PChekov(scene.checker, scene.roadmap, s), Error);
 }
 
-// risk settings that keep the tests quick: 2^7 Gauss-Hermite nodes
+// the paper's loop (the first plan is deterministic Chekov's) on a grid that keeps the tests
+// quick: 2^7 Gauss-Hermite nodes
 PChekovSettings QuickSettings(RiskMode mode) {
   PChekovSettings s;
+  s.risk.estimator = RiskEstimator::kGaussHermite;
   s.risk.nodes = 2;
+  s.initial_hit_in = 0;
   s.risk.mode = mode;
   // no wall-clock limits: results must not depend on the machine's speed (sanitizer builds)
   s.time_limit = s.chekov.time_limit = s.chekov.trajopt.time_limit = 1e9;
@@ -276,7 +279,9 @@ TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
 }
 
 TEST(ScreenSettings, QmcWithTheScreenBudgetOnlyWhereItIsCheaper) {
-  PChekovSettings s;  // Gauss-Hermite n = 3: 2187 points
+  PChekovSettings s;
+  s.risk = RiskSettings{};  // Gauss-Hermite n = 3: 2187 points
+  s.screen_samples = 128;
   s.risk.seed = 9;
   const std::optional<RiskSettings> screen = ScreenSettings(s, 7);
   ASSERT_TRUE(screen.has_value());
@@ -392,6 +397,39 @@ TEST(PChekov, TheFirstPlanKeepsTheInitialHitInDistance) {
   }
   FAIL() << "the sampled queries did not cover both cases: kept " << kept << ", fell back "
          << fell_back;
+}
+
+// The defaults (QMC 512, an initial hit-in distance of 0.04 m, no screen) where deterministic
+// Chekov's plan misses Delta: p-Chekov's plan meets it, and the risk it reports is the estimate
+// of its own trajectory under its own LQG-MP covariances.
+TEST(PChekov, DefaultSettingsMeetTheChanceConstraintWhereDeterministicChekovDoesNot) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings;
+  settings.time_limit = settings.chekov.time_limit = settings.chekov.trajopt.time_limit = 1e9;
+  const int T = settings.chekov.trajopt.waypoints;
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  const PChekov pchekov(checker, scene.roadmap, settings);
+  int met = 0;
+  for (const Query& q : SampleQueries(checker, 12, 7)) {
+    const PChekovResult det = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);
+    if (det.plan.status != PlanStatus::kSuccess || det.risk.total <= settings.chance) continue;
+    if (det.risk.waypoint.front() + det.risk.waypoint.back() > settings.chance) continue;
+    const PChekovResult r = pchekov.Plan(q.start, q.goal);
+    ASSERT_EQ(r.status, PChekovStatus::kSuccess) << r.message;
+    EXPECT_LE(r.risk.total, settings.chance);
+    ASSERT_FALSE(r.iterations.empty());
+    const std::vector<double>& h = r.iterations[0].hit_in;
+    EXPECT_TRUE(h == std::vector<double>(T, 0.04) || h == std::vector<double>(T, 0.0));
+    const TrajectoryRisk again = EstimateTrajectoryRisk(checker, r.plan.trajectory,
+                                                        r.lqg.PositionCovariances(), settings.risk);
+    EXPECT_EQ(again.segment, r.risk.segment);
+    EXPECT_EQ(again.total, r.risk.total);
+    std::printf("deterministic risk %.4f; p-chekov risk %.4f after %zu iterations, %.2f s\n",
+                det.risk.total, r.risk.total, r.iterations.size(), r.seconds);
+    if (++met == 2) return;
+  }
+  FAIL() << "fewer than two sampled queries were risky for deterministic Chekov: " << met;
 }
 
 TEST(PlanIo, UncertaintyFieldsRoundTrip) {

@@ -17,7 +17,9 @@ struct PChekovSettings {
   ChekovSettings chekov;       // the deterministic planner called at every iteration
   NoiseModel noise;            // all vectors empty: NoiseModel::Default(dof) entirely
   LqgSettings lqg;
-  RiskSettings risk;
+  // quasi-Monte Carlo with 512 samples per waypoint: on the experiments as accurate as the
+  // paper's Gauss-Hermite n = 3 grid (2187 nodes), for a quarter of the collision checks
+  RiskSettings risk = QmcRiskSettings(512);
   double chance = 0.1;         // Delta: bound on the total collision risk, in (0, 1)
   double alpha = 0.7;          // Algorithm 1: inactive bounds shrink to alpha d + (1 - alpha) r
   double eta = 1e-3;           // Algorithm 1: a bound is inactive when d - r > eta
@@ -25,15 +27,17 @@ struct PChekovSettings {
   // hit-in distance of every waypoint in the first plan (m): 0 (the paper) starts from
   // deterministic Chekov's plan; more starts from a plan that already keeps that far from the
   // obstacles, and saves the iteration that would grow it (Chekov's plan when it fails)
-  double initial_hit_in = 0.0;
+  double initial_hit_in = 0.04;
   int max_iterations = 10;     // planning iterations (Algorithm 2)
   double time_limit = 60.0;    // wall-clock limit of one Plan() call (s)
   // The screen: each new trajectory is first estimated with this many QMC samples (risk's
   // seed and mode); a screened total above screen_factor times the budget rejects it without
   // the full estimate, and the screen's risks drive the reallocation. Acceptance, the start's
   // and goal's risks and the risk of the plan returned always come from the full estimate
-  // (settings.risk). 0, or a full estimate no dearer than the screen: no screen.
-  int screen_samples = 128;
+  // (settings.risk). 0, or a full estimate no dearer than the screen: no screen. Off by
+  // default: with the initial hit-in distance most first plans pass, and the screen would
+  // only add its own cost.
+  int screen_samples = 0;
   double screen_factor = 2.0;  // >= 1
 };
 

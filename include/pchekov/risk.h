@@ -39,6 +39,9 @@ struct RiskSettings {
                               // and advance along segments by clearance (see below)
 };
 
+// RiskSettings{} with the quasi-Monte Carlo estimator and `samples` points per waypoint.
+RiskSettings QmcRiskSettings(int samples);
+
 // MC/QMC sample points per waypoint that `settings` asks for: `samples`, or nodes^dof when it
 // is 0 (as many as the Gauss-Hermite grid).
 long SamplePoints(const RiskSettings& settings, int dof);

@@ -30,7 +30,7 @@ struct BenchPChekovOptions {
   int queries = 10;
   unsigned seed = 1;
   std::string cache_dir;  // empty: DefaultCacheDir()
-  std::string estimator = "gh";
+  std::string estimator = ToString(PChekovSettings().risk.estimator);
   std::string mode = "continuous";
   PChekovSettings pchekov;
   RoadmapSettings roadmap;

@@ -29,7 +29,7 @@ struct ExperimentOptions {
   std::string scene = "pole";
   std::string preset = "paper";
   ExperimentSettings settings;
-  std::string estimator = "gh";
+  std::string estimator = ToString(PChekovSettings().risk.estimator);
   std::string mode = "continuous";
   double noise_scale = 1;
   std::string out;
@@ -39,6 +39,7 @@ struct ExperimentOptions {
   CLI::Option* cases = nullptr;
   CLI::Option* runs = nullptr;
   CLI::Option* nodes = nullptr;
+  CLI::Option* samples = nullptr;
 };
 
 // mujoco's warnings during executions are counted in the executor; keep them off the terminal
@@ -50,6 +51,7 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
     if (!o.cases->count()) s.cases = 10;
     if (!o.runs->count()) s.runs = 20;
     if (!o.nodes->count()) s.pchekov.risk.nodes = 2;
+    if (!o.samples->count()) s.pchekov.risk.samples = 128;
   }
   if (!(s.pchekov.chance > 0 && s.pchekov.chance < 1)) {
     throw Error("--chance must be in (0, 1), got " + std::to_string(s.pchekov.chance));
@@ -386,8 +388,8 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
   AddSceneOption(*cmd, o->scene);
   cmd->add_option("--out", o->out, "results folder (created; resumed when it exists)")->required();
   cmd->add_option("--preset", o->preset,
-                  "paper: 500 cases, 100 runs; smoke: 10 cases, 20 runs, --nodes 2 (a quick "
-                  "check). Options given explicitly override the preset")
+                  "paper: 500 cases, 100 runs; smoke: 10 cases, 20 runs, --samples 128 --nodes 2 "
+                  "(a quick check). Options given explicitly override the preset")
       ->capture_default_str()
       ->check(CLI::IsMember({"paper", "smoke"}));
   o->cases = cmd->add_option("--cases", o->settings.cases, "start/goal cases")
@@ -411,10 +413,10 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
                              "Gauss-Hermite nodes per dimension (1-20)")
                  ->capture_default_str()
                  ->check(CLI::Range(1, 20));
-  cmd->add_option("--samples", o->settings.pchekov.risk.samples,
-                  "MC/QMC collision checks per waypoint (0: nodes^7)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+  o->samples = cmd->add_option("--samples", o->settings.pchekov.risk.samples,
+                               "MC/QMC collision checks per waypoint (0: nodes^7)")
+                   ->capture_default_str()
+                   ->check(CLI::NonNegativeNumber);
   cmd->add_option("--mode", o->mode,
                   "continuous: bound the risk of the whole motion; discrete: waypoints only (the "
                   "paper)")

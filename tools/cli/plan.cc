@@ -25,7 +25,7 @@ struct PlanOptions {
   std::string cache_dir;     // empty: DefaultCacheDir()
   RoadmapSettings roadmap;
   PChekovSettings pchekov;
-  std::string estimator = "gh";
+  std::string estimator = ToString(PChekovSettings().risk.estimator);
   std::string mode = "continuous";
   double noise_scale = 1;  // multiplies every noise std of the default model
   bool no_time_limit = false;
