@@ -47,7 +47,8 @@ std::string Short(const json& v) {
 
 // throws naming the fields of `wanted` that differ from `found` (the scene path is informative;
 // the case count is checked by the caller, since a folder may grow); returns found's case count
-int CheckConfig(const std::string& dir, const std::string& found_text, const std::string& wanted_text) {
+int CheckConfig(const std::string& dir, const std::string& found_text,
+                const std::string& wanted_text) {
   const std::string path = dir + "/" + kConfig;
   json found;
   try {
@@ -152,7 +153,9 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
     WriteFileAtomic(queries_path, QueriesToJson(make_cases()) + "\n");
   }
   f.cases_ = QueriesFromJson(ReadFile(queries_path), robot, queries_path);
-  if (configured < wanted) f.cases_ = Grow(dir, f.cases_, configured, config_json, make_cases, robot);
+  if (configured < wanted) {
+    f.cases_ = Grow(dir, f.cases_, configured, config_json, make_cases, robot);
+  }
   if (static_cast<int>(f.cases_.size()) != wanted) {
     throw Error(queries_path + ": holds " + std::to_string(f.cases_.size()) + " cases, the "
                 "configuration " + std::to_string(wanted));
