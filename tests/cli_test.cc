@@ -14,27 +14,10 @@
 namespace pchekov {
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
+using Result = test::CommandResult;
 
 Result RunCli(const std::string& args) {
-  const std::string err_path = "/tmp/pchekov_cli_test_err_" + std::to_string(::getpid());
-  const std::string command = std::string(PCHEKOV_CLI_PATH) + " " + args + " 2>" + err_path;
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  FILE* err = fopen(err_path.c_str(), "r");
-  while (err && (n = fread(buffer.data(), 1, buffer.size(), err)) > 0) r.err.append(buffer.data(), n);
-  if (err) fclose(err);
-  std::remove(err_path.c_str());
-  return r;
+  return test::RunCommand(std::string(PCHEKOV_CLI_PATH) + " " + args);
 }
 
 // exits 1 with exactly one line on stderr that contains `needle`

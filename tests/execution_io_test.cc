@@ -218,24 +218,10 @@ TEST(ExecutionIo, CheckMatchesTheScene) {
 namespace pchekov {
 namespace {
 
-struct CliResult {
-  int status = -1;
-  std::string out, err;
-};
+using CliResult = test::CommandResult;
 
 CliResult RunCli(const std::string& args) {
-  const test::TempFile err_file("", ".err");
-  const std::string command = std::string(PCHEKOV_CLI_PATH) + " " + args + " 2>" + err_file.path();
-  CliResult r;
-  FILE* pipe = popen(command.c_str(), "r");
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.out.append(buffer, n);
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_file.path());
-  r.err.assign(std::istreambuf_iterator<char>(err), std::istreambuf_iterator<char>());
-  return r;
+  return test::RunCommand(std::string(PCHEKOV_CLI_PATH) + " " + args);
 }
 
 // a plan file (version 2) for a short free motion in the pole scene, with LQG-MP gains

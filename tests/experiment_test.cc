@@ -25,25 +25,9 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct Result {
-  int status = -1;
-  std::string out, err;
-};
+using Result = test::CommandResult;
 
-Result Shell(const std::string& command) {
-  const std::string err_path = "/tmp/pchekov_experiment_test_err_" + std::to_string(::getpid());
-  Result r;
-  FILE* pipe = popen((command + " 2>" + err_path).c_str(), "r");
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_path);
-  r.err.assign(std::istreambuf_iterator<char>(err), {});
-  std::remove(err_path.c_str());
-  return r;
-}
+Result Shell(const std::string& command) { return test::RunCommand(command); }
 
 std::string ReadText(const std::string& path) {
   std::ifstream in(path);

@@ -1,10 +1,13 @@
-// Helpers shared by the tests: temporary files, the repository's scenes, a small inline arm.
+// Helpers shared by the tests: temporary files, the repository's scenes, running a command, a
+// small inline arm.
 #pragma once
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 namespace pchekov::test {
@@ -27,6 +30,27 @@ class TempFile {
 
 inline std::string SourcePath(const std::string& relative) {
   return std::string(PCHEKOV_SOURCE_DIR) + "/" + relative;
+}
+
+// What a shell command printed and its exit status (-1 when it did not exit normally).
+struct CommandResult {
+  int status = -1;
+  std::string out, err;
+};
+
+inline CommandResult RunCommand(const std::string& command) {
+  const TempFile err_file("", ".err");
+  CommandResult r;
+  FILE* pipe = popen((command + " 2>" + err_file.path()).c_str(), "r");
+  if (!pipe) return r;
+  char buffer[4096];
+  size_t n;
+  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.out.append(buffer, n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream err(err_file.path());
+  r.err.assign(std::istreambuf_iterator<char>(err), std::istreambuf_iterator<char>());
+  return r;
 }
 
 // The opening of an inline MJCF for a 7-joint arm named like Baxter's right arm: compiler

@@ -78,15 +78,21 @@ def main():
     print(f"{'':{width}}  {args.run_a:>24}  {args.run_b:>24}")
     for (name, va), (_, vb) in zip(fa, fb):
         print(f"{name:{width}}  {va:>24}  {vb:>24}")
-    print("cases whose continuous-time satisfaction differs:")
+    differ = []
     for k in common:
         if a[k]["status"] != "done" or b[k]["status"] != "done":
             continue
         x, y = a[k]["pchekov"], b[k]["pchekov"]
         if bool(x.get("satisfies_continuous")) != bool(y.get("satisfies_continuous")):
-            print(f"  case {k}: {x['pchekov_status']}, rate {x['continuous']['rate']:.2f} "
-                  f"(estimate {x['estimated_risk']:.3f}) against {y['pchekov_status']}, rate "
-                  f"{y['continuous']['rate']:.2f} (estimate {y['estimated_risk']:.3f})")
+            differ.append(k)
+    only_a = sum(1 for k in differ if a[k]["pchekov"].get("satisfies_continuous"))
+    print(f"cases whose continuous-time satisfaction differs: {len(differ)} (satisfied only in "
+          f"{args.run_a}: {only_a}, only in {args.run_b}: {len(differ) - only_a})")
+    for k in differ:
+        x, y = a[k]["pchekov"], b[k]["pchekov"]
+        print(f"  case {k}: {x['pchekov_status']}, rate {x['continuous']['rate']:.2f} "
+              f"(estimate {x['estimated_risk']:.3f}) against {y['pchekov_status']}, rate "
+              f"{y['continuous']['rate']:.2f} (estimate {y['estimated_risk']:.3f})")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ packages=(
   ffmpeg
 )
 packages+=(libopenmpi-dev openmpi-bin gnuplot-nox)  # experiment: MPI scale-out, plots
+packages+=(python3)  # tools/compare_runs.py and its test
 packages+=(clang libclang-rt-14-dev)  # hardening: clang and libFuzzer for tools/fuzz.sh (gcc brings ASan, UBSan, TSan)
 
 missing=()
