@@ -1,9 +1,6 @@
 // The pchekov command line: exit codes, one-line errors, parseable output.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>

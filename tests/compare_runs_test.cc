@@ -76,22 +76,19 @@ class CompareRuns : public ::testing::Test {
  protected:
   void SetUp() override {
     const json filtered = json::object();
+    // deterministic Chekov's outcomes, the same in both folders
+    const json chekov[] = {Planner(0.1, 0, 0, 0.30, false, 3), Planner(0.3, 0, 0, 0.20, false, 5),
+                           filtered, Planner(0.2, 0, 0, 0.40, false, 4)};
     // A: cases 0, 1, 3 evaluated, 2 filtered; p-Chekov satisfies 0 and 1
-    a_ = WriteFolder("a", {Record(0, "done", Planner(0.1, 0, 0, 0.30, false, 3),
-                                  Planner(1.0, 0.5, 1, 0.00, true, 4)),
-                           Record(1, "done", Planner(0.3, 0, 0, 0.20, false, 5),
-                                  Planner(3.0, 0.7, 3, 0.10, true, 5)),
+    a_ = WriteFolder("a", {Record(0, "done", chekov[0], Planner(1.0, 0.5, 1, 0.00, true, 4)),
+                           Record(1, "done", chekov[1], Planner(3.0, 0.7, 3, 0.10, true, 5)),
                            Record(2, "filtered", filtered, filtered),
-                           Record(3, "done", Planner(0.2, 0, 0, 0.40, false, 4),
-                                  Planner(2.0, 0.6, 2, 0.20, false, 6))});
+                           Record(3, "done", chekov[3], Planner(2.0, 0.6, 2, 0.20, false, 6))});
     // B: the same cases, p-Chekov satisfies 0 and 3, and a case 4 that A lacks
-    b_ = WriteFolder("b", {Record(0, "done", Planner(0.1, 0, 0, 0.30, false, 3),
-                                  Planner(4.0, 1.0, 2, 0.05, true, 3)),
-                           Record(1, "done", Planner(0.3, 0, 0, 0.20, false, 5),
-                                  Planner(4.0, 1.0, 2, 0.25, false, 5)),
+    b_ = WriteFolder("b", {Record(0, "done", chekov[0], Planner(4.0, 1.0, 2, 0.05, true, 3)),
+                           Record(1, "done", chekov[1], Planner(4.0, 1.0, 2, 0.25, false, 5)),
                            Record(2, "filtered", filtered, filtered),
-                           Record(3, "done", Planner(0.2, 0, 0, 0.40, false, 4),
-                                  Planner(4.0, 1.0, 2, 0.10, true, 4)),
+                           Record(3, "done", chekov[3], Planner(4.0, 1.0, 2, 0.10, true, 4)),
                            Record(4, "done", Planner(9.0, 0, 0, 0.90, false, 9),
                                   Planner(9.0, 9.0, 9, 0.90, false, 9))});
   }

@@ -2,11 +2,9 @@
 // more cases, refusal of another configuration, p-Chekov against Chekov) and an mpirun -np 2
 // run equal to one process.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
