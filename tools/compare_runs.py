@@ -4,8 +4,9 @@
 Usage: tools/compare_runs.py RUN_A RUN_B [--cases N]
 
 Reads each folder's cases.jsonl and prints, for the first N cases (default: all that both
-folders hold), the figures of summary.md's table recomputed over those cases only, then the
-cases whose continuous-time satisfaction differs. Exit status 1 with a one-line message when a
+folders hold), the figures of summary.md's table recomputed over those cases only, then how
+many cases' continuous-time satisfaction differs (satisfied only in RUN_A, only in RUN_B) and
+each of them. Exit status 1 with a one-line message when a
 folder has no cases.jsonl or the two hold different starts and goals.
 """
 import argparse
@@ -57,7 +58,8 @@ def figures(records):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     epilog=__doc__.split("\n\n")[2])
     parser.add_argument("run_a")
     parser.add_argument("run_b")
     parser.add_argument("--cases", type=int, help="only the first N cases")
