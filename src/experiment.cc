@@ -278,6 +278,7 @@ std::string Experiment::ConfigJson() const {
         {"screen_samples", p.screen_samples},
         {"screen_factor", p.screen_factor},
         {"initial_hit_in", p.initial_hit_in},
+        {"ipopt_subproblems", t.ipopt_subproblems},
         {"alpha", p.alpha},
         {"eta", p.eta}}},
       {"risk",

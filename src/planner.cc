@@ -82,7 +82,7 @@ PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goa
     result.timings.trajopt += Since(t2);
     ++result.seeds_tried;
     result.trajopt_iterations += solved.iterations;
-    result.ipopt_iterations += solved.ipopt_iterations;
+    result.qp_iterations += solved.qp_iterations;
     result.timings.trajopt_subproblems += solved.subproblem_seconds;
     result.timings.trajopt_distances += solved.distance_seconds;
     result.timings.trajopt_edge_checks += solved.edge_check_seconds;

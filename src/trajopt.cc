@@ -10,6 +10,7 @@
 #include "ipopt_solver.h"
 #include "pchekov/error.h"
 #include "pchekov/time_scaling.h"
+#include "qp_solver.h"
 #include "timing.h"
 
 namespace pchekov {
@@ -231,7 +232,7 @@ class Solver {
   const JointBox box_;  // interior waypoints' joint bounds
   double mu_ = 0, trust_ = 0;
   int iterations_ = 0;
-  int qp_iterations_ = 0;  // ipopt iterations over all subproblems
+  int qp_iterations_ = 0;  // solver iterations over all subproblems
   // time spent per stage (s), for TrajOptResult
   mutable double distance_seconds_ = 0, subproblem_seconds_ = 0, edge_check_seconds_ = 0;
 };
@@ -401,7 +402,8 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
   qp.g_upper = Eigen::Map<Eigen::VectorXd>(g_hi.data(), g_hi.size());
 
   // the step only needs to be good, not exact: the model merit is recomputed from x below
-  const ipopt::Result r = ipopt::Solve(qp, ipopt::StepOptions());
+  const ipopt::Result r =
+      settings_.ipopt_subproblems ? ipopt::Solve(qp, ipopt::StepOptions()) : qp::Solve(qp);
   *qp_iterations = r.iterations;
   qp_iterations_ += r.iterations;
   if (!r.solved) {
@@ -480,7 +482,7 @@ TrajOptResult Solver::Finish(TrajOptStatus status, const std::string& message,
   if (slow_dt > dt_) result.trajectory = TimeParameterize(q_, slow_dt);
   result.cost = e.cost;
   result.iterations = iterations_;
-  result.ipopt_iterations = qp_iterations_;
+  result.qp_iterations = qp_iterations_;
   result.clearance.assign(T_, query_);
   result.clearance[0] = checker_.MinDistance(q_[0], query_);
   result.clearance[T_ - 1] = checker_.MinDistance(q_[T_ - 1], query_);
@@ -492,10 +494,10 @@ TrajOptResult Solver::Finish(TrajOptStatus status, const std::string& message,
   result.subproblem_seconds = subproblem_seconds_;
   result.edge_check_seconds = edge_check_seconds_;
   spdlog::info(
-      "trajopt: {} after {} iterations ({} ipopt) in {:.1f} ms (distances {:.1f}, subproblems "
+      "trajopt: {} after {} iterations ({} qp) in {:.1f} ms (distances {:.1f}, subproblems "
       "{:.1f}, edge checks {:.1f}), cost {:.4g}, min clearance {:.4f} m",
-      ToString(status), iterations_, qp_iterations_, 1e3 * result.seconds,
-      1e3 * distance_seconds_, 1e3 * subproblem_seconds_, 1e3 * edge_check_seconds_, result.cost,
+      ToString(status), iterations_, qp_iterations_, 1e3 * result.seconds, 1e3 * distance_seconds_,
+      1e3 * subproblem_seconds_, 1e3 * edge_check_seconds_, result.cost,
       *std::min_element(result.clearance.begin(), result.clearance.end()));
   return result;
 }

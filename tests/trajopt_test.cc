@@ -100,7 +100,7 @@ TEST(TrajOpt, StraightSeedThroughObstacleSucceeds) {
   ExpectValidTrajectory(scene.checker, problem, settings, r);
   EXPECT_GT(r.iterations, 0);
   EXPECT_LE(r.iterations, settings.max_iterations);
-  EXPECT_GE(r.ipopt_iterations, r.iterations);  // every subproblem takes an Ipopt iteration
+  EXPECT_GE(r.qp_iterations, r.iterations);  // every subproblem takes a solver iteration
   // the stages are disjoint parts of the solve
   EXPECT_GT(r.subproblem_seconds, 0);
   EXPECT_GT(r.distance_seconds, 0);

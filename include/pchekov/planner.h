@@ -50,7 +50,7 @@ struct PlanResult {
   std::string seed;          // "roadmap path 1", "roadmap path 2", "straight line"
   int seeds_tried = 0;
   int trajopt_iterations = 0;  // summed over the seeds tried
-  int ipopt_iterations = 0;    // summed over the seeds tried
+  int qp_iterations = 0;       // subproblem solver iterations, summed over the seeds tried
   PlanTimings timings;
 };
 

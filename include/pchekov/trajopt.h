@@ -38,6 +38,9 @@ struct TrajOptSettings {
                                    // of the cost
   bool whole_nlp = false;          // instead of SCO, one Ipopt NLP with exact distances per
                                    // round of constraint-set updates (slower; for comparison)
+  bool ipopt_subproblems = false;  // solve SCO's convex subproblems with Ipopt (MUMPS) instead
+                                   // of the built-in sparse interior-point QP solver, which
+                                   // reaches the same steps about 30x faster (for comparison)
 };
 
 // A configuration p-Chekov wants waypoint `waypoint` to move away from (Plist).
@@ -72,7 +75,7 @@ struct TrajOptResult {
   double cost = 0;                // objective at the solution
   std::vector<double> clearance;  // (T) minimum signed distance at each waypoint (m)
   int iterations = 0;
-  int ipopt_iterations = 0;  // summed over the subproblems (the whole-NLP rounds)
+  int qp_iterations = 0;  // solver iterations summed over the subproblems (the whole-NLP rounds)
   double seconds = 0;
   // where the time went (s): distance linearizations, Ipopt subproblems (their assembly
   // included), edge checks between waypoints; the rest is bookkeeping
@@ -117,8 +120,9 @@ struct TrajOptResult {
 // Ipopt iterations, limited to 10 * max_iterations).
 //
 // Thread-safe: many solves may run at once on one checker. Ipopt 3.11 with MUMPS (dmumps_seq)
-// is not reentrant (concurrent solves abort the process), so the Ipopt calls themselves are
-// serialized by a process-wide mutex; distance queries and edge checks run in parallel.
+// is not reentrant (concurrent solves abort the process), so Ipopt calls (whole_nlp,
+// ipopt_subproblems) are serialized by a process-wide mutex; the built-in subproblem solver,
+// distance queries and edge checks run in parallel.
 TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem& problem,
                            const TrajOptSettings& settings = {});
 

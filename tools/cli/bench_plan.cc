@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "../../src/ipopt_solver.h"
+#include "../../src/qp_solver.h"
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/baseline.h"
@@ -97,20 +98,21 @@ Goals GoalsFor(SceneKind kind) {
 
 const char* Met(bool ok) { return ok ? "met" : "NOT met"; }
 
-// Ipopt's cost on the cheapest subproblem TrajOpt poses for a query: the path-length QP over
-// the interior waypoints with trust-region bounds and velocity rows, without collision rows,
-// solved from a perturbed straight line with TrajOpt's options. What Ipopt costs per SCO
-// iteration whatever the obstacles.
-struct IpoptFloor {
+// The cost of the cheapest subproblem TrajOpt poses for a query, in each subproblem solver: the
+// path-length QP over the interior waypoints with trust-region bounds and velocity rows, without
+// collision rows, solved from a perturbed straight line with TrajOpt's options. What a solver
+// costs per SCO iteration whatever the obstacles.
+struct SubproblemFloor {
   int variables = 0, rows = 0;
   double iterations = NAN;        // per solve
   double ms_per_solve = NAN;      // median over the repeats
   double ms_per_iteration = NAN;  // ms_per_solve / iterations
+  double objective = NAN;         // of the last solve
 };
 
 constexpr int kFloorRepeats = 21;
 
-IpoptFloor MeasureIpoptFloor(const Query& q, const TrajOptSettings& s, int repeats) {
+ipopt::QuadraticProgram FloorProblem(const Query& q, const TrajOptSettings& s) {
   const int T = s.waypoints, dof = static_cast<int>(q.start.size()), interior = T - 2;
   const auto col = [&](int t, int i) { return (t - 1) * dof + i; };  // t = 1 .. T-2
   ipopt::QuadraticProgram qp;
@@ -130,8 +132,10 @@ IpoptFloor MeasureIpoptFloor(const Query& q, const TrajOptSettings& s, int repea
       qp.x_start[col(t, i)] = line[i] + 0.5 * s.trust_region * std::sin(1.0 + t + 3.0 * i);
     }
   }
-  qp.c.head(dof) -= 2 * q.start;
-  qp.c.tail(dof) -= 2 * q.goal;
+  if (n > 0) {
+    qp.c.head(dof) -= 2 * q.start;
+    qp.c.tail(dof) -= 2 * q.goal;
+  }
   int row = 0;
   for (int t = 1; t < interior; ++t) {
     for (int i = 0; i < dof; ++i, ++row) {
@@ -143,18 +147,22 @@ IpoptFloor MeasureIpoptFloor(const Query& q, const TrajOptSettings& s, int repea
   }
   qp.g_lower = Eigen::Map<Eigen::VectorXd>(lo.data(), row);
   qp.g_upper = Eigen::Map<Eigen::VectorXd>(hi.data(), row);
+  return qp;
+}
 
-  IpoptFloor f;
-  f.variables = n;
-  f.rows = row;
-  if (n == 0) return f;
+SubproblemFloor MeasureFloor(ipopt::QuadraticProgram qp, bool use_ipopt, int repeats) {
+  SubproblemFloor f;
+  f.variables = qp.num_variables();
+  f.rows = qp.num_constraints();
+  if (f.variables == 0) return f;
   std::vector<double> ms;
   int iterations = 0;
   for (int k = 0; k < repeats; ++k) {
     const auto t0 = Clock::now();
-    const ipopt::Result r = ipopt::Solve(qp, ipopt::StepOptions());
+    const ipopt::Result r = use_ipopt ? ipopt::Solve(qp, ipopt::StepOptions()) : qp::Solve(qp);
     ms.push_back(1e3 * SecondsSince(t0));
     iterations += r.iterations;
+    f.objective = r.objective;
   }
   f.iterations = static_cast<double>(iterations) / repeats;
   f.ms_per_solve = Median(ms);
@@ -191,9 +199,10 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   const char* labels[] = {"Chekov (roadmap + TrajOpt)", "RRTConnect + simplify",
                           "TrajOpt, straight-line seed"};
   std::vector<std::vector<Outcome>> outcomes(3);
-  // where Chekov's planning time went, summed over the queries (s), and its Ipopt iterations
-  double chekov_total = 0, chekov_ipopt = 0, chekov_distances = 0, chekov_edges = 0;
-  long ipopt_iterations = 0, sco_iterations = 0;
+  // where Chekov's planning time went, summed over the queries (s), and its subproblem
+  // solver's iterations
+  double chekov_total = 0, chekov_subproblems = 0, chekov_distances = 0, chekov_edges = 0;
+  long qp_iterations = 0, sco_iterations = 0;
   for (int i = 0; i < o.queries; ++i) {
     const Query& q = queries[i];
     Outcome c, r, t;
@@ -205,10 +214,10 @@ int RunBenchPlan(const BenchPlanOptions& o) {
       c.message = c.success ? p.message : ToString(p.status) + ": " + p.message;
       if (c.success) c.path_length = PathLength(p.trajectory.q);
       chekov_total += c.seconds;
-      chekov_ipopt += p.timings.trajopt_subproblems;
+      chekov_subproblems += p.timings.trajopt_subproblems;
       chekov_distances += p.timings.trajopt_distances;
       chekov_edges += p.timings.trajopt_edge_checks;
-      ipopt_iterations += p.ipopt_iterations;
+      qp_iterations += p.qp_iterations;
       sco_iterations += p.trajopt_iterations;
     }
     {
@@ -246,31 +255,42 @@ int RunBenchPlan(const BenchPlanOptions& o) {
   const bool have_goals = !std::isnan(goals.success);
 
   const auto share = [&](double part) { return chekov_total > 0 ? part / chekov_total : NAN; };
-  const double ms_per_ipopt_iteration =
-      ipopt_iterations > 0 ? 1e3 * chekov_ipopt / ipopt_iterations : NAN;
-  const IpoptFloor floor = queries.empty()
-                               ? IpoptFloor{}
-                               : MeasureIpoptFloor(queries[0], trajopt_settings, kFloorRepeats);
+  const double ms_per_qp_iteration =
+      qp_iterations > 0 ? 1e3 * chekov_subproblems / qp_iterations : NAN;
   const double subproblems_per_query = static_cast<double>(sco_iterations) / o.queries;
-  const nlohmann::json ipopt_floor = {
-      {"variables", floor.variables},
-      {"rows", floor.rows},
-      {"iterations_per_solve", Number(floor.iterations)},
-      {"ms_per_solve", Number(floor.ms_per_solve)},
-      {"ms_per_iteration", Number(floor.ms_per_iteration)},
-      {"chekov_subproblems_per_query", subproblems_per_query},
-      {"ms_per_query_at_floor", Number(subproblems_per_query * floor.ms_per_solve)}};
+  // both solvers on the same floor problem; the first is the one the planner used
+  const bool planner_ipopt = trajopt_settings.ipopt_subproblems;
+  std::vector<SubproblemFloor> floors(2);
+  if (!queries.empty()) {
+    const ipopt::QuadraticProgram floor_qp = FloorProblem(queries[0], trajopt_settings);
+    floors[0] = MeasureFloor(floor_qp, planner_ipopt, kFloorRepeats);
+    floors[1] = MeasureFloor(floor_qp, !planner_ipopt, kFloorRepeats);
+  }
+  const char* solver_names[] = {planner_ipopt ? "ipopt" : "interior_point",
+                                planner_ipopt ? "interior_point" : "ipopt"};
+  nlohmann::json subproblem_floor = {{"variables", floors[0].variables},
+                                     {"rows", floors[0].rows},
+                                     {"chekov_subproblems_per_query", subproblems_per_query}};
+  for (int k = 0; k < 2; ++k) {
+    subproblem_floor[solver_names[k]] = {
+        {"iterations_per_solve", Number(floors[k].iterations)},
+        {"ms_per_solve", Number(floors[k].ms_per_solve)},
+        {"ms_per_iteration", Number(floors[k].ms_per_iteration)},
+        {"objective", Number(floors[k].objective)},
+        {"ms_per_query_at_floor", Number(subproblems_per_query * floors[k].ms_per_solve)}};
+  }
   const nlohmann::json chekov_split = {
-      {"ipopt_subproblems_share", Number(share(chekov_ipopt))},
+      {"subproblem_solver", solver_names[0]},
+      {"subproblems_share", Number(share(chekov_subproblems))},
       {"distances_share", Number(share(chekov_distances))},
       {"edge_checks_share", Number(share(chekov_edges))},
-      {"ipopt_iterations_per_query", static_cast<double>(ipopt_iterations) / o.queries},
-      {"ms_per_ipopt_iteration", Number(ms_per_ipopt_iteration)}};
+      {"qp_iterations_per_query", static_cast<double>(qp_iterations) / o.queries},
+      {"ms_per_qp_iteration", Number(ms_per_qp_iteration)}};
 
   if (o.json) {
     nlohmann::json out = {{"scene", robot.scene_path()},
                           {"chekov_time_split", chekov_split},
-                          {"ipopt_floor", ipopt_floor},
+                          {"subproblem_floor", subproblem_floor},
                           {"scene_kind", goals.scene},
                           {"queries", o.queries},
                           {"seed", o.seed},
@@ -326,17 +346,28 @@ int RunBenchPlan(const BenchPlanOptions& o) {
       "med/p90 over the successful (ok) and all runs; len_rad: median joint-space path "
       "length of successful runs\n",
       cores);
+  const char* solver_labels[] = {planner_ipopt ? "Ipopt" : "interior-point",
+                                 planner_ipopt ? "interior-point" : "Ipopt"};
   std::printf(
-      "  Chekov's time: %.0f%% Ipopt subproblems (%.1f Ipopt iterations per query, %.2f ms "
+      "  Chekov's time: %.0f%% subproblems (%s solver: %.1f iterations per query, %.3f ms "
       "each), %.0f%% distance linearizations, %.0f%% edge checks\n",
-      100 * share(chekov_ipopt), static_cast<double>(ipopt_iterations) / o.queries,
-      ms_per_ipopt_iteration, 100 * share(chekov_distances), 100 * share(chekov_edges));
+      100 * share(chekov_subproblems), solver_labels[0],
+      static_cast<double>(qp_iterations) / o.queries, ms_per_qp_iteration,
+      100 * share(chekov_distances), 100 * share(chekov_edges));
   std::printf(
-      "  Ipopt floor: TrajOpt's subproblem without collision rows (%d variables, %d velocity "
-      "rows) takes %.0f Ipopt iterations, %.2f ms per solve (%.2f ms per iteration; median of "
-      "%d); Chekov's %.1f subproblems per query cost %.0f ms at that rate\n",
-      floor.variables, floor.rows, floor.iterations, floor.ms_per_solve, floor.ms_per_iteration,
-      kFloorRepeats, subproblems_per_query, subproblems_per_query * floor.ms_per_solve);
+      "  subproblem floor: TrajOpt's subproblem without collision rows (%d variables, %d "
+      "velocity rows), median of %d solves:\n",
+      floors[0].variables, floors[0].rows, kFloorRepeats);
+  for (int k = 0; k < 2; ++k) {
+    std::printf(
+        "    %-15s %3.0f iterations, %7.3f ms per solve (%.3f ms per iteration), objective "
+        "%.9g; Chekov's %.1f subproblems per query cost %.1f ms at that rate\n",
+        solver_labels[k], floors[k].iterations, floors[k].ms_per_solve, floors[k].ms_per_iteration,
+        floors[k].objective, subproblems_per_query, subproblems_per_query * floors[k].ms_per_solve);
+  }
+  std::printf(
+      "    Ipopt / interior-point time per solve: %.1fx\n",
+      floors[planner_ipopt ? 0 : 1].ms_per_solve / floors[planner_ipopt ? 1 : 0].ms_per_solve);
   if (have_goals) {
     std::printf(
         "  goals (%s): Chekov success >= %.0f%%: %.0f%% %s; median Chekov time <= %.0f "
@@ -378,6 +409,7 @@ void AddBenchPlanCommand(CLI::App& bench, Run& run) {
       ->check(CLI::Range(3, 1000));
   cmd->add_flag("--whole-nlp", o->chekov.trajopt.whole_nlp,
                 "TrajOpt as one nonlinear program in Ipopt instead of sequential convex steps");
+  AddIpoptSubproblemsOption(*cmd, o->chekov.trajopt);
   cmd->add_flag("--json", o->json, "print JSON instead of the table");
   cmd->callback([&run, o] { run = [o] { return RunBenchPlan(*o); }; });
 }

@@ -55,6 +55,12 @@ void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
       ->check(NonNegativeFinite());
 }
 
+void AddIpoptSubproblemsOption(CLI::App& cmd, TrajOptSettings& s) {
+  cmd.add_flag("--ipopt-subproblems", s.ipopt_subproblems,
+               "solve TrajOpt's convex subproblems with Ipopt, as before the built-in "
+               "interior-point solver (same steps, about 30x slower on them)");
+}
+
 void ApplyTimeLimit(bool none, PChekovSettings& s) {
   if (none) s.time_limit = s.chekov.trajopt.time_limit = 1e9;
   s.chekov.time_limit = s.time_limit;
