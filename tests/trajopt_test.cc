@@ -429,10 +429,32 @@ TEST(TrajOpt, EnclosedGoalFailsQuickly) {
   EXPECT_FALSE(r.message.empty());
 }
 
+// the built-in subproblem solver and Ipopt solve the same convex subproblems (Ipopt to a looser
+// tolerance), so SCO takes nearly the same steps and ends at nearly the same trajectory
+TEST(TrajOpt, IpoptSubproblemsReachTheSameTrajectory) {
+  Scene scene(kPole);
+  TrajOptProblem problem = StraightProblem(ArmQ(-0.8), ArmQ(0.8));
+  problem.seed = {problem.start, ArmQ(0, -0.8), problem.goal};
+  TrajOptSettings settings;
+  settings.time_limit = 1e9;
+  const TrajOptResult ours = SolveTrajOpt(scene.checker, problem, settings);
+  settings.ipopt_subproblems = true;
+  const TrajOptResult ipopt = SolveTrajOpt(scene.checker, problem, settings);
+  ASSERT_EQ(ours.status, TrajOptStatus::kSuccess) << ours.message;
+  ASSERT_EQ(ipopt.status, TrajOptStatus::kSuccess) << ipopt.message;
+  ExpectValidTrajectory(scene.checker, problem, settings, ipopt);
+  EXPECT_NEAR(ours.cost, ipopt.cost, 1e-5 * ipopt.cost);  // measured: 1.4e-7 of it
+  double worst = 0;
+  for (int t = 0; t < settings.waypoints; ++t) {
+    worst = std::max(worst, (ours.trajectory.q[t] - ipopt.trajectory.q[t]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-4) << "rad";  // measured: 1.3e-6
+}
+
 TEST(TrajOpt, ConcurrentSolvesOnOneCheckerMatchSequentialOnes) {
   Scene scene(kBall);
-  // no wall-clock limit: the solves share Ipopt's mutex and, slowed down (a sanitizer build, a
-  // loaded machine), could stop at the limit with other iterates than the sequential ones
+  // no wall-clock limit: slowed down (a sanitizer build, a loaded machine), the solves could
+  // stop at the limit with other iterates than the sequential ones
   TrajOptSettings settings;
   settings.time_limit = 1e9;
   const TrajOptProblem a = StraightProblem(ArmQ(-0.8), ArmQ(0.8));
