@@ -255,7 +255,7 @@ std::string Experiment::ConfigJson() const {
   json cases = s.queries_file.empty()
                    ? json{{"source", "sampled"}, {"seed", s.seed}}
                    : json{{"source", s.queries_file}, {"hash", HashHex(ReadFile(s.queries_file))}};
-  const json j = {
+  json j = {
       {"format", 1},
       {"scene", s.scene},
       {"model_hash", impl_->robot.model_hash()},
@@ -278,7 +278,6 @@ std::string Experiment::ConfigJson() const {
         {"screen_samples", p.screen_samples},
         {"screen_factor", p.screen_factor},
         {"initial_hit_in", p.initial_hit_in},
-        {"ipopt_subproblems", t.ipopt_subproblems},
         {"alpha", p.alpha},
         {"eta", p.eta}}},
       {"risk",
@@ -306,6 +305,8 @@ std::string Experiment::ConfigJson() const {
         {"neighbors", s.roadmap.neighbors},
         {"edge_resolution", s.roadmap.edge_resolution},
         {"seed", s.roadmap.seed}}}};
+  // only when not the default, so that folders made before the option stay their command's
+  if (!t.ipopt_subproblems) j["planner"]["ipopt_subproblems"] = false;
   return j.dump(2) + "\n";
 }
 

@@ -328,6 +328,14 @@ TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {
   EXPECT_NE(r.err.find("another configuration"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("risk.nodes 2 there, 3 now"), std::string::npos) << r.err;
   EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  // the subproblem solver is recorded when it is not the default Ipopt (so that folders from
+  // before the option stay valid)
+  EXPECT_EQ(ReadText(smoke_ + "/config.json").find("ipopt_subproblems"), std::string::npos);
+  const Result q =
+      Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--subproblem-solver interior-point"));
+  EXPECT_EQ(q.status, 1) << q.err;
+  EXPECT_NE(q.err.find("planner.ipopt_subproblems missing there"), std::string::npos) << q.err;
+  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
   // a folder with records but no configuration is not taken over either
   const std::string stray = root_ + "/stray";
   fs::create_directories(stray);

@@ -437,12 +437,12 @@ TEST(TrajOpt, IpoptSubproblemsReachTheSameTrajectory) {
   problem.seed = {problem.start, ArmQ(0, -0.8), problem.goal};
   TrajOptSettings settings;
   settings.time_limit = 1e9;
-  const TrajOptResult ours = SolveTrajOpt(scene.checker, problem, settings);
-  settings.ipopt_subproblems = true;
   const TrajOptResult ipopt = SolveTrajOpt(scene.checker, problem, settings);
+  settings.ipopt_subproblems = false;
+  const TrajOptResult ours = SolveTrajOpt(scene.checker, problem, settings);
   ASSERT_EQ(ours.status, TrajOptStatus::kSuccess) << ours.message;
   ASSERT_EQ(ipopt.status, TrajOptStatus::kSuccess) << ipopt.message;
-  ExpectValidTrajectory(scene.checker, problem, settings, ipopt);
+  ExpectValidTrajectory(scene.checker, problem, settings, ours);
   EXPECT_NEAR(ours.cost, ipopt.cost, 1e-5 * ipopt.cost);  // measured: 1.4e-7 of it
   double worst = 0;
   for (int t = 0; t < settings.waypoints; ++t) {
@@ -451,31 +451,36 @@ TEST(TrajOpt, IpoptSubproblemsReachTheSameTrajectory) {
   EXPECT_LT(worst, 1e-4) << "rad";  // measured: 1.3e-6
 }
 
+// with either subproblem solver (Ipopt's calls serialized, the built-in one's concurrent)
 TEST(TrajOpt, ConcurrentSolvesOnOneCheckerMatchSequentialOnes) {
   Scene scene(kBall);
-  // no wall-clock limit: slowed down (a sanitizer build, a loaded machine), the solves could
-  // stop at the limit with other iterates than the sequential ones
-  TrajOptSettings settings;
-  settings.time_limit = 1e9;
   const TrajOptProblem a = StraightProblem(ArmQ(-0.8), ArmQ(0.8));
   const TrajOptProblem b = StraightProblem(ArmQ(0.9, 0.1), ArmQ(-0.7, -0.1, 0.2));
-  const TrajOptResult ra = SolveTrajOpt(scene.checker, a, settings);
-  const TrajOptResult rb = SolveTrajOpt(scene.checker, b, settings);
-  ASSERT_EQ(ra.status, TrajOptStatus::kSuccess) << ra.message;
-  ASSERT_EQ(rb.status, TrajOptStatus::kSuccess) << rb.message;
-  for (int round = 0; round < 3; ++round) {
-    TrajOptResult ca, cb;
-    std::thread ta([&] { ca = SolveTrajOpt(scene.checker, a, settings); });
-    std::thread tb([&] { cb = SolveTrajOpt(scene.checker, b, settings); });
-    ta.join();
-    tb.join();
-    ASSERT_EQ(ca.status, TrajOptStatus::kSuccess) << ca.message;
-    ASSERT_EQ(cb.status, TrajOptStatus::kSuccess) << cb.message;
-    EXPECT_EQ(ca.iterations, ra.iterations);
-    EXPECT_EQ(cb.iterations, rb.iterations);
-    for (int t = 0; t < settings.waypoints; ++t) {
-      EXPECT_EQ(ca.trajectory.q[t], ra.trajectory.q[t]) << t;
-      EXPECT_EQ(cb.trajectory.q[t], rb.trajectory.q[t]) << t;
+  for (const bool ipopt : {true, false}) {
+    SCOPED_TRACE(ipopt ? "ipopt" : "interior-point");
+    // no wall-clock limit: slowed down (a sanitizer build, a loaded machine), the solves could
+    // stop at the limit with other iterates than the sequential ones
+    TrajOptSettings settings;
+    settings.time_limit = 1e9;
+    settings.ipopt_subproblems = ipopt;
+    const TrajOptResult ra = SolveTrajOpt(scene.checker, a, settings);
+    const TrajOptResult rb = SolveTrajOpt(scene.checker, b, settings);
+    ASSERT_EQ(ra.status, TrajOptStatus::kSuccess) << ra.message;
+    ASSERT_EQ(rb.status, TrajOptStatus::kSuccess) << rb.message;
+    for (int round = 0; round < 3; ++round) {
+      TrajOptResult ca, cb;
+      std::thread ta([&] { ca = SolveTrajOpt(scene.checker, a, settings); });
+      std::thread tb([&] { cb = SolveTrajOpt(scene.checker, b, settings); });
+      ta.join();
+      tb.join();
+      ASSERT_EQ(ca.status, TrajOptStatus::kSuccess) << ca.message;
+      ASSERT_EQ(cb.status, TrajOptStatus::kSuccess) << cb.message;
+      EXPECT_EQ(ca.iterations, ra.iterations);
+      EXPECT_EQ(cb.iterations, rb.iterations);
+      for (int t = 0; t < settings.waypoints; ++t) {
+        EXPECT_EQ(ca.trajectory.q[t], ra.trajectory.q[t]) << t;
+        EXPECT_EQ(cb.trajectory.q[t], rb.trajectory.q[t]) << t;
+      }
     }
   }
 }

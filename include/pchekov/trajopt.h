@@ -38,9 +38,9 @@ struct TrajOptSettings {
                                    // of the cost
   bool whole_nlp = false;          // instead of SCO, one Ipopt NLP with exact distances per
                                    // round of constraint-set updates (slower; for comparison)
-  bool ipopt_subproblems = false;  // solve SCO's convex subproblems with Ipopt (MUMPS) instead
-                                   // of the built-in sparse interior-point QP solver, which
-                                   // reaches the same steps about 30x faster (for comparison)
+  bool ipopt_subproblems = true;   // SCO's convex subproblems in Ipopt, as issue 3 prescribes;
+                                   // false: the built-in sparse interior-point QP solver
+                                   // (src/qp_solver.h), nearly the same steps, 30-40x faster
 };
 
 // A configuration p-Chekov wants waypoint `waypoint` to move away from (Plist).

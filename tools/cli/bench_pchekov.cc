@@ -257,7 +257,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
       ->check(CLI::IsMember({"discrete", "continuous"}));
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
-  AddIpoptSubproblemsOption(*cmd, o->pchekov.chekov.trajopt);
+  AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
                   "tree)");

@@ -409,7 +409,7 @@ void AddBenchPlanCommand(CLI::App& bench, Run& run) {
       ->check(CLI::Range(3, 1000));
   cmd->add_flag("--whole-nlp", o->chekov.trajopt.whole_nlp,
                 "TrajOpt as one nonlinear program in Ipopt instead of sequential convex steps");
-  AddIpoptSubproblemsOption(*cmd, o->chekov.trajopt);
+  AddSubproblemSolverOption(*cmd, o->chekov.trajopt);
   cmd->add_flag("--json", o->json, "print JSON instead of the table");
   cmd->callback([&run, o] { run = [o] { return RunBenchPlan(*o); }; });
 }

@@ -54,9 +54,9 @@ void AddScreenOptions(CLI::App& cmd, PChekovSettings& s);
 // --initial-hit-in (plan, experiment, bench pchekov): the hit-in distance of p-Chekov's first plan.
 void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s);
 
-// --ipopt-subproblems (plan, experiment, bench plan, bench pchekov): TrajOpt's subproblems in
-// Ipopt instead of the built-in QP solver.
-void AddIpoptSubproblemsOption(CLI::App& cmd, TrajOptSettings& s);
+// --subproblem-solver ipopt|interior-point (plan, experiment, bench plan, bench pchekov): what
+// solves TrajOpt's convex subproblems.
+void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s);
 
 // --no-time-limit (plan, experiment): when `none`, every wall-clock limit of planning, TrajOpt's
 // own included, becomes finite (TrajOpt needs that) but never reached; then Chekov's limit is

@@ -434,7 +434,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->settings.pchekov);
   AddInitialHitInOption(*cmd, o->settings.pchekov);
-  AddIpoptSubproblemsOption(*cmd, o->settings.pchekov.chekov.trajopt);
+  AddSubproblemSolverOption(*cmd, o->settings.pchekov.chekov.trajopt);
   cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,
                   "TrajOpt waypoints T")
       ->capture_default_str()

@@ -55,10 +55,14 @@ void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
       ->check(NonNegativeFinite());
 }
 
-void AddIpoptSubproblemsOption(CLI::App& cmd, TrajOptSettings& s) {
-  cmd.add_flag("--ipopt-subproblems", s.ipopt_subproblems,
-               "solve TrajOpt's convex subproblems with Ipopt, as before the built-in "
-               "interior-point solver (same steps, about 30x slower on them)");
+void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s) {
+  cmd.add_option_function<std::string>(
+         "--subproblem-solver",
+         [&s](const std::string& name) { s.ipopt_subproblems = name == "ipopt"; },
+         "TrajOpt's convex subproblems: ipopt (as the TrajOpt issue prescribes) or "
+         "interior-point (built in: nearly the same steps, 30-40x faster)")
+      ->check(CLI::IsMember({"ipopt", "interior-point"}))
+      ->default_str(s.ipopt_subproblems ? "ipopt" : "interior-point");
 }
 
 void ApplyTimeLimit(bool none, PChekovSettings& s) {

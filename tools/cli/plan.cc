@@ -132,7 +132,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
-  AddIpoptSubproblemsOption(*cmd, o->pchekov.chekov.trajopt);
+  AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   cmd->add_option("--threads", o->pchekov.risk.threads, "risk estimation threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
