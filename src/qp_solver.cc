@@ -215,7 +215,8 @@ ipopt::Result Solve(const ipopt::QuadraticProgram& qp, const Options& options) {
       result.message = "the normal equations are not positive definite";
       break;
     }
-    // Newton direction for complementarity target rc: W Z e + dw o dz = rc, linearized
+    // the Newton direction with complementarity residual rc (w o z for the predictor; for the
+    // corrector also its second-order term dw o dz, less the centring target sigma mu)
     Eigen::VectorXd dx, dw, dz;
     auto direction = [&](const Eigen::VectorXd& rc) {
       const Eigen::VectorXd u = rc.cwiseQuotient(w) + d.cwiseProduct(rp);

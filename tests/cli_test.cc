@@ -94,6 +94,28 @@ TEST(Cli, InitialHitInMustBeNonNegativeAndWithinTheQueryRange) {
   EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
 }
 
+// --subproblem-solver names one of the two solvers, in every command that takes it, and its
+// help gives the default
+TEST(Cli, SubproblemSolverIsIpoptOrInteriorPoint) {
+  for (const char* command : {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",
+                              "experiment --out /tmp/pchekov_cli_test_never",
+                              "bench pchekov --queries 1", "bench plan --queries 1"}) {
+    const Result r = RunCli(std::string(command) + " --subproblem-solver mumps");
+    EXPECT_GE(r.status, 105) << command << "\n" << r.err;
+    EXPECT_NE(r.err.find("--subproblem-solver"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("mumps"), std::string::npos) << r.err;
+    const std::string help_command =
+        std::string(command).substr(0, std::string(command).find(" -"));
+    const Result help = RunCli(help_command + " --help");
+    EXPECT_NE(help.out.find("--subproblem-solver TEXT:{ipopt,interior-point}=ipopt"),
+              std::string::npos)
+        << help_command << "\n"
+        << help.out;
+  }
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
+}
+
 // plan's --no-time-limit lifts TrajOpt's own limit too; it cannot be combined with --time-limit
 TEST(Cli, PlanNoTimeLimitExcludesTimeLimit) {
   const Result help = RunCli("plan --help");

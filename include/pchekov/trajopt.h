@@ -38,7 +38,7 @@ struct TrajOptSettings {
                                    // of the cost
   bool whole_nlp = false;          // instead of SCO, one Ipopt NLP with exact distances per
                                    // round of constraint-set updates (slower; for comparison)
-  bool ipopt_subproblems = true;   // SCO's convex subproblems in Ipopt, as issue 3 prescribes;
+  bool ipopt_subproblems = true;   // SCO's convex subproblems in Ipopt, as specified;
                                    // false: the built-in sparse interior-point QP solver
                                    // (src/qp_solver.h), nearly the same steps, 30-40x faster
 };
@@ -77,7 +77,7 @@ struct TrajOptResult {
   int iterations = 0;
   int qp_iterations = 0;  // solver iterations summed over the subproblems (the whole-NLP rounds)
   double seconds = 0;
-  // where the time went (s): distance linearizations, Ipopt subproblems (their assembly
+  // where the time went (s): distance linearizations, subproblems (their assembly
   // included), edge checks between waypoints; the rest is bookkeeping
   double distance_seconds = 0;
   double subproblem_seconds = 0;
