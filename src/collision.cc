@@ -87,6 +87,30 @@ double SubtreeReach(const mjModel* m, int b, const Eigen::Vector3d& a) {
   return reach;
 }
 
+// lower bound on the distance (m) from geom g to box geom `box` at d's poses: g is inside the
+// set of points within r of a segment (a capsule's axis, or g's centre with r its bounding
+// radius), and the segment's bounding box in the box's frame is at least as far from the box
+// as the segment is
+double BoxDistanceLowerBound(const mjModel* m, const mjData* d, int g, int box) {
+  const bool capsule = m->geom_type[g] == mjGEOM_CAPSULE;
+  const double half_length = capsule ? m->geom_size[3 * g + 1] : 0;
+  const double radius = capsule ? m->geom_size[3 * g] : m->geom_rbound[g];
+  const mjtNum* gmat = d->geom_xmat + 9 * g;
+  const mjtNum* bmat = d->geom_xmat + 9 * box;  // row-major: column j is the box's axis j
+  const mjtNum* half = m->geom_size + 3 * box;
+  mjtNum offset[3];
+  mju_sub3(offset, d->geom_xpos + 3 * g, d->geom_xpos + 3 * box);
+  double gap2 = 0;
+  for (int j = 0; j < 3; ++j) {
+    const double centre = offset[0] * bmat[j] + offset[1] * bmat[3 + j] + offset[2] * bmat[6 + j];
+    // the segment's axis is g's local z, column 2 of its matrix
+    const double axis = gmat[2] * bmat[j] + gmat[5] * bmat[3 + j] + gmat[8] * bmat[6 + j];
+    const double gap = std::abs(centre) - half_length * std::abs(axis) - half[j];
+    if (gap > 0) gap2 += gap * gap;
+  }
+  return std::sqrt(gap2) - radius;
+}
+
 bool Excluded(const mjModel* m, int b1, int b2) {
   if (b1 > b2) std::swap(b1, b2);
   const int signature = ((b1 + 1) << 16) + b2 + 1;
@@ -196,6 +220,11 @@ int CollisionChecker::Collide(const mjData* d, const GeomPair& pair, double marg
     const double reach = r1 + r2 + margin;
     const double dx = p1[0] - p2[0], dy = p1[1] - p2[1], dz = p1[2] - p2[2];
     if (dx * dx + dy * dy + dz * dz > reach * reach) return 0;
+    // a large box's bounding sphere (a table top's) is far looser than the box
+    if (m->geom_type[pair.g2] == mjGEOM_BOX &&
+        BoxDistanceLowerBound(m, d, pair.g1, pair.g2) > margin) {
+      return 0;
+    }
   }
   return pair.collide(m, d, con, pair.g1, pair.g2, margin);
 }

@@ -95,6 +95,8 @@ std::vector<PairCase> PairCases() {
   const std::string capsule = R"(type="capsule" fromto="0 0 0 0.12 0 0" size="0.03")";
   const std::string sphere = R"(type="sphere" pos="0.04 0 0" size="0.05")";
   const std::string box = R"(<geom name="obstacle" type="box" pos="0.25 0.25 0.2" euler="0.3 0.2 0.5" size="0.1 0.15 0.05"/>)";
+  // a table-like slab, whose bounding sphere is far looser than the box itself
+  const std::string slab = R"(<geom name="obstacle" type="box" pos="0.15 0.1 -0.08" euler="0.4 0.3 0.2" size="0.5 0.4 0.02"/>)";
   const std::string cap = R"(<geom name="obstacle" type="capsule" fromto="0.3 -0.3 -0.2 0.2 0.3 0.4" size="0.04"/>)";
   const std::string ball = R"(<geom name="obstacle" type="sphere" pos="0.3 -0.2 0.3" size="0.08"/>)";
   const std::string plane = R"(<geom name="obstacle" type="plane" pos="0 0 -0.2" size="2 2 0.1"/>)";
@@ -106,6 +108,7 @@ std::vector<PairCase> PairCases() {
       {"capsule_sphere", capsule, ball, any},   {"capsule_plane", capsule, plane, any},
       {"sphere_box", sphere, box, -0.05},       {"sphere_capsule", sphere, cap, any},
       {"sphere_sphere", sphere, ball, any},     {"sphere_plane", sphere, plane, any},
+      {"capsule_slab", capsule, slab, 0.0},     {"sphere_slab", sphere, slab, -0.05},
   };
 }
 
@@ -147,6 +150,9 @@ TEST_P(PairDistance, MatchesAnalyticDistanceAndSign) {
     const auto proximities = checker.Proximities(q, query);
     const Proximity* p = FindPair(proximities, probe, obstacle);
     const bool collides = checker.InCollision(q);
+    // c(q)'s own narrow phase, behind its bounding-volume tests, finds what mj_collision finds
+    EXPECT_NEAR(checker.MinDistance(q, query), p ? std::min(query, p->distance) : query, 1e-9)
+        << c.name << " at k=" << k;
     if (expected < query - 1e-6) {
       ASSERT_NE(p, nullptr) << c.name << ": pair missing at analytic distance " << expected;
       EXPECT_EQ(p->distance < 0, collides) << c.name << " d=" << p->distance;
