@@ -181,10 +181,14 @@ double QuadraticProgram::Objective(const double* x) {
 
 void QuadraticProgram::Gradient(const double* x, double* g) {
   for (int i = 0; i < num_variables(); ++i) g[i] = c[i];
+  AddHessianTimes(x, g);
+}
+
+void QuadraticProgram::AddHessianTimes(const double* x, double* out) const {
   for (size_t k = 0; k < hess_val.size(); ++k) {
     const int i = hess_row[k], j = hess_col[k];
-    g[i] += hess_val[k] * x[j];
-    if (i != j) g[j] += hess_val[k] * x[i];
+    out[i] += hess_val[k] * x[j];
+    if (i != j) out[j] += hess_val[k] * x[i];
   }
 }
 

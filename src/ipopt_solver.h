@@ -50,6 +50,8 @@ class QuadraticProgram : public Nlp {
 
   void AddJacobian(int row, int col, double value);
   void AddHessian(int row, int col, double value);
+  // out += H x (num_variables each)
+  void AddHessianTimes(const double* x, double* out) const;
 };
 
 struct Options {

@@ -170,11 +170,7 @@ ipopt::Result Solve(const ipopt::QuadraticProgram& qp, const Options& options) {
   const Eigen::Map<const Eigen::VectorXd> b(a.b.data(), m);
   auto hessian_times = [&](const Eigen::VectorXd& x) {
     Eigen::VectorXd out = Eigen::VectorXd::Zero(n);
-    for (size_t k = 0; k < qp.hess_val.size(); ++k) {
-      const int i = qp.hess_row[k], j = qp.hess_col[k];
-      out[i] += qp.hess_val[k] * x[j];
-      if (i != j) out[j] += qp.hess_val[k] * x[i];
-    }
+    qp.AddHessianTimes(x.data(), out.data());
     return out;
   };
   const double b_scale = 1 + (m ? b.cwiseAbs().maxCoeff() : 0.0);
