@@ -96,16 +96,16 @@ double BoxDistanceLowerBound(const mjModel* m, const mjData* d, int g, int box) 
   const double half_length = capsule ? m->geom_size[3 * g + 1] : 0;
   const double radius = capsule ? m->geom_size[3 * g] : m->geom_rbound[g];
   const mjtNum* gmat = d->geom_xmat + 9 * g;
-  const mjtNum* bmat = d->geom_xmat + 9 * box;  // row-major: column j is the box's axis j
+  const mjtNum axis_world[3] = {gmat[2], gmat[5], gmat[8]};  // g's local z: a capsule's axis
+  const mjtNum* bmat = d->geom_xmat + 9 * box;
   const mjtNum* half = m->geom_size + 3 * box;
-  mjtNum offset[3];
+  mjtNum offset[3], centre[3], axis[3];  // centre and axis in the box's frame
   mju_sub3(offset, d->geom_xpos + 3 * g, d->geom_xpos + 3 * box);
+  mju_rotVecMatT(centre, offset, bmat);
+  mju_rotVecMatT(axis, axis_world, bmat);
   double gap2 = 0;
   for (int j = 0; j < 3; ++j) {
-    const double centre = offset[0] * bmat[j] + offset[1] * bmat[3 + j] + offset[2] * bmat[6 + j];
-    // the segment's axis is g's local z, column 2 of its matrix
-    const double axis = gmat[2] * bmat[j] + gmat[5] * bmat[3 + j] + gmat[8] * bmat[6 + j];
-    const double gap = std::abs(centre) - half_length * std::abs(axis) - half[j];
+    const double gap = std::abs(centre[j]) - half_length * std::abs(axis[j]) - half[j];
     if (gap > 0) gap2 += gap * gap;
   }
   return std::sqrt(gap2) - radius;
