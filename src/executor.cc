@@ -160,6 +160,7 @@ struct Executor::Impl {
   ModelPtr distance{nullptr, mj_deleteModel};  // margins = gaps = skip_distance
   double h = 0;                                // physics timestep (s)
   int n = 0;                                   // physics steps per waypoint interval
+  int c = 0;                                   // physics steps per control step (n / substeps)
   int steps = 0;                               // physics steps of the whole trajectory
   int trace_every = 1;                         // steps between trace samples
   int dof = 0, T = 0, m = 0;
@@ -179,8 +180,9 @@ struct Executor::Impl {
   Eigen::MatrixXd q_ref;                // (dof x steps + 1)
   Eigen::MatrixXd a_ref;                // (dof x steps) second differences of q_ref
   Eigen::MatrixXd p_ref;                // (3 x steps + 1) site position
-  std::vector<Eigen::Vector3d> p_star;  // (T) nominal site positions
-  std::vector<Eigen::Matrix3d> R_star;  // (T) nominal site rotations
+  Eigen::MatrixXd q_star;               // (dof x J) nominal positions at the control steps
+  std::vector<Eigen::Vector3d> p_star;  // (J) nominal site positions at the control steps
+  std::vector<Eigen::Matrix3d> R_star;  // (J) nominal site rotations
 
   // counts over a batch, for the log
   mutable std::atomic<long> total_steps{0}, total_exact{0}, total_queries{0};
@@ -243,12 +245,18 @@ void Executor::Impl::Validate() const {
   CheckScalar(noise.camera_orientation_std, "camera_orientation_std");
   CheckScalar(noise.encoder_std, "encoder_std");
 
-  if (lqg.size() != T || static_cast<int>(lqg.K.size()) != T ||
-      static_cast<int>(lqg.L.size()) != T - 1) {
-    throw Error("Execute: lqg has " + std::to_string(lqg.size()) + " covariances, " +
+  if (lqg.substeps < 1) {
+    throw Error("Execute: lqg has " + std::to_string(lqg.substeps) +
+                " control steps per waypoint interval, expected at least 1");
+  }
+  const int J = (T - 1) * lqg.substeps + 1;
+  if (lqg.control_steps() != J || static_cast<int>(lqg.K.size()) != J ||
+      static_cast<int>(lqg.L.size()) != J - 1) {
+    throw Error("Execute: lqg has " + std::to_string(lqg.control_steps()) + " covariances, " +
                 std::to_string(lqg.K.size()) + " Kalman gains and " + std::to_string(lqg.L.size()) +
-                " LQR gains for a trajectory of " + std::to_string(T) +
-                " waypoints (expected T, T, T - 1)");
+                " LQR gains for a trajectory of " + std::to_string(T) + " waypoints and " +
+                std::to_string(lqg.substeps) +
+                " control steps per interval (expected J = " + std::to_string(J) + ", J, J - 1)");
   }
   if (std::abs(lqg.dt - nominal.dt) > 1e-9 * nominal.dt) {
     throw Error("Execute: lqg dt = " + Format(lqg.dt) +
@@ -263,14 +271,14 @@ void Executor::Impl::Validate() const {
   }
   CheckShape(lqg.A, 2 * dof, 2 * dof, "A");
   CheckShape(lqg.B, 2 * dof, dof, "B");
-  if (static_cast<int>(lqg.H.size()) != T) {
+  if (static_cast<int>(lqg.H.size()) != J) {
     throw Error("Execute: lqg has " + std::to_string(lqg.H.size()) +
-                " observation matrices, expected " + std::to_string(T));
+                " observation matrices, expected " + std::to_string(J));
   }
-  for (int t = 0; t < T; ++t) {
-    CheckShape(lqg.K[t], 2 * dof, m, "K[" + std::to_string(t) + "]");
-    CheckShape(lqg.H[t], m, 2 * dof, "H[" + std::to_string(t) + "]");
-    if (t < T - 1) CheckShape(lqg.L[t], dof, 2 * dof, "L[" + std::to_string(t) + "]");
+  for (int j = 0; j < J; ++j) {
+    CheckShape(lqg.K[j], 2 * dof, m, "K[" + std::to_string(j) + "]");
+    CheckShape(lqg.H[j], m, 2 * dof, "H[" + std::to_string(j) + "]");
+    if (j < J - 1) CheckShape(lqg.L[j], dof, 2 * dof, "L[" + std::to_string(j) + "]");
   }
 }
 
@@ -281,8 +289,10 @@ void Executor::Impl::Build() {
   m = static_cast<int>(lqg.K[0].cols());
   encoders = m > 6;
 
-  // physics timestep: the largest h <= the model's that divides dT
-  n = std::max(1, static_cast<int>(std::ceil(nominal.dt / m0->opt.timestep - 1e-9)));
+  // physics timestep: the largest h <= the model's that divides the control step
+  const int substeps = lqg.substeps;
+  c = std::max(1, static_cast<int>(std::ceil(nominal.dt / substeps / m0->opt.timestep - 1e-9)));
+  n = c * substeps;
   h = nominal.dt / n;
   steps = n * (T - 1);
   const double trace_dt = settings.trace_dt > 0 ? settings.trace_dt : nominal.dt / 4;
@@ -372,8 +382,11 @@ void Executor::Impl::Build() {
   for (int k = 0; k <= steps; ++k) {
     p_ref.col(k) = robot.EndEffectorPose(scratch.get(), q_ref.col(k)).translation();
   }
-  for (int t = 0; t < T; ++t) {
-    const Eigen::Isometry3d X_WE = robot.EndEffectorPose(scratch.get(), nominal.q[t]);
+  const int J = lqg.control_steps();
+  q_star.resize(dof, J);
+  for (int j = 0; j < J; ++j) {
+    q_star.col(j) = q_ref.col(j * c);
+    const Eigen::Isometry3d X_WE = robot.EndEffectorPose(scratch.get(), q_star.col(j));
     p_star.push_back(X_WE.translation());
     R_star.push_back(X_WE.rotation());
   }
@@ -557,6 +570,8 @@ ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
     const double time = k * h;
     const bool at_waypoint = k % n == 0;
     const int t = k / n;
+    const bool at_control = k % c == 0;
+    const int j = k / c;  // control step
     for (int i = 0; i < dof; ++i) {
       q[i] = d->qpos[arm_qpos[i]];
       qd[i] = d->qvel[arm_dof[i]];
@@ -583,20 +598,22 @@ ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
       Eigen::VectorXd deviation(2 * dof);
       deviation << q - nominal.q[t], qd - nominal.qd[t];
       run.waypoint_deviation.push_back(deviation);
+    }
+    if (at_control) {
       // kalman filter on the observation of the true state
-      if (t >= 1) {
+      if (j >= 1) {
         const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R_WE(
             d->site_xmat + 9 * robot.end_effector_site());
-        const Eigen::AngleAxisd rotation(Eigen::Matrix3d(R_WE * R_star[t].transpose()));
-        zb.head(3) = p_WE - p_star[t];
+        const Eigen::AngleAxisd rotation(Eigen::Matrix3d(R_WE * R_star[j].transpose()));
+        zb.head(3) = p_WE - p_star[j];
         zb.segment(3, 3) = rotation.angle() * rotation.axis();
-        if (encoders) zb.tail(dof) = q - nominal.q[t];
-        for (int j = 0; j < m; ++j) zb[j] += obs_std[j] * normal(rng);
+        if (encoders) zb.tail(dof) = q - q_star.col(j);
+        for (int i = 0; i < m; ++i) zb[i] += obs_std[i] * normal(rng);
         const Eigen::VectorXd prior = lqg.A * xh + lqg.B * u;
-        xh = prior + lqg.K[t] * (zb - lqg.H[t] * prior);
+        xh = prior + lqg.K[j] * (zb - lqg.H[j] * prior);
       }
-      run.waypoint_estimate.push_back(xh);
-      if (t < T - 1) u = lqg.L[t] * xh;
+      if (at_waypoint) run.waypoint_estimate.push_back(xh);
+      if (j < lqg.control_steps() - 1) u = lqg.L[j] * xh;
     }
     if (k == steps || (run.collided && settings.stop_at_first_collision)) {
       run.end_time = time;

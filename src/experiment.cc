@@ -307,6 +307,7 @@ std::string Experiment::ConfigJson() const {
         {"seed", s.roadmap.seed}}}};
   // only when not the default, so that folders made before the option stay their command's
   if (!t.ipopt_subproblems) j["planner"]["ipopt_subproblems"] = false;
+  if (p.lqg.control_period > 0) j["lqg"]["control_period"] = p.lqg.control_period;
   return j.dump(2) + "\n";
 }
 

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -138,13 +139,18 @@ Eigen::MatrixXd ObservationNoiseCovariance(const NoiseModel& noise, int dof) {
   return variance.asDiagonal();
 }
 
+int ControlSubsteps(double dt, double control_period) {
+  if (!(control_period > 0)) return 1;
+  return std::max(1, static_cast<int>(std::ceil(dt / control_period - 1e-9)));
+}
+
 Eigen::MatrixXd LqgResult::StateCovariance(int t) const {
   if (t < 0 || t >= size()) {
     throw Error("LqgResult::StateCovariance: waypoint " + std::to_string(t) + " outside [0, " +
                 std::to_string(size()) + ")");
   }
   const Eigen::Index n = A.rows();
-  return R[t].topLeftCorner(n, n);
+  return R[t * substeps].topLeftCorner(n, n);
 }
 
 Eigen::MatrixXd LqgResult::PositionCovariance(int t) const {
@@ -153,7 +159,7 @@ Eigen::MatrixXd LqgResult::PositionCovariance(int t) const {
                 std::to_string(size()) + ")");
   }
   const Eigen::Index dof = B.cols();
-  return R[t].topLeftCorner(dof, dof);
+  return R[t * substeps].topLeftCorner(dof, dof);
 }
 
 std::vector<Eigen::MatrixXd> LqgResult::PositionCovariances() const {
@@ -170,18 +176,21 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
   CheckWeight(settings.velocity_weight, "velocity_weight", false);
   CheckWeight(settings.control_weight, "control_weight", true);
   CheckWeight(settings.final_weight, "final_weight", false);
+  CheckWeight(settings.control_period, "control_period", false);
   CheckTrajectory(trajectory, dof);
 
-  const int T = trajectory.size();
   const int n = 2 * dof;
   const int m = noise.observation_size(dof);
-  const double dt = trajectory.dt;
+  const int substeps = ControlSubsteps(trajectory.dt, settings.control_period);
+  const int J = (trajectory.size() - 1) * substeps + 1;  // control steps
+  const double dt = trajectory.dt / substeps;            // control step
   const Eigen::MatrixXd I_dof = Eigen::MatrixXd::Identity(dof, dof);
   const Eigen::MatrixXd I_n = Eigen::MatrixXd::Identity(n, n);
 
   LqgResult out;
-  out.dt = dt;
-  // double integrator per joint: [[I, dT I], [0, I]], [[dT^2/2 I], [dT I]]
+  out.dt = trajectory.dt;
+  out.substeps = substeps;
+  // double integrator per joint: [[I, dt I], [0, I]], [[dt^2/2 I], [dt I]]
   out.A = I_n;
   out.A.topRightCorner(dof, dof) = dt * I_dof;
   out.B.resize(n, dof);
@@ -191,12 +200,15 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
   const Eigen::MatrixXd& A = out.A;
   const Eigen::MatrixXd& B = out.B;
 
-  // observation matrices: end-effector jacobian on the position columns, encoders below
+  // observation matrices at the nominal configurations: end-effector jacobian on the position
+  // columns, encoders below
   DataPtr data = robot.MakeData();
-  out.H.reserve(T);
-  for (int t = 0; t < T; ++t) {
+  out.H.reserve(J);
+  for (int t = 0; t < J; ++t) {
+    const Eigen::VectorXd q =
+        t % substeps == 0 ? trajectory.q[t / substeps] : Sample(trajectory, t * dt).q;
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, n);
-    H.topLeftCorner(6, dof) = robot.EndEffectorJacobian(data.get(), trajectory.q[t]);
+    H.topLeftCorner(6, dof) = robot.EndEffectorJacobian(data.get(), q);
     if (m > 6) H.bottomLeftCorner(dof, dof) = I_dof;
     out.H.push_back(std::move(H));
   }
@@ -208,22 +220,22 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
   const Eigen::MatrixXd Q = q_diag.asDiagonal();
   const Eigen::MatrixXd Rc = settings.control_weight * I_dof;
   Eigen::MatrixXd S = settings.final_weight * Q;
-  out.L.assign(T - 1, Eigen::MatrixXd());
-  for (int t = T - 2; t >= 0; --t) {
+  out.L.assign(J - 1, Eigen::MatrixXd());
+  for (int t = J - 2; t >= 0; --t) {
     const Eigen::MatrixXd BtS = B.transpose() * S;
     out.L[t] = -(Rc + BtS * B).ldlt().solve(BtS * A);
     S = Symmetrized(Q + A.transpose() * S * (A + B * out.L[t]));
   }
 
-  // kalman filter: error covariance after each update (no observation at t = 0)
+  // kalman filter: error covariance after each update (no observation at step 0)
   Eigen::VectorXd sigma0(n);
   sigma0 << noise.initial_position_std.array().square().matrix(),
       noise.initial_velocity_std.array().square().matrix();
-  out.P.reserve(T);
-  out.K.reserve(T);
+  out.P.reserve(J);
+  out.K.reserve(J);
   out.P.push_back(sigma0.asDiagonal());
   out.K.push_back(Eigen::MatrixXd::Zero(n, m));
-  for (int t = 1; t < T; ++t) {
+  for (int t = 1; t < J; ++t) {
     const Eigen::MatrixXd& H = out.H[t];
     const Eigen::MatrixXd P_prior = Symmetrized(A * out.P[t - 1] * A.transpose() + out.M);
     const Eigen::MatrixXd S_innov = H * P_prior * H.transpose() + out.N;  // (m x m)
@@ -238,12 +250,12 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
   // lqg-mp: covariance of [xb; xh] through the closed loop
   Eigen::MatrixXd R0 = Eigen::MatrixXd::Zero(2 * n, 2 * n);
   R0.topLeftCorner(n, n) = out.P[0];
-  out.R.reserve(T);
+  out.R.reserve(J);
   out.R.push_back(R0);
   Eigen::MatrixXd noise_cov = Eigen::MatrixXd::Zero(n + m, n + m);  // diag(M, N)
   noise_cov.topLeftCorner(n, n) = out.M;
   noise_cov.bottomRightCorner(m, m) = out.N;
-  for (int t = 1; t < T; ++t) {
+  for (int t = 1; t < J; ++t) {
     const Eigen::MatrixXd& K = out.K[t];
     const Eigen::MatrixXd KHA = K * out.H[t] * A;
     const Eigen::MatrixXd BL = B * out.L[t - 1];
@@ -258,12 +270,13 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
   }
 
   double max_std = 0;
-  for (int t = 0; t < T; ++t) {
+  for (int t = 0; t < J; ++t) {
     max_std = std::max(max_std, out.R[t].diagonal().head(dof).cwiseSqrt().maxCoeff());
   }
-  spdlog::debug("LQG-MP: {} waypoints, dt {:.3f} s, {} observations, max joint position std "
-                "{:.4f} rad",
-                T, dt, m, max_std);
+  spdlog::debug(
+      "LQG-MP: {} waypoints, {} control steps of {:.3f} s, {} observations, max joint "
+      "position std {:.4f} rad",
+      trajectory.size(), J, dt, m, max_std);
   return out;
 }
 

@@ -257,6 +257,8 @@ std::string PlanToJson(const PlanFile& plan) {
                   {"velocity_weight", plan.lqg.velocity_weight},
                   {"control_weight", plan.lqg.control_weight},
                   {"final_weight", plan.lqg.final_weight}};
+    // only when not the default, so that plans written before the option read the same
+    if (plan.lqg.control_period > 0) out["lqg"]["control_period"] = plan.lqg.control_period;
     out["lqr_gains"] = ToJson(plan.lqr_gains);
     out["kalman_gains"] = ToJson(plan.kalman_gains);
   }
@@ -364,11 +366,21 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   plan.lqg.velocity_weight = r.Number(lqg, "velocity_weight", "lqg.");
   plan.lqg.control_weight = r.Number(lqg, "control_weight", "lqg.");
   plan.lqg.final_weight = r.Number(lqg, "final_weight", "lqg.");
+  if (lqg.contains("control_period")) {
+    plan.lqg.control_period = r.Number(lqg, "control_period", "lqg.");
+    if (!(plan.lqg.control_period >= 0)) {
+      throw Error(source + ": field 'lqg.control_period' must be >= 0 (s), got " +
+                  std::to_string(plan.lqg.control_period));
+    }
+  }
   plan.total_risk = r.Number(in, "total_risk");
   plan.chance_constraint_met = r.Bool(in, "chance_constraint_met");
   const int m = plan.noise.observation_size(dof);
-  plan.lqr_gains = r.Matrices(in, "lqr_gains", std::max(T - 1, 0), dof, 2 * dof);
-  plan.kalman_gains = r.Matrices(in, "kalman_gains", T, 2 * dof, m);
+  // one gain per control step: J = (T - 1) substeps + 1
+  const int J =
+      std::max(T - 1, 0) * ControlSubsteps(plan.trajectory.dt, plan.lqg.control_period) + 1;
+  plan.lqr_gains = r.Matrices(in, "lqr_gains", J - 1, dof, 2 * dof);
+  plan.kalman_gains = r.Matrices(in, "kalman_gains", T == 0 ? 0 : J, 2 * dof, m);
   for (int t = 0; t < T; ++t) {
     const std::string where = "waypoints[" + std::to_string(t) + "].";
     plan.covariance.push_back(r.Matrix(r.Field(waypoints[t], "covariance", where), dof, dof,

@@ -449,6 +449,13 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
   CheckSettings(settings);
   const LqgResult lqg = ComputeLqgMp(robot, trajectory, noise, lqg_settings);
   const int T = trajectory.size();
+  if (lqg.substeps > 1) {
+    throw Error("ValidateModels: the controller acts " + std::to_string(lqg.substeps) +
+                " times per waypoint interval (control_period " +
+                std::to_string(lqg_settings.control_period) +
+                " s); the validation identifies the dynamics between waypoints and needs one "
+                "control step per interval (control_period 0)");
+  }
 
   ValidationReport report;
   report.scene = robot.scene_path();

@@ -116,6 +116,26 @@ TEST(Cli, SubproblemSolverIsIpoptOrInteriorPoint) {
   EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
 }
 
+TEST(Cli, ControlPeriodMustBeNonNegativeAndFinite) {
+  for (const char* command :
+       {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",
+        "experiment --out /tmp/pchekov_cli_test_never", "bench pchekov --queries 1"}) {
+    for (const char* value : {"-0.05", "inf"}) {
+      const Result r = RunCli(std::string(command) + " --control-period " + value);
+      EXPECT_GE(r.status, 105) << command << "\n" << r.err;
+      EXPECT_NE(r.err.find("--control-period"), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find(value), std::string::npos) << r.err;
+    }
+    const std::string help_command =
+        std::string(command).substr(0, std::string(command).find(" -"));
+    const Result help = RunCli(help_command + " --help");
+    EXPECT_NE(help.out.find("--control-period FLOAT"), std::string::npos) << help_command << "\n"
+                                                                          << help.out;
+  }
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
+}
+
 // plan's --no-time-limit lifts TrajOpt's own limit too; it cannot be combined with --time-limit
 TEST(Cli, PlanNoTimeLimitExcludesTimeLimit) {
   const Result help = RunCli("plan --help");

@@ -223,7 +223,7 @@ CliResult RunCli(const std::string& args) {
 }
 
 // a plan file (version 2) for a short free motion in the pole scene, with LQG-MP gains
-std::string PlanJson(const Robot& robot, const std::string& status) {
+std::string PlanJson(const Robot& robot, const std::string& status, double control_period = 0) {
   Eigen::VectorXd goal = robot.HomeArm();
   goal[0] -= 0.3;
   PlanFile plan;
@@ -236,6 +236,7 @@ std::string PlanJson(const Robot& robot, const std::string& status) {
   if (status == "success") {
     plan.trajectory = TimeParameterize(Resample({robot.HomeArm(), goal}, 6), 0.1);
     plan.noise = NoiseModel::Default(robot.dof());
+    plan.lqg.control_period = control_period;
     const LqgResult lqg = ComputeLqgMp(robot, plan.trajectory, plan.noise, plan.lqg);
     plan.lqr_gains = lqg.L;
     plan.kalman_gains = lqg.K;
@@ -263,6 +264,19 @@ TEST(ExecuteCommand, ExecutesAPlanAndRejectsBadInputWithOneLine) {
   EXPECT_NO_THROW(CheckExecutionMatches(e, robot, out.path()));
   // not a terminal: plain progress lines
   EXPECT_NE(ok.err.find("execute: 3/3 runs"), std::string::npos) << ok.err;
+  EXPECT_NE(ok.out.find("filter and controller every 0.1000 s (1 per waypoint interval)"),
+            std::string::npos)
+      << ok.out;
+
+  // a plan with control steps between waypoints runs with its own gains, one per step
+  const test::TempFile stepped(PlanJson(robot, "success", 0.04), ".json");
+  const CliResult ok3 =
+      RunCli("execute --plan " + stepped.path() + " --runs 2 --seed 5 --out " + out.path());
+  ASSERT_EQ(ok3.status, 0) << ok3.err;
+  EXPECT_EQ(ExecutionFromJson(ReadFile(out.path()), out.path()).gains, "plan");
+  EXPECT_NE(ok3.out.find("filter and controller every 0.0333 s (3 per waypoint interval)"),
+            std::string::npos)
+      << ok3.out;
 
   const test::TempFile failed(PlanJson(robot, "no_path"), ".json");
   for (const auto& [args, needle] : std::vector<std::pair<std::string, std::string>>{

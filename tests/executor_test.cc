@@ -463,6 +463,78 @@ TEST(Executor, KalmanEstimateErrorIsConsistentWithItsCovariance) {
   EXPECT_EQ(e.continuous_collision_rate.collisions, 0);
 }
 
+// --- control steps between waypoints -------------------------------------------------------
+
+TEST(Executor, ControlStepsDivideTheWaypointIntervalAndTrackWithoutNoise) {
+  const Robot& robot = Pole();
+  const Trajectory nominal = Line(HomeWithS0(-0.3), HomeWithS0(0.1), 11, 0.13);
+  LqgSettings three;
+  three.control_period = 0.05;  // 0.13 s in 3 steps of 0.0433 s
+  const LqgResult lqg = ComputeLqgMp(robot, nominal, NoiseModel::Default(robot.dof()), three);
+  ASSERT_EQ(lqg.substeps, 3);
+  ExecutionSettings settings;
+  settings.runs = 1;
+  settings.threads = 1;
+  const Executor executor(robot, nominal, ZeroNoise(), lqg, settings);
+  EXPECT_EQ(executor.steps_per_waypoint(), 66);  // 3 x ceil(0.0433 s / 0.002 s)
+  EXPECT_NEAR(executor.physics_timestep(), 0.13 / 66, 1e-15);
+  const ExecutionFile e = executor.RunBatch();
+  const ExecutionRun& r = e.runs.at(0);
+  EXPECT_LT(r.max_position_error, 1e-9);
+  EXPECT_NEAR(r.end_time, nominal.duration(), 1e-12);
+  ASSERT_EQ(r.waypoint_deviation.size(), 11u);
+  ASSERT_EQ(r.waypoint_estimate.size(), 11u);
+  for (int t = 0; t < 11; ++t) EXPECT_LT(r.waypoint_estimate[t].cwiseAbs().maxCoeff(), 1e-6);
+}
+
+// Executions with the filter and controller at every control step: the state deviation at the
+// waypoints has LQG-MP's covariance at those steps (NEES within its 99.9% chi-square band), and
+// not the larger one of one control step per waypoint interval.
+TEST(Executor, StateCovarianceAtWaypointsMatchesLqgMpWithControlSteps) {
+  const Robot& robot = Pole();
+  const Trajectory nominal = Line(HomeWithS0(-0.35), HomeWithS0(-0.05), 13, 0.1);
+  const NoiseModel noise = Noise(0.01, 0.02, 0.02, 0.01, 0.05, 0.02);
+  LqgSettings four;
+  four.control_period = 0.025;
+  const LqgResult lqg = ComputeLqgMp(robot, nominal, noise, four);
+  const LqgResult per_waypoint = ComputeLqgMp(robot, nominal, noise);
+  ASSERT_EQ(lqg.substeps, 4);
+  ExecutionSettings settings;
+  settings.runs = 200;
+  settings.seed = 77;
+  const ExecutionFile e = Execute(robot, nominal, noise, lqg, settings);
+  const int T = nominal.size(), n = 2 * robot.dof();
+  const double k = settings.runs * n;
+  const double lo = ChiSquareQuantile(k, -3.29), hi = ChiSquareQuantile(k, 3.29);
+  double total = 0, total_per_waypoint = 0;
+  for (int t = 1; t < T; ++t) {
+    const Eigen::LDLT<Eigen::MatrixXd> S(lqg.StateCovariance(t));
+    const Eigen::LDLT<Eigen::MatrixXd> S1(per_waypoint.StateCovariance(t));
+    const Eigen::LDLT<Eigen::MatrixXd> P(lqg.P[t * lqg.substeps]);
+    double nees = 0, nees_per_waypoint = 0, nees_filter = 0;
+    for (const ExecutionRun& r : e.runs) {
+      const Eigen::VectorXd& x = r.waypoint_deviation[t];
+      const Eigen::VectorXd err = x - r.waypoint_estimate[t];
+      nees += x.dot(S.solve(x));
+      nees_per_waypoint += x.dot(S1.solve(x));
+      nees_filter += err.dot(P.solve(err));
+    }
+    EXPECT_GT(nees, lo) << "waypoint " << t;
+    EXPECT_LT(nees, hi) << "waypoint " << t;
+    EXPECT_GT(nees_filter, lo) << "waypoint " << t;
+    EXPECT_LT(nees_filter, hi) << "waypoint " << t;
+    total += nees / k;
+    total_per_waypoint += nees_per_waypoint / k;
+  }
+  std::printf(
+      "NEES / (runs x 14), mean over waypoints: %.3f against these control steps, %.3f "
+      "against one per interval\n",
+      total / (T - 1), total_per_waypoint / (T - 1));
+  EXPECT_NEAR(total / (T - 1), 1.0, 0.06);
+  // the per-waypoint model's covariance is too wide for these executions
+  EXPECT_LT(total_per_waypoint / (T - 1), 0.8);
+}
+
 // --- bad input ------------------------------------------------------------------------------
 
 TEST(Executor, RejectsBadInput) {
@@ -500,6 +572,12 @@ TEST(Executor, RejectsBadInput) {
   LqgResult bad_k = lqg;
   bad_k.K[2] = Eigen::MatrixXd::Zero(14, 5);
   expect_error(nominal, noise, bad_k, {}, "K[2]");
+  LqgResult other_substeps = lqg;
+  other_substeps.substeps = 2;  // gains for one control step per interval
+  expect_error(nominal, noise, other_substeps, {}, "2 control steps per interval");
+  LqgResult no_substeps = lqg;
+  no_substeps.substeps = 0;
+  expect_error(nominal, noise, no_substeps, {}, "0 control steps per waypoint interval");
   Trajectory single = nominal;
   single.q.resize(1);
   single.qd.resize(1);

@@ -336,6 +336,12 @@ TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {
   EXPECT_EQ(q.status, 1) << q.err;
   EXPECT_NE(q.err.find("planner.ipopt_subproblems missing there"), std::string::npos) << q.err;
   EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  // the same for the control period (0: one control step per waypoint interval)
+  EXPECT_EQ(ReadText(smoke_ + "/config.json").find("control_period"), std::string::npos);
+  const Result c = Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--control-period 0.05"));
+  EXPECT_EQ(c.status, 1) << c.err;
+  EXPECT_NE(c.err.find("lqg.control_period missing there"), std::string::npos) << c.err;
+  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
   // a folder with records but no configuration is not taken over either
   const std::string stray = root_ + "/stray";
   fs::create_directories(stray);

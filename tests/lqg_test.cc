@@ -517,6 +517,11 @@ TEST(LqgValidate, ComputeRejectsBadInput) {
     ExpectErrorNaming([&] { ComputeLqgMp(robot, traj, noise, s); }, {"control_weight", "0"});
   }
   {
+    LqgSettings s;
+    s.control_period = -0.05;
+    ExpectErrorNaming([&] { ComputeLqgMp(robot, traj, noise, s); }, {"control_period", "-0.05"});
+  }
+  {
     Trajectory t = traj;
     t.q.resize(1);
     t.qd.resize(1);
@@ -541,6 +546,66 @@ TEST(LqgValidate, ComputeRejectsBadInput) {
   const LqgResult lqg = ComputeLqgMp(robot, traj, noise);
   ExpectErrorNaming([&] { lqg.StateCovariance(5); }, {"StateCovariance", "5"});
   ExpectErrorNaming([&] { lqg.PositionCovariance(-1); }, {"PositionCovariance", "-1"});
+}
+
+// --- control steps between waypoints -------------------------------------------------------
+
+TEST(LqgControlSteps, SplitEachIntervalIntoTheFewestStepsNoLongerThanThePeriod) {
+  EXPECT_EQ(ControlSubsteps(0.12, 0), 1);
+  EXPECT_EQ(ControlSubsteps(0.12, 0.05), 3);
+  EXPECT_EQ(ControlSubsteps(0.1, 0.05), 2);  // exactly twice: not 3 by rounding
+  EXPECT_EQ(ControlSubsteps(0.3, 0.1), 3);
+  EXPECT_EQ(ControlSubsteps(0.12, 0.12), 1);
+  EXPECT_EQ(ControlSubsteps(0.12, 0.5), 1);
+}
+
+// LQG-MP with S control steps per waypoint interval is LQG-MP with one step per interval along
+// the same motion sampled S times as densely (the reference spline at the control steps).
+TEST(LqgControlSteps, EqualPerWaypointLqgMpOnTheDenserSampledTrajectory) {
+  const Robot& robot = ProbeArm();
+  const Trajectory traj = ProbeTrajectory(6, 0.2);
+  const NoiseModel noise = NoiseModel::Default(7);
+  LqgSettings settings;
+  settings.control_period = 0.07;  // 0.2 s in 3 steps
+  const LqgResult fine = ComputeLqgMp(robot, traj, noise, settings);
+  ASSERT_EQ(fine.substeps, 3);
+  EXPECT_EQ(fine.size(), 6);
+  EXPECT_EQ(fine.control_steps(), 16);
+  EXPECT_EQ(fine.dt, 0.2);
+
+  Trajectory dense;
+  dense.dt = 0.2 / 3;
+  for (int j = 0; j < 16; ++j) {
+    const TrajectoryPoint p = Sample(traj, j * dense.dt);
+    dense.q.push_back(j % 3 == 0 ? traj.q[j / 3] : p.q);
+    dense.qd.push_back(p.qd);
+    dense.qdd.push_back(p.qdd);
+  }
+  const LqgResult ref = ComputeLqgMp(robot, dense, noise);
+  ASSERT_EQ(ref.control_steps(), 16);
+  EXPECT_LT(RelativeError(fine.A, ref.A), 1e-14);
+  EXPECT_LT(RelativeError(fine.B, ref.B), 1e-14);
+  EXPECT_LT(RelativeError(fine.M, ref.M), 1e-14);
+  ASSERT_EQ(fine.L.size(), 15u);
+  for (int j = 0; j < 16; ++j) {
+    EXPECT_LT(RelativeError(fine.H[j], ref.H[j]), 1e-12) << "step " << j;
+    EXPECT_LT(RelativeError(fine.K[j], ref.K[j]), 1e-10) << "step " << j;
+    EXPECT_LT(RelativeError(fine.P[j], ref.P[j]), 1e-10) << "step " << j;
+    EXPECT_LT(RelativeError(fine.R[j], ref.R[j]), 1e-10) << "step " << j;
+    if (j < 15) {
+      EXPECT_LT(RelativeError(fine.L[j], ref.L[j]), 1e-10) << "step " << j;
+    }
+  }
+  // the waypoints are every third step
+  for (int t = 0; t < 6; ++t) {
+    EXPECT_EQ(fine.StateCovariance(t), ref.StateCovariance(3 * t)) << "waypoint " << t;
+    EXPECT_EQ(fine.PositionCovariance(t), ref.PositionCovariance(3 * t)) << "waypoint " << t;
+  }
+  EXPECT_EQ(fine.PositionCovariances().size(), 6u);
+  // observing three times as often tightens the distribution
+  const LqgResult coarse = ComputeLqgMp(robot, traj, noise);
+  EXPECT_LT(fine.PositionCovariance(5).trace(), 0.8 * coarse.PositionCovariance(5).trace());
+  ExpectErrorNaming([&] { fine.StateCovariance(6); }, {"StateCovariance", "6"});
 }
 
 // --- the Baxter scene ----------------------------------------------------------------------

@@ -487,5 +487,52 @@ TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   }
 }
 
+// A plan whose controller acts at control steps between waypoints keeps its control period and
+// one gain per control step; without the key a plan has one control step per interval.
+TEST(PlanIo, ControlPeriodAndItsGainsRoundTrip) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  const Query q = SampleQueries(checker, 1, 5)[0];
+  const PlanResult det = chekov.Plan(q.start, q.goal);
+  ASSERT_EQ(det.status, PlanStatus::kSuccess) << det.message;
+  settings.lqg.control_period = det.trajectory.dt / 2.5;  // 3 steps per interval
+  const PChekovResult r = EvaluatePlanRisk(checker, det, settings);
+  ASSERT_EQ(r.lqg.substeps, 3);
+  const int T = det.trajectory.size(), J = 3 * (T - 1) + 1;
+  const std::string text = PlanToJson(MakePlanFile(scene.robot, r, settings, "chekov"));
+  EXPECT_NE(text.find("\"control_period\""), std::string::npos);
+  const PlanFile back = PlanFromJson(text, "plan.json");
+  EXPECT_EQ(back.lqg.control_period, settings.lqg.control_period);
+  ASSERT_EQ(back.lqr_gains.size(), static_cast<size_t>(J - 1));
+  ASSERT_EQ(back.kalman_gains.size(), static_cast<size_t>(J));
+  EXPECT_EQ(back.kalman_gains[J - 1], r.lqg.K[J - 1]);
+  EXPECT_EQ(back.lqr_gains[4], r.lqg.L[4]);
+  ASSERT_EQ(back.covariance.size(), static_cast<size_t>(T));
+  EXPECT_EQ(back.covariance[T - 1], r.lqg.PositionCovariance(T - 1));
+
+  auto expect_refused = [](std::string json, const std::string& from, const std::string& to,
+                           const std::string& needle) {
+    const size_t at = json.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    json.replace(at, from.size(), to);
+    try {
+      PlanFromJson(json, "plan.json");
+      ADD_FAILURE() << "accepted " << to;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  // the gains of 3 steps per interval without the period that made them
+  expect_refused(text, "\"control_period\"", "\"other_key\"", "lqr_gains");
+  expect_refused(text, "\"control_period\": ", "\"control_period\": -", "lqg.control_period");
+  // the default writes no key (plans written before the option read the same)
+  PChekovSettings plain = QuickSettings(RiskMode::kContinuous);
+  const PChekovResult r1 = EvaluatePlanRisk(checker, det, plain);
+  EXPECT_EQ(PlanToJson(MakePlanFile(scene.robot, r1, plain, "chekov")).find("control_period"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace pchekov

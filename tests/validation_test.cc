@@ -286,6 +286,16 @@ TEST(Validation, SettingsErrorsNameTheField) {
     EXPECT_NE(std::string(e.what()).find("covariance_tolerance = -1"), std::string::npos)
         << e.what();
   }
+  // the dynamics are identified between waypoints: one control step per interval only
+  LqgSettings stepped;
+  stepped.control_period = 0.05;  // 2 steps per 0.1 s interval
+  try {
+    ValidateModels(f.robot, f.traj, NoiseModel::Default(7), stepped, {}, ValidationSettings{});
+    ADD_FAILURE() << "no error for control_period 0.05";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("acts 2 times per waypoint interval"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -47,11 +47,12 @@ CollisionRate ClopperPearson(int collisions, int runs, double confidence = 0.95)
 // of `lqg` (LQG-MP along the same trajectory, usually ComputeLqgMp(robot, nominal, noise)).
 //
 // Simulation. A copy of the robot's model is stepped with mj_step1 / mj_step2 at a physics
-// timestep h <= the model's timestep that divides dT (h = dT / ceil(dT / timestep)). At every
+// timestep h <= the model's timestep that divides the control step dc = dT / lqg.substeps
+// (h = dc / ceil(dc / timestep)). At every
 // step the arm's desired acceleration is a_ref + u with a_ref the second difference of the
 // spline reference Sample(nominal, t) at the step times (so that without noise the simulated
 // positions equal the spline at every step, and the velocity, a backward difference, lags qd*
-// by h/2 qdd* + O(h^2)) and u = L_t xh_t held from waypoint t to t + 1; the
+// by h/2 qdd* + O(h^2)) and u = L_j xh_j held from control step j to j + 1; the
 // other joints (the second arm, the head) get a PD law toward their home pose. Computed torque
 // tau = (M(q) + h D) a + c(q, qd) - passive(q, qd), the same as mj_inverse's qfrc_inverse without
 // contacts plus the term h D a that Euler's implicit joint damping D takes back, is applied
@@ -62,13 +63,14 @@ CollisionRate ClopperPearson(int collisions, int runs, double confidence = 0.95)
 // Noise, drawn from the run's own stream: initial state q*_0 + N(0, initial_position_std^2),
 // qd*_0 + N(0, initial_velocity_std^2); at every step the generalized force (M + h D) w with
 // w ~ N(0, acceleration_psd / h) per arm joint, so the realized acceleration noise is w and
-// one waypoint interval adds the covariance LqgResult::M assumes (up to the O(h / dT) error of
-// semi-implicit Euler); at each waypoint t >= 1 the observation of the true simulated state:
-// site position and world-frame rotation vector of R R*_t^T, with N(0, camera_*_std^2) noise,
-// then joint positions with N(0, encoder_std^2) noise when lqg has 6 + dof observation rows.
-// The Kalman filter (xh_0 = 0, xh- = A xh + B u, xh = xh- + K_t (zb - H_t xh-)) sees only
-// those observations. Zero noise values are allowed (the noise model need not be valid for
-// LQG-MP: the filter's gains come from `lqg`).
+// one control step adds the covariance LqgResult::M assumes (up to the O(h / dc) error of
+// semi-implicit Euler); at each control step j >= 1 the observation of the true simulated
+// state: site position and world-frame rotation vector of R R*_j^T (R*_j at the reference's
+// q*_j), with N(0, camera_*_std^2) noise, then joint positions with N(0, encoder_std^2) noise
+// when lqg has 6 + dof observation rows. The Kalman filter (xh_0 = 0, xh- = A xh + B u,
+// xh = xh- + K_j (zb - H_j xh-)) sees only those observations. Each run records its deviation
+// from [q*_t; qd*_t] and the filter's estimate at the waypoints. Zero noise values are allowed
+// (the noise model need not be valid for LQG-MP: the filter's gains come from `lqg`).
 //
 // Collisions: a run collides (continuous time) when, at any physics step, the model's contacts
 // at margin 0 include one with a planning-arm geom; discrete time checks the waypoint times
@@ -80,15 +82,16 @@ CollisionRate ClopperPearson(int collisions, int runs, double confidence = 0.95)
 // from everything, g cannot touch anything until the arm joints have moved so far that
 // sum_i reach_{g,i} |dq_i| >= d_g (reach_{g,i}: a bound on g's distance from joint i's axis;
 // for two arm geoms, the sum of both bounds); a check within 1 mm of contact is decided by the
-// margin-0 collision pass. Results are the same as without skipping. By default a run continues to the end after a collision, so the discrete
-// counts are complete; stop_at_first_collision ends it at the first contact.
+// margin-0 collision pass. Results are the same as without skipping. By default a run continues
+// to the end after a collision, so the discrete counts are complete; stop_at_first_collision
+// ends it at the first contact.
 //
 // A run also ends early when MuJoCo flags the state as bad (non-finite qpos, qvel or qacc):
 // its warnings list says so. Results depend only on the inputs and settings.seed, not on the
 // thread count. Throws pchekov::Error for runs < 1, threads < 0, an lqg that does not match
-// the trajectory (size, dt, dimensions), a nominal trajectory with fewer than 2 waypoints or
-// the wrong joint count, a noise model of the wrong size or with negative values, and a model
-// whose arm joints lack motors.
+// the trajectory (size, control steps, dt, dimensions), a nominal trajectory with fewer than 2
+// waypoints or the wrong joint count, a noise model of the wrong size or with negative values,
+// and a model whose arm joints lack motors.
 ExecutionFile Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
                       const LqgResult& lqg, const ExecutionSettings& settings = {},
                       const ExecutionProgress& progress = nullptr);

@@ -14,10 +14,11 @@ namespace pchekov {
 // Gaussian uncertainty of the execution. The process noise is continuous-time white noise on
 // each joint's acceleration (the executor injects it at every physics step as the generalized
 // force M(q) w); over one waypoint interval dT it adds to the deviation [q; qd] of a joint the
-// covariance psd * [[dT^3/3, dT^2/2], [dT^2/2, dT]]. Observations arrive at every waypoint after
-// the first: the end-effector site pose seen by a camera (world-frame position, and orientation
-// as a world-frame rotation vector of R_obs R_nominal^T), each component with independent noise,
-// and, when encoder_std > 0, the joint positions.
+// covariance psd * [[dT^3/3, dT^2/2], [dT^2/2, dT]]. Observations arrive at every control step
+// after the first (LqgSettings; by default, every waypoint): the end-effector site pose seen by
+// a camera (world-frame position, and orientation as a world-frame rotation vector of
+// R_obs R_nominal^T), each component with independent noise, and, when encoder_std > 0, the
+// joint positions.
 struct NoiseModel {
   Eigen::VectorXd initial_position_std;  // (dof) std of the initial joint positions (rad)
   Eigen::VectorXd initial_velocity_std;  // (dof) std of the initial joint velocities (rad/s)
@@ -54,32 +55,44 @@ Eigen::MatrixXd ProcessNoiseCovariance(const NoiseModel& noise, double dt);
 // camera_orientation_std^2 (3 rows), then encoder_std^2 (dof rows, with encoders). No validation.
 Eigen::MatrixXd ObservationNoiseCovariance(const NoiseModel& noise, int dof);
 
-// LQR cost weights: sum_{t < T-1} (xb_t^T Q xb_t + ub_t^T R ub_t) + xb_{T-1}^T Q_f xb_{T-1} with
-// Q = diag(position_weight I, velocity_weight I), R = control_weight I and
-// Q_f = final_weight * Q. control_weight must be > 0, the others >= 0.
+// The controller's rate and LQR cost weights. The filter and controller act once per control
+// step: each waypoint interval dT is split into S = ceil(dT / control_period) equal steps (S = 1
+// when control_period is 0: once per waypoint interval, as in the paper's LQG-MP). The cost is
+// sum_{j < J-1} (xb_j^T Q xb_j + ub_j^T R ub_j) + xb_{J-1}^T Q_f xb_{J-1} over the
+// J = (T - 1) S + 1 control steps, with Q = diag(position_weight I, velocity_weight I),
+// R = control_weight I and Q_f = final_weight * Q. control_weight must be > 0, the others >= 0.
 struct LqgSettings {
   double position_weight = 1.0;  // on joint position deviation (1/rad^2)
   double velocity_weight = 0.1;  // on joint velocity deviation (s^2/rad^2)
   double control_weight = 1e-4;  // on feedback acceleration (s^4/rad^2)
   double final_weight = 10.0;    // multiplies Q at the last waypoint
+  double control_period = 0;     // longest control step (s); 0 = one per waypoint interval
 };
 
-// The linear deviation model and its LQG-MP solution along a trajectory of T waypoints. States
-// are stacked by kind: xb = [dq (dof); dqd (dof)] (2 dof x 1).
+// S of LqgSettings: the control steps per waypoint interval of dt seconds (>= 1).
+int ControlSubsteps(double dt, double control_period);
+
+// The linear deviation model and its LQG-MP solution along a trajectory of T waypoints, at
+// J = (T - 1) substeps + 1 control steps j (step j = t substeps is waypoint t; with one substep
+// they are the waypoints). States are stacked by kind: xb = [dq (dof); dqd (dof)] (2 dof x 1).
 struct LqgResult {
   double dt = 0;                   // waypoint spacing dT (s)
-  Eigen::MatrixXd A;               // (2dof x 2dof) [[I, dT I], [0, I]]
-  Eigen::MatrixXd B;               // (2dof x dof) [[dT^2/2 I], [dT I]]
-  Eigen::MatrixXd M;               // (2dof x 2dof) process noise covariance per interval
+  int substeps = 1;                // control steps per waypoint interval; each lasts dT / substeps
+  Eigen::MatrixXd A;               // (2dof x 2dof) [[I, dc I], [0, I]], dc the control step
+  Eigen::MatrixXd B;               // (2dof x dof) [[dc^2/2 I], [dc I]]
+  Eigen::MatrixXd M;               // (2dof x 2dof) process noise covariance per control step
   Eigen::MatrixXd N;               // (m x m) observation noise covariance
-  std::vector<Eigen::MatrixXd> H;  // (T) observation matrices (m x 2dof) at the nominal states
-  std::vector<Eigen::MatrixXd> L;  // (T - 1) LQR gains (dof x 2dof): ub_t = L_t xh_t
-  std::vector<Eigen::MatrixXd> K;  // (T) Kalman gains (2dof x m); K_0 = 0 (no observation)
-  std::vector<Eigen::MatrixXd> P;  // (T) Kalman filter error covariances after the update
-  std::vector<Eigen::MatrixXd> R;  // (T) covariances (4dof x 4dof) of [xb_t; xh_t]
+  std::vector<Eigen::MatrixXd> H;  // (J) observation matrices (m x 2dof) at the nominal states
+  std::vector<Eigen::MatrixXd> L;  // (J - 1) LQR gains (dof x 2dof): ub_j = L_j xh_j
+  std::vector<Eigen::MatrixXd> K;  // (J) Kalman gains (2dof x m); K_0 = 0 (no observation)
+  std::vector<Eigen::MatrixXd> P;  // (J) Kalman filter error covariances after the update
+  std::vector<Eigen::MatrixXd> R;  // (J) covariances (4dof x 4dof) of [xb_j; xh_j]
 
-  int size() const { return static_cast<int>(R.size()); }
-  // Covariance of the true state deviation xb_t (2dof x 2dof): the top-left block of R_t.
+  // Waypoints T (0 when empty).
+  int size() const { return R.empty() ? 0 : (control_steps() - 1) / substeps + 1; }
+  int control_steps() const { return static_cast<int>(R.size()); }
+  // Covariance of the true state deviation xb at waypoint t (2dof x 2dof): the top-left block of
+  // R at step t substeps.
   Eigen::MatrixXd StateCovariance(int t) const;
   // Its joint-position block (dof x dof), the covariance that the risk estimate integrates over.
   Eigen::MatrixXd PositionCovariance(int t) const;
@@ -87,14 +100,16 @@ struct LqgResult {
   std::vector<Eigen::MatrixXd> PositionCovariances() const;
 };
 
-// LQG-MP along `trajectory` (T >= 2 waypoints of robot's arm): H_t from the end-effector
-// Jacobian at q*_t (zero velocity columns; identity rows for encoders), L_t by the backward
-// Riccati recursion, K_t and P_t by the Kalman filter (predict xh- = A xh + B u, update with
-// z_t at t >= 1), and R_t = F_t R_{t-1} F_t^T + G_t diag(M, N) G_t^T with
-// F_t = [[A, B L], [K H A, A + B L - K H A]], G_t = [[I, 0], [K H, K]], R_0 = diag(Sigma_0, 0).
+// LQG-MP along `trajectory` (T >= 2 waypoints of robot's arm), at its control steps: H_j from
+// the end-effector Jacobian at the nominal q*_j (the waypoint, or Sample(trajectory, j dc)
+// between waypoints; zero velocity columns; identity rows for encoders), L_j by the backward
+// Riccati recursion, K_j and P_j by the Kalman filter (predict xh- = A xh + B u, update with
+// z_j at j >= 1), and R_j = F_j R_{j-1} F_j^T + G_j diag(M, N) G_j^T with
+// F_j = [[A, B L], [K H A, A + B L - K H A]], G_j = [[I, 0], [K H, K]], R_0 = diag(Sigma_0, 0).
 // The true state at waypoint t is N([q*_t; qd*_t], StateCovariance(t)). Throws pchekov::Error
-// for an invalid noise model, negative weights (or control_weight 0), or a trajectory of the
-// wrong shape (T < 2, dt not > 0, sizes). A few ms for T <= 50 and 7 dof.
+// for an invalid noise model, negative weights (or control_weight 0), a control_period that is
+// negative or not finite, or a trajectory of the wrong shape (T < 2, dt not > 0, sizes). A few
+// ms for J <= 50 and 7 dof.
 LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const NoiseModel& noise,
                        const LqgSettings& settings = {});
 

@@ -258,6 +258,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
+  AddControlPeriodOption(*cmd, o->pchekov.lqg);
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
                   "tree)");

@@ -10,6 +10,7 @@
 namespace pchekov {
 struct PChekovSettings;
 struct TrajOptSettings;
+struct LqgSettings;
 }
 
 namespace pchekov::cli {
@@ -57,6 +58,10 @@ void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s);
 // --subproblem-solver ipopt|interior-point (plan, experiment, bench plan, bench pchekov): what
 // solves TrajOpt's convex subproblems.
 void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s);
+
+// --control-period (plan, experiment, bench pchekov): how often LQG-MP's and the executor's
+// filter and controller act (LqgSettings::control_period).
+void AddControlPeriodOption(CLI::App& cmd, LqgSettings& s);
 
 // --no-time-limit (plan, experiment): when `none`, every wall-clock limit of planning, TrajOpt's
 // own included, becomes finite (TrajOpt needs that) but never reached; then Chekov's limit is

@@ -172,6 +172,8 @@ int RunExecute(const ExecuteOptions& o) {
               o.plan.c_str(), plan.planner.c_str(), plan.trajectory.size(),
               plan.trajectory.duration(), o.runs, file.seconds,
               static_cast<unsigned long long>(o.seed));
+  std::printf("  filter and controller every %.4f s (%d per waypoint interval)\n",
+              plan.trajectory.dt / lqg.substeps, lqg.substeps);
   std::printf("  continuous-time collisions: %s\n",
               FormatRate(file.continuous_collision_rate).c_str());
   std::printf("  discrete-time collisions:   %s\n",

@@ -435,6 +435,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
   AddScreenOptions(*cmd, o->settings.pchekov);
   AddInitialHitInOption(*cmd, o->settings.pchekov);
   AddSubproblemSolverOption(*cmd, o->settings.pchekov.chekov.trajopt);
+  AddControlPeriodOption(*cmd, o->settings.pchekov.lqg);
   cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,
                   "TrajOpt waypoints T")
       ->capture_default_str()

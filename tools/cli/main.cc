@@ -65,6 +65,16 @@ void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s) {
       ->default_str(s.ipopt_subproblems ? "ipopt" : "interior-point");
 }
 
+void AddControlPeriodOption(CLI::App& cmd, LqgSettings& s) {
+  cmd.add_option("--control-period", s.control_period,
+                 "longest interval between the Kalman filter's observations and the LQR's "
+                 "corrections, in LQG-MP and in execution (s): each waypoint interval is split "
+                 "into that many equal control steps; 0: one per waypoint interval, as in the "
+                 "paper")
+      ->capture_default_str()
+      ->check(NonNegativeFinite());
+}
+
 void ApplyTimeLimit(bool none, PChekovSettings& s) {
   if (none) s.time_limit = s.chekov.trajopt.time_limit = 1e9;
   s.chekov.time_limit = s.time_limit;

@@ -133,6 +133,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
+  AddControlPeriodOption(*cmd, o->pchekov.lqg);
   cmd->add_option("--threads", o->pchekov.risk.threads, "risk estimation threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
