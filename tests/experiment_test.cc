@@ -114,6 +114,11 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
     EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
     EXPECT_NE(entry.path().filename().string().rfind(".plots", 0), 0u) << entry.path();
   }
+  // the preset's settings, as recorded
+  const json config = json::parse(ReadText(smoke_ + "/config.json"));
+  EXPECT_EQ(config.at("runs"), 20);
+  EXPECT_EQ(config.at("risk").at("samples"), 128);
+  EXPECT_EQ(config.at("risk").at("nodes"), 2);
   const std::map<int, json> records = Records(smoke_);
   ASSERT_EQ(records.size(), static_cast<size_t>(kCases));
   EXPECT_EQ(records.begin()->first, 0);
