@@ -180,7 +180,6 @@ struct Executor::Impl {
   Eigen::MatrixXd q_ref;                // (dof x steps + 1)
   Eigen::MatrixXd a_ref;                // (dof x steps) second differences of q_ref
   Eigen::MatrixXd p_ref;                // (3 x steps + 1) site position
-  Eigen::MatrixXd q_star;               // (dof x J) nominal positions at the control steps
   std::vector<Eigen::Vector3d> p_star;  // (J) nominal site positions at the control steps
   std::vector<Eigen::Matrix3d> R_star;  // (J) nominal site rotations
 
@@ -382,11 +381,9 @@ void Executor::Impl::Build() {
   for (int k = 0; k <= steps; ++k) {
     p_ref.col(k) = robot.EndEffectorPose(scratch.get(), q_ref.col(k)).translation();
   }
-  const int J = lqg.control_steps();
-  q_star.resize(dof, J);
-  for (int j = 0; j < J; ++j) {
-    q_star.col(j) = q_ref.col(j * c);
-    const Eigen::Isometry3d X_WE = robot.EndEffectorPose(scratch.get(), q_star.col(j));
+  // control step j is physics step j c
+  for (int j = 0; j < lqg.control_steps(); ++j) {
+    const Eigen::Isometry3d X_WE = robot.EndEffectorPose(scratch.get(), q_ref.col(j * c));
     p_star.push_back(X_WE.translation());
     R_star.push_back(X_WE.rotation());
   }
@@ -607,7 +604,7 @@ ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
         const Eigen::AngleAxisd rotation(Eigen::Matrix3d(R_WE * R_star[j].transpose()));
         zb.head(3) = p_WE - p_star[j];
         zb.segment(3, 3) = rotation.angle() * rotation.axis();
-        if (encoders) zb.tail(dof) = q - q_star.col(j);
+        if (encoders) zb.tail(dof) = q - q_ref.col(k);
         for (int i = 0; i < m; ++i) zb[i] += obs_std[i] * normal(rng);
         const Eigen::VectorXd prior = lqg.A * xh + lqg.B * u;
         xh = prior + lqg.K[j] * (zb - lqg.H[j] * prior);
