@@ -9,6 +9,21 @@
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
   </visual>
 
+  <custom>
+    <text name="pchekov:title" data="Tabletop with a Container"/>
+    <text name="pchekov:planning_arm" data="right"/>
+    <text name="pchekov:paper_scenario" data="container"/>
+    <!-- queries (docs/scenes.md): the start's gripper 0.07-0.40 m above the table top and not
+         above the container's footprint grown by 0.05 m; the goal's inside the container,
+         0.06-0.12 m above its floor and 0.06 m clear of its walls; pointing down within 30
+         degrees. The bounds are written to the last digit, as the committed runs computed them
+         from the container's geoms -->
+    <numeric name="pchekov:queries:start_region" data="0.50 -0.70 -0.08 0.85 0.00 0.25"/>
+    <numeric name="pchekov:queries:start_exclusion" data="0.49999999999999994 -0.55 -1e9 0.9 -0.14999999999999997 1e9"/>
+    <numeric name="pchekov:queries:goal_region" data="0.6249999999999999 -0.425 -0.07499999999999998 0.775 -0.27499999999999997 -0.014999999999999986"/>
+    <numeric name="pchekov:queries:max_tilt" data="0.5235987755982988"/>
+  </custom>
+
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.80" rgb2="0.72 0.72 0.70" width="256" height="256"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0"/>

@@ -9,6 +9,20 @@
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
   </visual>
 
+  <custom>
+    <text name="pchekov:title" data="Tabletop with a Pole"/>
+    <text name="pchekov:planning_arm" data="right"/>
+    <text name="pchekov:paper_scenario" data="pole"/>
+    <!-- queries (docs/scenes.md): the gripper 0.07-0.40 m above the table top, pointing down
+         within 30 degrees, the start on one side of the pole and the goal on the other (0.10 m
+         from its axis at y = -0.35; the bounds are -0.35 -+ 0.10 to the last digit, as the
+         committed runs sampled them) -->
+    <numeric name="pchekov:queries:start_region" data="0.50 -0.70 -0.08 0.85 -0.44999999999999996 0.25"/>
+    <numeric name="pchekov:queries:goal_region" data="0.50 -0.24999999999999997 -0.08 0.85 0.00 0.25"/>
+    <numeric name="pchekov:queries:max_tilt" data="0.5235987755982988"/>
+    <text name="pchekov:queries:either_way" data="true"/>
+  </custom>
+
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.80" rgb2="0.72 0.72 0.70" width="256" height="256"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0"/>

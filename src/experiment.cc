@@ -212,28 +212,27 @@ Roadmap ValidatedRoadmap(const CollisionChecker& checker, const ExperimentSettin
 
 struct Experiment::Impl {
   explicit Impl(const ExperimentSettings& s)
-      : robot(Robot::Load(s.scene)), checker(robot), roadmap(ValidatedRoadmap(checker, s)) {}
+      : robot(Robot::Load(s.scene, s.arm)), checker(robot), roadmap(ValidatedRoadmap(checker, s)) {}
   Robot robot;
   CollisionChecker checker;
   Roadmap roadmap;
-  SceneKind kind = SceneKind::kGeneric;
+  PaperScenario scenario = PaperScenario::kNone;
 };
 
 Experiment::Experiment(ExperimentSettings settings) : settings_(std::move(settings)) {
   CheckSettings(settings_);
   settings_.pchekov.risk.threads = settings_.threads;
   impl_ = std::make_unique<Impl>(settings_);
-  const int dof = impl_->robot.dof();
   if (settings_.pchekov.noise.acceleration_psd.size() == 0) {
-    settings_.pchekov.noise = NoiseModel::Default(dof);
+    settings_.pchekov.noise = impl_->robot.noise();
   }
-  impl_->kind = DetectSceneKind(impl_->robot.model());
+  impl_->scenario = PaperScenarioOf(impl_->robot);
 }
 
 Experiment::~Experiment() = default;
 
 const Robot& Experiment::robot() const { return impl_->robot; }
-SceneKind Experiment::scene_kind() const { return impl_->kind; }
+PaperScenario Experiment::paper_scenario() const { return impl_->scenario; }
 
 std::vector<Query> Experiment::MakeCases() const {
   const ExperimentSettings& s = settings_;
@@ -258,6 +257,7 @@ std::string Experiment::ConfigJson() const {
   json j = {
       {"format", 1},
       {"scene", s.scene},
+      {"arm", impl_->robot.arm()},
       {"model_hash", impl_->robot.model_hash()},
       {"cases", s.cases},
       {"case_source", cases},

@@ -6,6 +6,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "custom_entries.h"
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "pchekov/io.h"
@@ -77,13 +78,21 @@ std::string Format(double v, bool percent) {
 
 }  // namespace
 
+PaperScenario PaperScenarioOf(const Robot& robot) {
+  const auto text = internal::CustomText(robot.model(), "pchekov:paper_scenario");
+  if (!text) return PaperScenario::kNone;
+  if (*text == "pole") return PaperScenario::kPole;
+  if (*text == "container") return PaperScenario::kContainer;
+  throw Error("scene '" + robot.scene_path() + "', pchekov:paper_scenario: \"" + *text +
+              "\" is not one of the paper's scenarios (pole, container)");
+}
+
 ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
-                            const ExperimentSettings& settings, SceneKind kind) {
+                            const ExperimentSettings& settings, PaperScenario scenario,
+                            const std::string& scene_name) {
   ExperimentSummary s;
   s.scene = settings.scene;
-  s.scene_name = kind == SceneKind::kPole        ? "Tabletop with a Pole"
-                 : kind == SceneKind::kContainer ? "Tabletop with a Container"
-                                                 : settings.scene;
+  s.scene_name = scene_name;
   s.chance = settings.pchekov.chance;
   s.tolerance = settings.tolerance;
   s.runs = settings.runs;
@@ -172,7 +181,9 @@ ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
     row.measure = p.measure;
     row.value = values[i].first;
     row.n = values[i].second;
-    row.paper = kind == SceneKind::kPole ? p.pole : kind == SceneKind::kContainer ? p.container : kNaN;
+    row.paper = scenario == PaperScenario::kPole        ? p.pole
+                : scenario == PaperScenario::kContainer ? p.container
+                                                        : kNaN;
     row.percent = p.percent;
     s.table.push_back(row);
   }
@@ -181,7 +192,7 @@ ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
   s.failed_edge = frac(breakdown[2]);
   s.failed_other = frac(breakdown[3]);
   for (int b = 0; b < 4; ++b) {
-    s.paper_breakdown[b] = kind == SceneKind::kContainer ? kPaperBreakdownContainer[b] : kNaN;
+    s.paper_breakdown[b] = scenario == PaperScenario::kContainer ? kPaperBreakdownContainer[b] : kNaN;
   }
   s.median_planning_chekov = Median(times[0]);
   s.median_planning_pchekov = Median(times[1]);

@@ -20,20 +20,6 @@ std::string FormatValue(double v) {
   return out.str();
 }
 
-// throws unless `v` has `dof` finite entries >= 0
-void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof) {
-  if (v.size() != dof) {
-    throw Error("NoiseModel::Validate: field " + field + " has " + std::to_string(v.size()) +
-                " values, expected " + std::to_string(dof));
-  }
-  for (int i = 0; i < dof; ++i) {
-    if (!std::isfinite(v[i]) || v[i] < 0) {
-      throw Error("NoiseModel::Validate: field " + field + "[" + std::to_string(i) + "] = " +
-                  FormatValue(v[i]) + " must be finite and >= 0");
-    }
-  }
-}
-
 void CheckWeight(double w, const std::string& field, bool positive) {
   if (!std::isfinite(w) || w < 0 || (positive && w == 0)) {
     throw Error("ComputeLqgMp: field LqgSettings::" + field + " = " + FormatValue(w) +
@@ -68,55 +54,6 @@ void CheckTrajectory(const Trajectory& trajectory, int dof) {
 Eigen::MatrixXd Symmetrized(const Eigen::MatrixXd& X) { return 0.5 * (X + X.transpose()); }
 
 }  // namespace
-
-NoiseModel NoiseModel::Default(int dof) {
-  if (dof <= 0) throw Error("NoiseModel::Default: dof = " + std::to_string(dof) + " must be > 0");
-  NoiseModel noise;
-  // calibrated (README, Noise model): 1.25 x the first guess of 0.01 rad, 0.01 rad/s,
-  // 5e-4 rad^2/s^3, 0.01 m, 0.05 rad, 0.02 rad, so that deterministic Chekov plans collide in
-  // 20-45% of noisy executions
-  noise.initial_position_std = Eigen::VectorXd::Constant(dof, 0.0125);
-  noise.initial_velocity_std = Eigen::VectorXd::Constant(dof, 0.0125);
-  noise.acceleration_psd = Eigen::VectorXd::Constant(dof, 7.8125e-4);
-  noise.camera_position_std = 0.0125;
-  noise.camera_orientation_std = 0.0625;
-  noise.encoder_std = 0.025;
-  return noise;
-}
-
-NoiseModel NoiseModel::Scaled(double factor) const {
-  if (!(factor > 0) || !std::isfinite(factor)) {
-    throw Error("NoiseModel::Scaled: the factor must be positive and finite, got " +
-                std::to_string(factor));
-  }
-  NoiseModel scaled = *this;
-  scaled.initial_position_std *= factor;
-  scaled.initial_velocity_std *= factor;
-  scaled.acceleration_psd *= factor * factor;
-  scaled.camera_position_std *= factor;
-  scaled.camera_orientation_std *= factor;
-  scaled.encoder_std *= factor;
-  return scaled;
-}
-
-void NoiseModel::Validate(int dof) const {
-  if (dof <= 0) throw Error("NoiseModel::Validate: dof = " + std::to_string(dof) + " must be > 0");
-  CheckStdVector(initial_position_std, "initial_position_std", dof);
-  CheckStdVector(initial_velocity_std, "initial_velocity_std", dof);
-  CheckStdVector(acceleration_psd, "acceleration_psd", dof);
-  if (!std::isfinite(camera_position_std) || !(camera_position_std > 0)) {
-    throw Error("NoiseModel::Validate: field camera_position_std = " +
-                FormatValue(camera_position_std) + " m must be finite and > 0");
-  }
-  if (!std::isfinite(camera_orientation_std) || !(camera_orientation_std > 0)) {
-    throw Error("NoiseModel::Validate: field camera_orientation_std = " +
-                FormatValue(camera_orientation_std) + " rad must be finite and > 0");
-  }
-  if (!std::isfinite(encoder_std) || encoder_std < 0) {
-    throw Error("NoiseModel::Validate: field encoder_std = " + FormatValue(encoder_std) +
-                " rad must be finite and >= 0");
-  }
-}
 
 Eigen::MatrixXd ProcessNoiseCovariance(const NoiseModel& noise, double dt) {
   const int dof = static_cast<int>(noise.acceleration_psd.size());

@@ -24,15 +24,15 @@ const std::vector<double>& TestedRisks(const TrajectoryRisk& risk, const PChekov
 
 double Sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
 
-// settings.noise, or the documented default when its vectors are empty
-NoiseModel ResolvedNoise(const PChekovSettings& s, int dof) {
+// settings.noise, or the robot's declared noise model when its vectors are empty
+NoiseModel ResolvedNoise(const PChekovSettings& s, const Robot& robot) {
   const NoiseModel& n = s.noise;
   const bool empty = n.initial_position_std.size() == 0 && n.initial_velocity_std.size() == 0 &&
                      n.acceleration_psd.size() == 0;
-  return empty ? NoiseModel::Default(dof) : n;
+  return empty ? robot.noise() : n;
 }
 
-void CheckSettings(const PChekovSettings& s, int dof) {
+void CheckSettings(const PChekovSettings& s, const Robot& robot) {
   auto fail = [](const std::string& what, double v) {
     throw Error("PChekov: " + what + " " + std::to_string(v));
   };
@@ -49,7 +49,7 @@ void CheckSettings(const PChekovSettings& s, int dof) {
   if (!(s.screen_factor >= 1) || !std::isfinite(s.screen_factor)) {
     fail("screen_factor must be finite and >= 1, got", s.screen_factor);
   }
-  ResolvedNoise(s, dof).Validate(dof);
+  ResolvedNoise(s, robot).Validate(robot.dof());
 }
 
 struct Assessment {
@@ -138,11 +138,10 @@ std::vector<double> ReallocateRisk(const std::vector<double>& bounds,
 PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
                                const PChekovSettings& settings) {
   const auto t0 = Clock::now();
-  const int dof = checker.robot().dof();
-  CheckSettings(settings, dof);
+  CheckSettings(settings, checker.robot());
   PChekovResult result;
   result.plan = plan;
-  result.noise = ResolvedNoise(settings, dof);
+  result.noise = ResolvedNoise(settings, checker.robot());
   if (plan.status != PlanStatus::kSuccess) {
     result.status = PChekovStatus::kPlanningFailure;
     result.message = "deterministic Chekov: " + ToString(plan.status) + " (" + plan.message + ")";
@@ -172,7 +171,7 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
 }
 
 void ValidatePChekovSettings(const CollisionChecker& checker, const PChekovSettings& settings) {
-  CheckSettings(settings, checker.robot().dof());
+  CheckSettings(settings, checker.robot());
   const double max_hit_in = MaxHitIn(checker, settings);
   if (settings.initial_hit_in > max_hit_in + 1e-9) {
     throw Error(
@@ -211,7 +210,7 @@ PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd&
   double reused_seconds = 0;
   auto elapsed = [&] { return Since(t0) + reused_seconds; };
   const PChekovSettings& s = settings_;
-  const NoiseModel noise = ResolvedNoise(s, checker_.robot().dof());
+  const NoiseModel noise = ResolvedNoise(s, checker_.robot());
   const std::optional<RiskSettings> screen = ScreenSettings(s, checker_.robot().dof());
   const int T = s.chekov.trajopt.waypoints;
   PChekovResult result;

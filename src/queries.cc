@@ -6,31 +6,32 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "custom_entries.h"
 #include "pchekov/error.h"
 #include "pchekov/ik.h"
 
 namespace pchekov {
 namespace {
 
-struct Box {
-  Eigen::Vector3d lo, hi;
-  bool Contains(const Eigen::Vector3d& p) const {
-    return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
-  }
-};
-
-Eigen::Vector3d GeomPos(const mjModel* m, int g) {
-  return Eigen::Map<const Eigen::Vector3d>(m->geom_pos + 3 * g);
+// rotation that turns unit vector `from` onto unit vector `to` (identity when they are equal)
+Eigen::Matrix3d RotationBetween(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  if (from == to) return Eigen::Matrix3d::Identity();
+  return Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix();
 }
 
-// a target pose at p with the site's z axis within max_tilt of straight down, random yaw
-Eigen::Isometry3d RandomDownPose(const Eigen::Vector3d& p, double max_tilt, std::mt19937_64& rng) {
+// a target pose of the end-effector site at p whose approach axis (`axis`, site frame) lies
+// within max_tilt of `direction` (world), uniform over that cap, with a random turn about it
+Eigen::Isometry3d RandomApproachPose(const Eigen::Vector3d& p, const Eigen::Vector3d& axis,
+                                     const Eigen::Vector3d& direction, double max_tilt,
+                                     std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0, 1);
-  // uniform over the spherical cap around -z
+  // uniform over the spherical cap around -z, then turned onto the direction
   const double cos_tilt = 1 - u(rng) * (1 - std::cos(max_tilt));
   const double azimuth = 2 * M_PI * u(rng);
   const double sin_tilt = std::sqrt(std::max(0.0, 1 - cos_tilt * cos_tilt));
-  const Eigen::Vector3d z(sin_tilt * std::cos(azimuth), sin_tilt * std::sin(azimuth), -cos_tilt);
+  Eigen::Vector3d z(sin_tilt * std::cos(azimuth), sin_tilt * std::sin(azimuth), -cos_tilt);
+  const Eigen::Vector3d down(0, 0, -1);
+  if (direction != down) z = RotationBetween(down, direction) * z;
   const Eigen::Vector3d ref = std::abs(z.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   const Eigen::Vector3d x0 = (ref - ref.dot(z) * z).normalized();
   const Eigen::Vector3d y0 = z.cross(x0);
@@ -39,18 +40,23 @@ Eigen::Isometry3d RandomDownPose(const Eigen::Vector3d& p, double max_tilt, std:
   X.linear().col(0) = std::cos(yaw) * x0 + std::sin(yaw) * y0;
   X.linear().col(1) = z.cross(X.linear().col(0));
   X.linear().col(2) = z;
+  // the frame's z axis is the approach axis; turn the site so that its own axis lands there
+  if (axis != Eigen::Vector3d::UnitZ()) {
+    X.linear() = X.linear() * RotationBetween(axis, Eigen::Vector3d::UnitZ());
+  }
   X.translation() = p;
   return X;
 }
 
 class Sampler {
  public:
-  Sampler(const CollisionChecker& checker, const QuerySettings& settings, unsigned seed)
-      : checker_(checker), robot_(checker.robot()), settings_(settings), rng_(seed),
-        data_(robot_.MakeData()) {}
+  Sampler(const CollisionChecker& checker, const QueryRegions& regions,
+          const QuerySettings& settings, unsigned seed)
+      : checker_(checker), robot_(checker.robot()), regions_(regions), settings_(settings),
+        rng_(seed), data_(robot_.MakeData()) {}
 
   // a collision-free configuration whose end effector lies in `box`, or throws
-  Eigen::VectorXd Configuration(const Box& box, bool near_limit, const std::string& what) {
+  Eigen::VectorXd Configuration(const Box3& box, bool near_limit, const std::string& what) {
     std::uniform_real_distribution<double> u(0, 1);
     const int n = robot_.dof();
     const Eigen::VectorXd& lo = robot_.lower_limits();
@@ -58,7 +64,8 @@ class Sampler {
     for (int pose = 0; pose < settings_.max_poses; ++pose) {
       Eigen::Vector3d p;
       for (int k = 0; k < 3; ++k) p[k] = box.lo[k] + u(rng_) * (box.hi[k] - box.lo[k]);
-      const Eigen::Isometry3d X_WT = RandomDownPose(p, settings_.max_tilt, rng_);
+      const Eigen::Isometry3d X_WT = RandomApproachPose(
+          p, robot_.approach_axis(), regions_.approach_direction, regions_.max_tilt, rng_);
       std::vector<bool> frozen(n, false);
       int limit_joint = -1;
       double limit_value = 0;
@@ -81,8 +88,10 @@ class Sampler {
         if (clear && !checker_.InCollision(data_.get(), *q)) return *q;
       }
     }
-    throw Error("SampleQueries: no collision-free " + what + " found in " +
-                std::to_string(settings_.max_poses) + " sampled poses");
+    throw Error("SampleQueries: scene '" + robot_.scene_path() + "': no collision-free " +
+                what + " found in " + std::to_string(settings_.max_poses) +
+                " sampled poses; check that the arm reaches pchekov:queries:" + what +
+                "_region with its approach axis within max_tilt of approach_direction");
   }
 
   Eigen::Vector3d EndEffector(const Eigen::VectorXd& q) {
@@ -93,6 +102,7 @@ class Sampler {
  private:
   const CollisionChecker& checker_;
   const Robot& robot_;
+  QueryRegions regions_;
   QuerySettings settings_;
   std::mt19937_64 rng_;
   DataPtr data_;
@@ -112,59 +122,109 @@ Eigen::VectorXd JsonVector(const nlohmann::json& entry, const char* field, const
 
 std::vector<double> ToStd(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
+
+std::string Entry(const char* field) { return std::string("pchekov:queries:") + field; }
+
+// a declared region: 6 values, lo <= hi in each coordinate
+std::optional<Box3> DeclaredBox(const mjModel* m, const std::string& where, const char* field) {
+  const auto v = internal::CustomNumeric(m, Entry(field));
+  if (!v) return std::nullopt;
+  if (v->size() != 6 || !Eigen::Map<const Eigen::VectorXd>(v->data(), 6).allFinite()) {
+    throw Error(where + ", " + Entry(field) + ": give 6 finite values, xmin ymin zmin xmax ymax "
+                "zmax (world frame, m)");
+  }
+  Box3 box{Eigen::Vector3d(v->data()), Eigen::Vector3d(v->data() + 3)};
+  if (!(box.lo.array() <= box.hi.array()).all()) {
+    throw Error(where + ", " + Entry(field) + ": the box is empty (a min above its max)");
+  }
+  return box;
+}
+
+// the arm's reach: a box around its first joint as wide as the chain from there to the site
+QueryRegions ReachRegions(const Robot& robot) {
+  const mjModel* m = robot.model();
+  DataPtr d = robot.MakeData();
+  mj_kinematics(m, d.get());
+  int joint = -1;
+  for (int j = 0; j < m->njnt; ++j) {
+    if (m->jnt_qposadr[j] == robot.qpos_address()[0]) joint = j;
+  }
+  const int first_body = m->jnt_bodyid[joint];
+  const int site = robot.end_effector_site();
+  double reach = Eigen::Map<const Eigen::Vector3d>(m->site_pos + 3 * site).norm();
+  for (int b = m->site_bodyid[site]; b != first_body && b > 0; b = m->body_parentid[b]) {
+    reach += Eigen::Map<const Eigen::Vector3d>(m->body_pos + 3 * b).norm();
+  }
+  const Eigen::Vector3d centre = Eigen::Map<const Eigen::Vector3d>(d->xanchor + 3 * joint);
+  QueryRegions regions;
+  regions.start = regions.goal = {centre.array() - reach, centre.array() + reach};
+  return regions;
+}
+
 }  // namespace
 
-SceneKind DetectSceneKind(const mjModel* m) {
-  if (mj_name2id(m, mjOBJ_GEOM, "pole") >= 0) return SceneKind::kPole;
-  if (mj_name2id(m, mjOBJ_GEOM, "container_floor") >= 0 &&
-      mj_name2id(m, mjOBJ_GEOM, "container_wall_xn") >= 0) {
-    return SceneKind::kContainer;
+QueryRegions SceneQueryRegions(const Robot& robot) {
+  const mjModel* m = robot.model();
+  const std::string where = "scene '" + robot.scene_path() + "'";
+  const auto start = DeclaredBox(m, where, "start_region");
+  const auto goal = DeclaredBox(m, where, "goal_region");
+  if (!start && !goal) {
+    QueryRegions regions = ReachRegions(robot);
+    spdlog::warn("{} declares no query regions (pchekov:queries:start_region, goal_region): "
+                 "sampling start and goal anywhere within the arm's reach, in any orientation",
+                 where);
+    return regions;
   }
-  return SceneKind::kGeneric;
+  if (!start || !goal) {
+    throw Error(where + ": declares " + Entry(start ? "start_region" : "goal_region") +
+                " but not " + Entry(start ? "goal_region" : "start_region") + "; give both");
+  }
+  QueryRegions regions;
+  regions.declared = true;
+  regions.start = *start;
+  regions.goal = *goal;
+  regions.start_exclusion = DeclaredBox(m, where, "start_exclusion");
+  if (const auto v = internal::CustomNumeric(m, Entry("approach_direction"))) {
+    const bool ok = v->size() == 3 && Eigen::Map<const Eigen::Vector3d>(v->data()).allFinite();
+    if (!ok || !(Eigen::Map<const Eigen::Vector3d>(v->data()).norm() > 1e-9)) {
+      throw Error(where + ", " + Entry("approach_direction") +
+                  ": give 3 finite values, not all 0 (a world-frame direction)");
+    }
+    regions.approach_direction = Eigen::Vector3d(v->data()).normalized();
+  }
+  if (const auto v = internal::CustomNumeric(m, Entry("max_tilt"))) {
+    if (v->size() != 1 || !((*v)[0] >= 0 && (*v)[0] <= M_PI)) {
+      throw Error(where + ", " + Entry("max_tilt") + ": give one angle in [0, pi] (rad)");
+    }
+    regions.max_tilt = (*v)[0];
+  }
+  if (const auto text = internal::CustomText(m, Entry("either_way"))) {
+    if (*text != "true" && *text != "false") {
+      throw Error(where + ", " + Entry("either_way") + ": write \"true\" or \"false\", not \"" +
+                  *text + "\"");
+    }
+    regions.either_way = *text == "true";
+  }
+  return regions;
 }
 
 std::vector<Query> SampleQueries(const CollisionChecker& checker, int count, unsigned seed,
                                  const QuerySettings& settings) {
   if (count < 0) throw Error("SampleQueries: count must be >= 0, got " + std::to_string(count));
-  const mjModel* m = checker.robot().model();
-  const Box region{settings.region_min, settings.region_max};
-  Box start_box = region, goal_box = region;
-  Box forbidden_start{Eigen::Vector3d::Constant(1), Eigen::Vector3d::Constant(-1)};  // empty
-  const SceneKind kind = DetectSceneKind(m);
-  if (kind == SceneKind::kPole) {
-    const double y = GeomPos(m, mj_name2id(m, mjOBJ_GEOM, "pole")).y();
-    start_box.hi.y() = y - 0.10;
-    goal_box.lo.y() = y + 0.10;
-  } else if (kind == SceneKind::kContainer) {
-    const int floor = mj_name2id(m, mjOBJ_GEOM, "container_floor");
-    const int wall = mj_name2id(m, mjOBJ_GEOM, "container_wall_xn");
-    const Eigen::Vector3d c = GeomPos(m, floor);
-    const Eigen::Vector3d half(m->geom_size[3 * floor], m->geom_size[3 * floor + 1],
-                               m->geom_size[3 * floor + 2]);
-    const double wall_thickness = 2 * m->geom_size[3 * wall];
-    const double floor_top = c.z() + half.z();
-    const double inset = wall_thickness + 0.06;
-    goal_box.lo << c.x() - half.x() + inset, c.y() - half.y() + inset, floor_top + 0.06;
-    goal_box.hi << c.x() + half.x() - inset, c.y() + half.y() - inset, floor_top + 0.12;
-    // the start is over the table but not above the container's footprint
-    forbidden_start.lo << c.x() - half.x() - 0.05, c.y() - half.y() - 0.05, -1e9;
-    forbidden_start.hi << c.x() + half.x() + 0.05, c.y() + half.y() + 0.05, 1e9;
-  }
-
-  Sampler sampler(checker, settings, seed);
+  const QueryRegions regions = SceneQueryRegions(checker.robot());
+  Sampler sampler(checker, regions, settings, seed);
   std::vector<Query> queries;
   for (int k = 0; k < count; ++k) {
     Query query;
     query.near_limit = sampler.Uniform() < settings.near_limit_share;
     const bool limit_at_start = sampler.Uniform() < 0.5;
-    // pole scene: either side may be the start
-    const bool swap = kind == SceneKind::kPole && sampler.Uniform() < 0.5;
-    const Box& a = swap ? goal_box : start_box;
-    const Box& b = swap ? start_box : goal_box;
+    const bool swap = regions.either_way && sampler.Uniform() < 0.5;
+    const Box3& a = swap ? regions.goal : regions.start;
+    const Box3& b = swap ? regions.start : regions.goal;
     do {
       query.start = sampler.Configuration(a, query.near_limit && limit_at_start, "start");
       query.start_ee = sampler.EndEffector(query.start);
-    } while (forbidden_start.Contains(query.start_ee));
+    } while (regions.start_exclusion && regions.start_exclusion->Contains(query.start_ee));
     query.goal = sampler.Configuration(b, query.near_limit && !limit_at_start, "goal");
     query.goal_ee = sampler.EndEffector(query.goal);
     queries.push_back(std::move(query));

@@ -6,17 +6,18 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
+#include "custom_entries.h"
 #include "pchekov/error.h"
 #include "pchekov/mujoco_log.h"
 
 namespace pchekov {
 namespace {
-
-const char* const kJointSuffixes[] = {"s0", "s1", "e0", "e1", "w0", "w1", "w2"};
 
 std::string FormatValue(double v) {
   std::ostringstream out;
@@ -33,6 +34,142 @@ std::string HashModel(const mjModel* m) {
   char hex[17];
   std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(hash));
   return hex;
+}
+
+
+using internal::CustomNumeric;
+using internal::CustomText;
+
+std::string ArmEntry(const std::string& arm, const char* field) {
+  return "pchekov:arm:" + arm + ":" + field;
+}
+
+std::string JoinWords(const std::vector<std::string>& words) {
+  std::string joined;
+  for (const std::string& w : words) joined += (joined.empty() ? "" : ", ") + w;
+  return joined;
+}
+
+// the arm that plans: `requested`, else the scene's pchekov:planning_arm, else the only one
+std::string ChooseArm(const mjModel* m, const std::string& where,
+                      const std::vector<std::string>& arms, const std::string& requested) {
+  if (arms.empty()) {
+    throw Error(where + " declares no arm: add <text name=\"pchekov:arm:NAME:joints\" "
+                "data=\"the planning joints in order\"/> and its other entries to <custom> "
+                "(docs/scenes.md)");
+  }
+  std::string arm = requested;
+  if (arm.empty()) {
+    const auto declared = CustomText(m, "pchekov:planning_arm");
+    if (declared) {
+      arm = *declared;
+    } else if (arms.size() == 1) {
+      arm = arms[0];
+    } else {
+      throw Error(where + " declares the arms " + JoinWords(arms) +
+                  ": pick one with --arm, or add <text name=\"pchekov:planning_arm\" data=\"" +
+                  arms[0] + "\"/> to the scene's <custom>");
+    }
+  }
+  if (std::find(arms.begin(), arms.end(), arm) == arms.end()) {
+    throw Error(where + " declares no arm '" + arm + "' (arms: " + JoinWords(arms) + ")");
+  }
+  return arm;
+}
+
+// the name of the first actuator on joint j that is not a plain torque motor, or ""
+std::string NonMotorActuator(const mjModel* m, int j) {
+  for (int u = 0; u < m->nu; ++u) {
+    const bool on_joint = (m->actuator_trntype[u] == mjTRN_JOINT ||
+                           m->actuator_trntype[u] == mjTRN_JOINTINPARENT) &&
+                          m->actuator_trnid[2 * u] == j;
+    const bool motor = m->actuator_gaintype[u] == mjGAIN_FIXED &&
+                       m->actuator_biastype[u] == mjBIAS_NONE &&
+                       m->actuator_dyntype[u] == mjDYN_NONE;
+    if (on_joint && !motor) {
+      const char* name = mj_id2name(m, mjOBJ_ACTUATOR, u);
+      return name ? name : "actuator " + std::to_string(u);
+    }
+  }
+  return "";
+}
+
+// a planning joint: exists, is a limited hinge, and no servo drives it
+int PlanningJoint(const mjModel* m, const std::string& where, const std::string& entry,
+                  const std::string& name) {
+  const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+  if (j < 0) throw Error(where + ", " + entry + ": no joint '" + name + "' in the scene");
+  if (m->jnt_type[j] != mjJNT_HINGE) {
+    throw Error(where + ", " + entry + ": joint '" + name +
+                "' is not a hinge; list only hinge joints");
+  }
+  if (!m->jnt_limited[j]) {
+    throw Error(where + ", " + entry + ": joint '" + name +
+                "' has no range; give it range=\"lower upper\" (rad) and limited=\"true\"");
+  }
+  const std::string servo = NonMotorActuator(m, j);
+  if (!servo.empty()) {
+    throw Error(where + ", " + entry + ": joint '" + name + "' is driven by '" + servo +
+                "', which is not a torque motor; drive planning joints with <motor joint=\"" +
+                name + "\" ctrlrange=\"-effort effort\"/> (the executor applies torques)");
+  }
+  return j;
+}
+
+// a numeric entry of 1 value (every joint) or `dof` values, each finite and >= 0 (> 0 when
+// `positive`); nothing when the entry is absent
+std::optional<Eigen::VectorXd> PerJointEntry(const mjModel* m, const std::string& where,
+                                             const std::string& entry, int dof, bool positive) {
+  const auto data = CustomNumeric(m, entry);
+  if (!data) return std::nullopt;
+  const int n = static_cast<int>(data->size());
+  if (n != 1 && n != dof) {
+    throw Error(where + ", " + entry + ": has " + std::to_string(n) + " values; give 1 or " +
+                std::to_string(dof) + " (one per planning joint)");
+  }
+  Eigen::VectorXd v(dof);
+  for (int i = 0; i < dof; ++i) {
+    const double x = (*data)[n == 1 ? 0 : i];
+    if (!std::isfinite(x) || x < 0 || (positive && x == 0)) {
+      throw Error(where + ", " + entry + ": value " + FormatValue(x) + " must be finite and " +
+                  (positive ? "> 0" : ">= 0"));
+    }
+    v[i] = x;
+  }
+  return v;
+}
+
+// pchekov:noise:*, each entry falling back to NoiseModel::Default's value
+NoiseModel DeclaredNoise(const mjModel* m, const std::string& where, int dof) {
+  NoiseModel noise = NoiseModel::Default(dof);
+  std::vector<std::string> missing;
+  auto vector_field = [&](const char* field, Eigen::VectorXd& value) {
+    const auto v = PerJointEntry(m, where, std::string("pchekov:noise:") + field, dof, false);
+    if (v) value = *v;
+    if (!v) missing.push_back(field);
+  };
+  auto scalar_field = [&](const char* field, double& value) {
+    const auto v = PerJointEntry(m, where, std::string("pchekov:noise:") + field, 1, false);
+    if (v) value = (*v)[0];
+    if (!v) missing.push_back(field);
+  };
+  vector_field("initial_position_std", noise.initial_position_std);
+  vector_field("initial_velocity_std", noise.initial_velocity_std);
+  vector_field("acceleration_psd", noise.acceleration_psd);
+  scalar_field("camera_position_std", noise.camera_position_std);
+  scalar_field("camera_orientation_std", noise.camera_orientation_std);
+  scalar_field("encoder_std", noise.encoder_std);
+  if (!missing.empty()) {
+    spdlog::warn("{} declares no pchekov:noise: {}; using the built-in values (docs/scenes.md; "
+                 "tools/calibrate_noise.sh finds a scale for a new robot)",
+                 where, JoinWords(missing));
+  }
+  try {
+    noise.Validate(dof);
+  } catch (const Error& e) {
+    throw Error(where + ", pchekov:noise: " + e.what());
+  }
+  return noise;
 }
 
 }  // namespace
@@ -56,40 +193,71 @@ Robot Robot::Load(const std::string& scene_path, const std::string& arm) {
   return Robot(ModelPtr(raw, mj_deleteModel), scene_path, arm);
 }
 
-Robot::Robot(ModelPtr model, std::string scene_path, std::string arm)
-    : model_(std::move(model)), scene_path_(std::move(scene_path)), arm_(std::move(arm)) {
+Robot::Robot(ModelPtr model, std::string scene_path, const std::string& arm)
+    : model_(std::move(model)), scene_path_(std::move(scene_path)) {
   const mjModel* m = model_.get();
-  const int n = sizeof(kJointSuffixes) / sizeof(kJointSuffixes[0]);
+  const std::string where = "Robot::Load: scene '" + scene_path_ + "'";
+  declared_arms_ = internal::CustomTextsBetween(m, "pchekov:arm:", ":joints");
+  arm_ = ChooseArm(m, where, declared_arms_, arm);
+  title_ = CustomText(m, "pchekov:title").value_or(
+      std::filesystem::path(scene_path_).stem().string());
+  ReadJoints(where);
+  ReadEndEffector(where);
+  noise_ = DeclaredNoise(m, where, dof());
+  const int key = mj_name2id(m, mjOBJ_KEY, "home");
+  if (key < 0) {
+    throw Error(where + " has no keyframe 'home'; add <keyframe><key name=\"home\" "
+                "qpos=\"...\"/></keyframe>");
+  }
+  model_hash_ = HashModel(m);
+  home_qpos_ = Eigen::Map<const Eigen::VectorXd>(m->key_qpos + key * m->nq, m->nq);
+  spdlog::debug("loaded '{}': arm '{}' with {} joints, nq={} nv={} nu={} ngeom={}", scene_path_,
+                arm_, dof(), m->nq, m->nv, m->nu, m->ngeom);
+}
+
+void Robot::ReadJoints(const std::string& where) {
+  const mjModel* m = model_.get();
+  const std::string entry = ArmEntry(arm_, "joints");
+  joint_names_ = internal::Words(CustomText(m, entry).value());
+  if (joint_names_.empty()) throw Error(where + ", " + entry + ": names no joint");
+  const int n = dof();
+  std::vector<int> joints;
   lower_.resize(n);
   upper_.resize(n);
-  vmax_.resize(n);
-  arm_body_.assign(m->nbody, false);
   for (int i = 0; i < n; ++i) {
-    const std::string name = arm_ + "_" + kJointSuffixes[i];
-    const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str());
-    if (j < 0) {
-      throw Error("Robot::Load: scene '" + scene_path_ + "' has no joint '" + name + "'");
+    const int j = PlanningJoint(m, where, entry, joint_names_[i]);
+    if (std::find(joints.begin(), joints.end(), j) != joints.end()) {
+      throw Error(where + ", " + entry + ": joint '" + joint_names_[i] + "' is listed twice");
     }
-    if (m->jnt_type[j] != mjJNT_HINGE || !m->jnt_limited[j]) {
-      throw Error("Robot::Load: joint '" + name + "' in '" + scene_path_ +
-                  "' must be a limited hinge");
-    }
-    joint_names_.push_back(name);
+    joints.push_back(j);
     qpos_adr_.push_back(m->jnt_qposadr[j]);
     dof_adr_.push_back(m->jnt_dofadr[j]);
     lower_[i] = m->jnt_range[2 * j];
     upper_[i] = m->jnt_range[2 * j + 1];
-    const std::string vname = "velocity_limit_" + name;
-    const int v = mj_name2id(m, mjOBJ_NUMERIC, vname.c_str());
-    if (v < 0 || m->numeric_size[v] != 1 || !(m->numeric_data[m->numeric_adr[v]] > 0)) {
-      throw Error("Robot::Load: scene '" + scene_path_ + "' has no positive <numeric name='" +
-                  vname + "'>");
-    }
-    vmax_[i] = m->numeric_data[m->numeric_adr[v]];
   }
-  // motor torque per joint: infinite when a motor on it is unlimited, or when it has none
-  torque_limit_.setZero(n);
+  const std::string vname = ArmEntry(arm_, "velocity_limits");
+  const auto data = CustomNumeric(m, vname);
+  if (!data || static_cast<int>(data->size()) != n) {
+    throw Error(where + ": add <numeric name=\"" + vname + "\" data=\"...\"/> with " +
+                std::to_string(n) + " velocity limits (rad/s), one per joint of " +
+                ArmEntry(arm_, "joints"));
+  }
+  vmax_ = Eigen::Map<const Eigen::VectorXd>(data->data(), n);
   for (int i = 0; i < n; ++i) {
+    if (!(vmax_[i] > 0) || !std::isfinite(vmax_[i])) {
+      throw Error(where + ", " + vname + ": the limit of joint '" + joint_names_[i] + "' is " +
+                  FormatValue(vmax_[i]) + "; velocity limits must be positive and finite (rad/s)");
+    }
+  }
+  ReadTorqueLimits();
+  MarkArmBodies();
+}
+
+// motor torque per joint: infinite when a motor on it is unlimited, or when it has none
+void Robot::ReadTorqueLimits() {
+  const mjModel* m = model_.get();
+  torque_limit_.setZero(dof());
+  for (int i = 0; i < dof(); ++i) {
     bool limited = true, driven = false;
     for (int u = 0; u < m->nu; ++u) {
       if (m->actuator_trntype[u] != mjTRN_JOINT ||
@@ -104,29 +272,46 @@ Robot::Robot(ModelPtr model, std::string scene_path, std::string arm)
     }
     if (!limited || !driven) torque_limit_[i] = std::numeric_limits<double>::infinity();
   }
-  // a body belongs to the arm when one of the arm's joints is on its path to the world
+}
+
+// a body belongs to the arm when one of the arm's joints is on its path to the world
+void Robot::MarkArmBodies() {
+  const mjModel* m = model_.get();
+  arm_body_.assign(m->nbody, false);
   for (int b = 1; b < m->nbody; ++b) {
     for (int a = b; a > 0 && !arm_body_[b]; a = m->body_parentid[a]) {
       for (int j = m->body_jntadr[a]; j >= 0 && j < m->body_jntadr[a] + m->body_jntnum[a]; ++j) {
-        for (int i = 0; i < n; ++i) {
+        for (int i = 0; i < dof(); ++i) {
           if (m->jnt_qposadr[j] == qpos_adr_[i]) arm_body_[b] = true;
         }
       }
     }
   }
-  const std::string site = arm_ + "_gripper";
-  ee_site_ = mj_name2id(m, mjOBJ_SITE, site.c_str());
-  if (ee_site_ < 0) {
-    throw Error("Robot::Load: scene '" + scene_path_ + "' has no site '" + site + "'");
+}
+
+void Robot::ReadEndEffector(const std::string& where) {
+  const mjModel* m = model_.get();
+  const std::string entry = ArmEntry(arm_, "end_effector");
+  const auto site = CustomText(m, entry);
+  if (!site) {
+    throw Error(where + ": add <text name=\"" + entry + "\" data=\"SITE\"/> naming the arm's "
+                "end-effector site");
   }
-  const int key = mj_name2id(m, mjOBJ_KEY, "home");
-  if (key < 0) {
-    throw Error("Robot::Load: scene '" + scene_path_ + "' has no keyframe 'home'");
+  ee_site_ = mj_name2id(m, mjOBJ_SITE, site->c_str());
+  if (ee_site_ < 0) throw Error(where + ", " + entry + ": no site '" + *site + "' in the scene");
+  if (!IsArmBody(m->site_bodyid[ee_site_])) {
+    throw Error(where + ", " + entry + ": site '" + *site + "' does not move with the arm's joints");
   }
-  model_hash_ = HashModel(m);
-  home_qpos_ = Eigen::Map<const Eigen::VectorXd>(m->key_qpos + key * m->nq, m->nq);
-  spdlog::debug("loaded '{}': nq={} nv={} nu={} ngeom={}", scene_path_, m->nq, m->nv, m->nu,
-                m->ngeom);
+  const std::string axis_entry = ArmEntry(arm_, "approach_axis");
+  if (const auto axis = CustomNumeric(m, axis_entry)) {
+    const bool ok = axis->size() == 3 && std::isfinite((*axis)[0] + (*axis)[1] + (*axis)[2]);
+    const Eigen::Vector3d a = ok ? Eigen::Vector3d(axis->data()) : Eigen::Vector3d::Zero();
+    if (!(a.norm() > 1e-9)) {
+      throw Error(where + ", " + axis_entry + ": give 3 finite values, not all 0 (a direction "
+                  "in the site's frame)");
+    }
+    approach_axis_ = a.normalized();
+  }
 }
 
 Eigen::VectorXd Robot::HomeArm() const {

@@ -42,7 +42,7 @@ TEST(Cli, CheckRejectsBadInputWithOneLine) {
   test::TempFile bad("<mujoco><worldbody>");
   ExpectOneLineError("check --scene " + bad.path(), bad.path());
   test::TempFile armless("<mujoco><worldbody/></mujoco>");
-  ExpectOneLineError("check --scene " + armless.path(), "no joint 'right_s0'");
+  ExpectOneLineError("check --scene " + armless.path(), "declares no arm: add <text name=\"pchekov:arm:NAME:joints\"");
   ExpectOneLineError("check --scene pole --q 0,0,0", "expected 7 joint values, got 3");
   ExpectOneLineError("check --scene pole --q 0,0,nan,0,0,0,0", "'nan' is not a finite number");
   ExpectOneLineError("check --scene pole --q 0,0,0,0,0,0,x", "'x' is not a number");

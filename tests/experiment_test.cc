@@ -191,12 +191,12 @@ TEST(ExperimentSummary, SaysWhatTheFirstPlanWasWithAnInitialHitIn) {
   settings.pchekov.initial_hit_in = 0;  // the paper's first plan
   const std::string paper = "so it is deterministic Chekov's";
   const std::string hit_in = "an initial hit-in distance of 0.04 m at every waypoint";
-  ExperimentSummary s = Summarize({}, settings, SceneKind::kPole);
+  ExperimentSummary s = Summarize({}, settings, PaperScenario::kPole, "Tabletop with a Pole");
   EXPECT_EQ(json::parse(SummaryToJson(s)).at("initial_hit_in"), 0.0);
   EXPECT_NE(SummaryToMarkdown(s).find(paper), std::string::npos);
   EXPECT_EQ(SummaryToMarkdown(s).find(hit_in), std::string::npos);
   settings.pchekov.initial_hit_in = 0.04;
-  s = Summarize({}, settings, SceneKind::kPole);
+  s = Summarize({}, settings, PaperScenario::kPole, "Tabletop with a Pole");
   EXPECT_EQ(json::parse(SummaryToJson(s)).at("initial_hit_in"), 0.04);
   EXPECT_NE(SummaryToMarkdown(s).find(hit_in), std::string::npos) << SummaryToMarkdown(s);
   EXPECT_EQ(SummaryToMarkdown(s).find(paper), std::string::npos);

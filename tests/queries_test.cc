@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
 #include <random>
 
 #include "pchekov/error.h"
@@ -57,6 +59,7 @@ void ExpectValidQueries(const CollisionChecker& checker, const std::vector<Query
   const Robot& robot = checker.robot();
   DataPtr d = robot.MakeData();
   const QuerySettings settings;
+  const QueryRegions regions = SceneQueryRegions(robot);
   for (const Query& q : queries) {
     for (const Eigen::VectorXd* c : {&q.start, &q.goal}) {
       EXPECT_FALSE(checker.InCollision(*c));
@@ -65,10 +68,11 @@ void ExpectValidQueries(const CollisionChecker& checker, const std::vector<Query
     }
     EXPECT_LT((robot.EndEffectorPose(d.get(), q.start).translation() - q.start_ee).norm(), 1e-12);
     EXPECT_LT((robot.EndEffectorPose(d.get(), q.goal).translation() - q.goal_ee).norm(), 1e-12);
-    // the gripper points down within the tilt
+    // the approach axis points along the scene's direction within the tilt
     for (const Eigen::VectorXd* c : {&q.start, &q.goal}) {
-      const Eigen::Vector3d z = robot.EndEffectorPose(d.get(), *c).linear().col(2);
-      EXPECT_LE(std::acos(std::clamp(-z.z(), -1.0, 1.0)), settings.max_tilt + 1e-3);
+      const Eigen::Vector3d a = robot.EndEffectorPose(d.get(), *c).linear() * robot.approach_axis();
+      const double cos_tilt = a.dot(regions.approach_direction);
+      EXPECT_LE(std::acos(std::clamp(cos_tilt, -1.0, 1.0)), regions.max_tilt + 1e-3);
     }
   }
 }
@@ -76,7 +80,6 @@ void ExpectValidQueries(const CollisionChecker& checker, const std::vector<Query
 TEST(Queries, PoleSceneStartAndGoalOnOppositeSides) {
   const Robot robot = Robot::Load(SourcePath("scenes/tabletop_pole.xml"));
   const CollisionChecker checker(robot);
-  ASSERT_EQ(DetectSceneKind(robot.model()), SceneKind::kPole);
   const auto queries = SampleQueries(checker, 6, 42);
   ASSERT_EQ(queries.size(), 6u);
   ExpectValidQueries(checker, queries);
@@ -98,7 +101,6 @@ TEST(Queries, PoleSceneStartAndGoalOnOppositeSides) {
 TEST(Queries, ContainerSceneGoalInsideTheContainer) {
   const Robot robot = Robot::Load(SourcePath("scenes/tabletop_container.xml"));
   const CollisionChecker checker(robot);
-  ASSERT_EQ(DetectSceneKind(robot.model()), SceneKind::kContainer);
   const auto queries = SampleQueries(checker, 4, 7);
   ExpectValidQueries(checker, queries);
   for (const Query& q : queries) {
@@ -160,6 +162,131 @@ TEST(Queries, JsonRoundTripAndErrors) {
             std::string::npos);
   EXPECT_NE(message(R"([{"start": [0,9,0,0,0,0,0], "goal": [0,0,0,0,0,0,0]}])").find("outside its limits"),
             std::string::npos);
+}
+
+
+// the scenes' declared regions give the committed experiments' queries, bit for bit
+TEST(Queries, DeclaredRegionsReproduceTheCommittedExperimentsQueries) {
+  for (const char* name : {"pole", "container"}) {
+    const Robot robot = Robot::Load(SourcePath(std::string("scenes/tabletop_") + name + ".xml"));
+    const CollisionChecker checker(robot);
+    const std::string file = SourcePath(std::string("results/") + name + "/queries.json");
+    std::ifstream in(file);
+    ASSERT_TRUE(in.good()) << file;
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::vector<Query> committed = QueriesFromJson(text, robot, file);
+    ASSERT_GE(committed.size(), 50u);
+    const std::vector<Query> sampled = SampleQueries(checker, 50, 1);
+    for (size_t k = 0; k < sampled.size(); ++k) {
+      EXPECT_EQ(sampled[k].start, committed[k].start) << name << " query " << k;
+      EXPECT_EQ(sampled[k].goal, committed[k].goal) << name << " query " << k;
+      EXPECT_EQ(sampled[k].near_limit, committed[k].near_limit) << name << " query " << k;
+    }
+  }
+}
+
+std::string RegionError(const std::string& custom) {
+  test::TempFile file(test::ProbeArmXml("type='sphere' size='0.02'", "", custom));
+  const Robot robot = Robot::Load(file.path());
+  try {
+    SceneQueryRegions(robot);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Queries, BadRegionsNameTheEntry) {
+  const std::string start = "<numeric name=\"pchekov:queries:start_region\" data=\"0.1 0.1 0.1 0.2 0.2 0.2\"/>\n";
+  const std::string goal = "<numeric name=\"pchekov:queries:goal_region\" data=\"0.1 -0.2 0.1 0.2 -0.1 0.2\"/>\n";
+  EXPECT_EQ(RegionError(start + goal), "");
+  EXPECT_NE(RegionError(start).find("declares pchekov:queries:start_region but not "
+                                    "pchekov:queries:goal_region; give both"),
+            std::string::npos);
+  EXPECT_NE(RegionError(start + "<numeric name=\"pchekov:queries:goal_region\" data=\"0 0 0 1 1\"/>")
+                .find("pchekov:queries:goal_region: give 6 finite values"),
+            std::string::npos);
+  EXPECT_NE(RegionError(start + "<numeric name=\"pchekov:queries:goal_region\" data=\"0 0 0.3 1 1 0.2\"/>")
+                .find("pchekov:queries:goal_region: the box is empty"),
+            std::string::npos);
+  EXPECT_NE(RegionError(start + goal + "<numeric name=\"pchekov:queries:max_tilt\" data=\"4\"/>")
+                .find("pchekov:queries:max_tilt: give one angle in [0, pi]"),
+            std::string::npos);
+  EXPECT_NE(RegionError(start + goal + "<numeric name=\"pchekov:queries:approach_direction\" data=\"0 0 0\"/>")
+                .find("pchekov:queries:approach_direction: give 3 finite values, not all 0"),
+            std::string::npos);
+  EXPECT_NE(RegionError(start + goal + "<text name=\"pchekov:queries:either_way\" data=\"yes\"/>")
+                .find("pchekov:queries:either_way: write \"true\" or \"false\", not \"yes\""),
+            std::string::npos);
+}
+
+// a region the arm cannot reach is refused with the region's name, not sampled forever
+TEST(Queries, UnreachableRegionIsRefused) {
+  const std::string custom =
+      "<numeric name=\"pchekov:queries:start_region\" data=\"5 5 5 6 6 6\"/>\n"
+      "<numeric name=\"pchekov:queries:goal_region\" data=\"5 5 5 6 6 6\"/>\n";
+  test::TempFile file(test::ProbeArmXml("type='sphere' size='0.02'", "", custom));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  QuerySettings settings;
+  settings.max_poses = 20;
+  try {
+    SampleQueries(checker, 1, 1, settings);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no collision-free start found in 20 sampled poses; "
+                                         "check that the arm reaches pchekov:queries:start_region"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// an approach axis other than the site's z, a direction other than down, and a region pair
+// either way round: every query honours them
+TEST(Queries, ApproachAxisAndDirectionAreHonoured) {
+  const std::string custom =
+      "<numeric name=\"pchekov:arm:right:approach_axis\" data=\"1 0 0\"/>\n"
+      "<numeric name=\"pchekov:queries:start_region\" data=\"0.36 0.03 0.07 0.40 0.07 0.11\"/>\n"
+      "<numeric name=\"pchekov:queries:goal_region\" data=\"0.36 -0.07 0.07 0.40 -0.03 0.11\"/>\n"
+      "<numeric name=\"pchekov:queries:approach_direction\" data=\"1 0 0\"/>\n"
+      "<numeric name=\"pchekov:queries:max_tilt\" data=\"0.6\"/>\n"
+      "<text name=\"pchekov:queries:either_way\" data=\"true\"/>\n";
+  test::TempFile file(test::ProbeArmXml("type='sphere' size='0.02'", "", custom));
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  const QueryRegions regions = SceneQueryRegions(robot);
+  ASSERT_TRUE(regions.declared);
+  ASSERT_TRUE(regions.either_way);
+  QuerySettings settings;
+  settings.near_limit_share = 0;
+  settings.max_poses = 2000;
+  const auto queries = SampleQueries(checker, 8, 2, settings);
+  ExpectValidQueries(checker, queries);
+  int starts_on_left = 0;
+  for (const Query& q : queries) {
+    const bool start_left = regions.start.Contains(q.start_ee);
+    EXPECT_TRUE(start_left ? regions.goal.Contains(q.goal_ee) : regions.goal.Contains(q.start_ee) &&
+                                                                    regions.start.Contains(q.goal_ee));
+    starts_on_left += start_left;
+  }
+  EXPECT_GT(starts_on_left, 0);  // both ways round, with 8 fair coins and this seed
+  EXPECT_LT(starts_on_left, 8);
+}
+
+// without declared regions: anywhere within the arm's reach, in any orientation
+TEST(Queries, UndeclaredRegionsComeFromTheArmsReach) {
+  test::TempFile file(test::ProbeArmXml("type='sphere' size='0.02'", ""));
+  const Robot robot = Robot::Load(file.path());
+  const QueryRegions regions = SceneQueryRegions(robot);
+  EXPECT_FALSE(regions.declared);
+  // the probe arm's first joint is at the origin, and bodies l2..l7 sit 0.1, 0.1, 0.1, 0.1,
+  // 0.05 and 0.05 m down the chain, the site 0.05 m past l7: 0.55 m of reach
+  EXPECT_NEAR(regions.start.hi.x(), 0.55, 1e-12);
+  EXPECT_NEAR(regions.start.lo.z(), -0.55, 1e-12);
+  EXPECT_EQ(regions.max_tilt, M_PI);
+  const CollisionChecker checker(robot);
+  const auto queries = SampleQueries(checker, 3, 4);
+  ExpectValidQueries(checker, queries);
 }
 
 }  // namespace

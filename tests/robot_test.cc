@@ -36,13 +36,110 @@ TEST(Robot, MalformedXmlIncludesMuJoCoMessage) {
   EXPECT_NE(message.find("XML"), std::string::npos) << message;
 }
 
-TEST(Robot, SceneWithoutArmJointsNamesTheJoint) {
-  TempFile file("<mujoco><worldbody><geom type='sphere' size='0.1'/></worldbody></mujoco>");
-  const std::string message = ErrorOf([&] { Robot::Load(file.path()); });
-  EXPECT_NE(message.find("right_s0"), std::string::npos) << message;
-  EXPECT_NE(ErrorOf([&] { Robot::Load(TempFile(ProbeArmXml("type='sphere' size='0.1'", "")).path(), "left"); })
-                .find("left_s0"),
-            std::string::npos);
+// the probe arm's XML with `from` replaced by `to` (the declaration's entries, mostly)
+std::string ProbeArmWith(const std::string& from, const std::string& to,
+                         const std::string& custom = "") {
+  std::string xml = ProbeArmXml("type='sphere' size='0.1'", "", custom);
+  const size_t at = xml.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) xml.replace(at, from.size(), to);
+  return xml;
+}
+
+std::string LoadError(const std::string& xml, const std::string& arm = "") {
+  TempFile file(xml);
+  return ErrorOf([&] { Robot::Load(file.path(), arm); });
+}
+
+TEST(Robot, SceneWithoutArmSaysWhatToDeclare) {
+  const std::string message =
+      LoadError("<mujoco><worldbody><geom type='sphere' size='0.1'/></worldbody></mujoco>");
+  EXPECT_NE(message.find("declares no arm"), std::string::npos) << message;
+  EXPECT_NE(message.find("pchekov:arm:NAME:joints"), std::string::npos) << message;
+}
+
+TEST(Robot, BadDeclarationsNameTheEntryAndWhatToWrite) {
+  const std::string joints = "data=\"right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 right_w2\"";
+  struct Case {
+    std::string xml, arm, expected;
+  };
+  const std::vector<Case> cases = {
+      {ProbeArmWith(joints, "data=\"right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 nope\""),
+       "", "pchekov:arm:right:joints: no joint 'nope'"},
+      {ProbeArmWith("<joint name=\"right_e0\" axis=\"1 0 0\" range=\"-3 3\"/>",
+                    "<joint name=\"right_e0\" type=\"slide\" axis=\"1 0 0\" range=\"-3 3\"/>"),
+       "", "joint 'right_e0' is not a hinge"},
+      {ProbeArmWith("<joint name=\"right_e0\" axis=\"1 0 0\" range=\"-3 3\"/>",
+                    "<joint name=\"right_e0\" axis=\"1 0 0\"/>"),
+       "", "joint 'right_e0' has no range; give it range="},
+      {ProbeArmWith("</mujoco>", "<actuator><position joint=\"right_w1\" kp=\"10\"/></actuator></mujoco>"),
+       "", "joint 'right_w1' is driven by 'actuator 0', which is not a torque motor"},
+      {ProbeArmWith("data=\"1.5 1.5 1.5 1.5 1.5 1.5 1.5\"", "data=\"1.5 1.5 1.5 1.5 1.5 1.5\""), "",
+       "add <numeric name=\"pchekov:arm:right:velocity_limits\" data=\"...\"/> with 7 velocity limits"},
+      {ProbeArmWith("data=\"1.5 1.5 1.5 1.5 1.5 1.5 1.5\"", "data=\"1.5 1.5 1.5 0 1.5 1.5 1.5\""), "",
+       "the limit of joint 'right_e1' is 0; velocity limits must be positive"},
+      {ProbeArmWith("data=\"right_gripper\"", "data=\"tip\""), "",
+       "pchekov:arm:right:end_effector: no site 'tip'"},
+      {ProbeArmXml("type='sphere' size='0.1'", "",
+                   "    <numeric name=\"pchekov:arm:right:approach_axis\" data=\"0 0 0\"/>\n"),
+       "", "pchekov:arm:right:approach_axis: give 3 finite values, not all 0"},
+      {ProbeArmWith("data=\"0.0125\"", "data=\"-1\""), "",
+       "pchekov:noise:initial_position_std: value -1 must be finite and >= 0"},
+      {ProbeArmWith("data=\"0.0125\"", "data=\"0.1 0.1\""), "",
+       "pchekov:noise:initial_position_std: has 2 values; give 1 or 7"},
+      {ProbeArmWith("<key name=\"home\"", "<key name=\"rest\""), "", "has no keyframe 'home'"},
+      {ProbeArmXml("type='sphere' size='0.1'", ""), "left", "declares no arm 'left' (arms: right)"},
+  };
+  for (const Case& c : cases) {
+    const std::string message = LoadError(c.xml, c.arm);
+    EXPECT_NE(message.find(c.expected), std::string::npos) << "expected: " << c.expected << "\ngot: " << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+    EXPECT_NE(message.find("Robot::Load: scene '/tmp/"), std::string::npos) << message;
+  }
+}
+
+TEST(Robot, ScenesWithSeveralArmsPickOneByDeclarationOrOption) {
+  // the Baxter scene declares both arms and plans with the right one unless told otherwise
+  const std::string scene = test::SourcePath("scenes/tabletop_pole.xml");
+  const Robot right = Robot::Load(scene);
+  EXPECT_EQ(right.arm(), "right");
+  EXPECT_EQ(right.declared_arms(), (std::vector<std::string>{"right", "left"}));
+  EXPECT_EQ(right.title(), "Tabletop with a Pole");
+  const Robot left = Robot::Load(scene, "left");
+  EXPECT_EQ(left.arm(), "left");
+  EXPECT_EQ(left.joint_names().front(), "left_s0");
+  EXPECT_NE(left.qpos_address(), right.qpos_address());
+  EXPECT_NE(left.end_effector_site(), right.end_effector_site());
+  EXPECT_FALSE(left.IsArmBody(mj_name2id(left.model(), mjOBJ_BODY, "right_hand")));
+  EXPECT_TRUE(left.IsArmBody(mj_name2id(left.model(), mjOBJ_BODY, "left_hand")));
+  // two arms and no planning_arm: the message asks for one
+  const std::string two = "<text name=\"pchekov:arm:other:joints\" data=\"right_s0\"/>\n";
+  const std::string message = LoadError(ProbeArmXml("type='sphere' size='0.1'", "", two));
+  EXPECT_NE(message.find("declares the arms right, other: pick one with --arm"), std::string::npos)
+      << message;
+}
+
+TEST(Robot, DeclaredNoiseModelAndApproachAxis) {
+  const std::string custom =
+      "    <numeric name=\"pchekov:arm:right:approach_axis\" data=\"2 0 0\"/>\n";
+  TempFile file(ProbeArmWith("name=\"pchekov:noise:acceleration_psd\" data=\"7.8125e-4\"",
+                             "name=\"pchekov:noise:acceleration_psd\" data=\"1 2 3 4 5 6 7\"", custom));
+  const Robot robot = Robot::Load(file.path());
+  EXPECT_EQ(robot.approach_axis(), Eigen::Vector3d::UnitX());  // normalized
+  Eigen::VectorXd psd(7);
+  psd << 1, 2, 3, 4, 5, 6, 7;
+  EXPECT_EQ(robot.noise().acceleration_psd, psd);
+  EXPECT_EQ(robot.noise().initial_position_std, Eigen::VectorXd::Constant(7, 0.0125));
+  EXPECT_EQ(robot.noise().encoder_std, 0.025);
+  // the Baxter model declares the values the experiments were calibrated at
+  const Robot baxter = Robot::Load(test::SourcePath("scenes/tabletop_pole.xml"));
+  const NoiseModel expected = NoiseModel::Default(7);
+  EXPECT_EQ(baxter.noise().initial_position_std, expected.initial_position_std);
+  EXPECT_EQ(baxter.noise().initial_velocity_std, expected.initial_velocity_std);
+  EXPECT_EQ(baxter.noise().acceleration_psd, expected.acceleration_psd);
+  EXPECT_EQ(baxter.noise().camera_position_std, expected.camera_position_std);
+  EXPECT_EQ(baxter.noise().camera_orientation_std, expected.camera_orientation_std);
+  EXPECT_EQ(baxter.noise().encoder_std, expected.encoder_std);
 }
 
 TEST(Robot, FindsJointsLimitsAndHome) {

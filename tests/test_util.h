@@ -54,32 +54,40 @@ inline CommandResult RunCommand(const std::string& command) {
 }
 
 // The opening of an inline MJCF for a 7-joint arm named like Baxter's right arm: compiler
-// settings, each joint's velocity limit (1.5 rad/s) and the contype scheme of the Baxter model
-// (world 1/2, class "arm" 2/7), up to and including the opening <worldbody> line.
-inline std::string ArmXmlOpening() {
-  std::string xml = R"(
+// settings, the arm's declaration (its joints, end-effector site `right_gripper`, velocity
+// limits of 1.5 rad/s and Baxter's noise model), `custom` (more <custom> entries), and the
+// contype scheme of the Baxter model (world 1/2, class "arm" 2/7), up to and including the
+// opening <worldbody> line.
+inline std::string ArmXmlOpening(const std::string& custom = "") {
+  return R"(
 <mujoco>
   <compiler angle="radian" autolimits="true"/>
   <custom>
-)";
-  for (const char* j : {"s0", "s1", "e0", "e1", "w0", "w1", "w2"}) {
-    xml += std::string("    <numeric name=\"velocity_limit_right_") + j + "\" data=\"1.5\"/>\n";
-  }
-  xml += R"(  </custom>
+    <text name="pchekov:arm:right:joints" data="right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 right_w2"/>
+    <text name="pchekov:arm:right:end_effector" data="right_gripper"/>
+    <numeric name="pchekov:arm:right:velocity_limits" data="1.5 1.5 1.5 1.5 1.5 1.5 1.5"/>
+    <numeric name="pchekov:noise:initial_position_std" data="0.0125"/>
+    <numeric name="pchekov:noise:initial_velocity_std" data="0.0125"/>
+    <numeric name="pchekov:noise:acceleration_psd" data="7.8125e-4"/>
+    <numeric name="pchekov:noise:camera_position_std" data="0.0125"/>
+    <numeric name="pchekov:noise:camera_orientation_std" data="0.0625"/>
+    <numeric name="pchekov:noise:encoder_std" data="0.025"/>
+)" + custom + R"(  </custom>
   <default>
     <geom contype="1" conaffinity="2"/>
     <default class="arm"><geom contype="2" conaffinity="7"/></default>
   </default>
   <worldbody>
 )";
-  return xml;
 }
 
 // A 7-joint arm named like Baxter's right arm, made of a chain of hinges at the origin that ends
 // in a probe body carrying one geom (`probe`, XML attributes given), plus world obstacles
-// (`obstacles`, XML). Contype scheme as in the Baxter model: world 1/2, arm 2/7.
-inline std::string ProbeArmXml(const std::string& probe, const std::string& obstacles) {
-  std::string xml = ArmXmlOpening() + obstacles + R"(
+// (`obstacles`, XML) and more <custom> entries (`custom`). Contype scheme as in the Baxter
+// model: world 1/2, arm 2/7.
+inline std::string ProbeArmXml(const std::string& probe, const std::string& obstacles,
+                               const std::string& custom = "") {
+  std::string xml = ArmXmlOpening(custom) + obstacles + R"(
     <body name="l1">
       <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
       <joint name="right_s0" axis="0 0 1" range="-3 3"/>

@@ -19,8 +19,16 @@
 
 namespace pchekov {
 
+// The scenario of the paper's Table I that a scene reproduces, as it declares it
+// (`<text name="pchekov:paper_scenario" data="pole|container"/>`): summaries and benchmarks
+// quote that scenario's figures beside their own.
+enum class PaperScenario { kNone, kPole, kContainer };
+// Throws pchekov::Error naming the scene for a value other than "pole" or "container".
+PaperScenario PaperScenarioOf(const Robot& robot);
+
 struct ExperimentSettings {
   std::string scene;             // scene MJCF path
+  std::string arm;               // the arm that plans; empty: the scene's planning arm
   int cases = 500;               // start/goal pairs (sampled with seed, or the first of a file)
   int runs = 100;                // noisy executions per plan
   unsigned seed = 1;             // query sampling seed; per-case execution seeds derive from it
@@ -114,7 +122,7 @@ class Experiment {
 
   const ExperimentSettings& settings() const { return settings_; }
   const Robot& robot() const;
-  SceneKind scene_kind() const;
+  PaperScenario paper_scenario() const;
 
  private:
   struct Impl;
@@ -196,9 +204,11 @@ struct ExperimentSummary {
                                            // caller from WritePlots; listed only when written)
 };
 
-// The table from the records (any order) of an experiment with `settings` in a `kind` scene.
+// The table from the records (any order) of an experiment with `settings` in the scene called
+// `scene_name`, with the paper's figures of `scenario` beside it.
 ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
-                            const ExperimentSettings& settings, SceneKind kind);
+                            const ExperimentSettings& settings, PaperScenario scenario,
+                            const std::string& scene_name);
 
 std::string SummaryToJson(const ExperimentSummary& summary);
 std::string SummaryToMarkdown(const ExperimentSummary& summary);

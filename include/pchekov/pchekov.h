@@ -15,7 +15,7 @@ namespace pchekov {
 
 struct PChekovSettings {
   ChekovSettings chekov;       // the deterministic planner called at every iteration
-  NoiseModel noise;            // all vectors empty: NoiseModel::Default(dof) entirely
+  NoiseModel noise;            // all vectors empty: the robot's declared noise model
   LqgSettings lqg;
   // quasi-Monte Carlo with 512 samples per waypoint: on the experiments as accurate as the
   // paper's Gauss-Hermite n = 3 grid (2187 nodes), for a quarter of the collision checks
@@ -79,7 +79,7 @@ struct PChekovResult {
   std::string message;
   PlanResult plan;             // the chosen deterministic plan (trajectory, timings, ...): the
                                // last one, or on failure the lowest-risk one
-  NoiseModel noise;            // the noise model used (settings.noise, or the default)
+  NoiseModel noise;            // the noise model used (settings.noise, or the robot's)
   LqgResult lqg;               // LQG-MP along plan.trajectory
   TrajectoryRisk risk;         // its risks
   std::vector<double> bound;   // the final allocation (same indexing as iterations' risk)

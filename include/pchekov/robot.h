@@ -1,4 +1,4 @@
-// The robot: a scene's mjModel and the map from the planning arm's 7 joints into it.
+// The robot: a scene's mjModel and its planning arm, as the scene declares it (docs/scenes.md).
 #pragma once
 
 #include <mujoco/mujoco.h>
@@ -8,6 +8,8 @@
 #include <memory>
 #include <string>
 #include <vector>
+
+#include "pchekov/noise.h"
 
 namespace pchekov {
 
@@ -20,20 +22,28 @@ using Matrix6Xd = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 // thread makes its own mjData with MakeData(). Move-only.
 class Robot {
  public:
-  // Loads the scene MJCF at `scene_path` and finds the joints `<arm>_s0 ... <arm>_w2`, the
-  // end-effector site `<arm>_gripper` and the keyframe `home`. Throws pchekov::Error naming the
-  // file for a missing file or bad XML (MuJoCo's message included), and naming the joint, site
-  // or keyframe that is missing.
-  static Robot Load(const std::string& scene_path, const std::string& arm = "right");
+  // Loads the scene MJCF at `scene_path` and the planning arm it declares in its <custom>
+  // entries (docs/scenes.md): `arm` names one of the declared arms; "" takes the scene's
+  // `pchekov:planning_arm`, or its only arm. Throws pchekov::Error naming the file for a missing
+  // file or bad XML (MuJoCo's message included), and naming the entry and what to write instead
+  // for a missing or bad declaration: no arm, an unknown arm, a joint that does not exist, is
+  // not a hinge or has no range, a joint driven by an actuator other than a torque motor, a
+  // missing or non-positive velocity limit, a missing end-effector site, a bad approach axis or
+  // noise entry, or no keyframe `home`.
+  static Robot Load(const std::string& scene_path, const std::string& arm = "");
 
   const mjModel* model() const { return model_.get(); }
   const std::string& scene_path() const { return scene_path_; }
   const std::string& arm() const { return arm_; }
+  // Every arm the scene declares, in the file's order.
+  const std::vector<std::string>& declared_arms() const { return declared_arms_; }
+  // The scene's `pchekov:title`, or its file name without folder and extension.
+  const std::string& title() const { return title_; }
   // 64-bit FNV-1a hash (16 hex digits) of the compiled model (mj_saveModel bytes): equal for
   // equal scenes, whatever files they were split into; identifies the scene in saved files.
   const std::string& model_hash() const { return model_hash_; }
 
-  // Number of planning-arm joints (7 for Baxter).
+  // Number of planning-arm joints.
   int dof() const { return static_cast<int>(joint_names_.size()); }
   const std::vector<std::string>& joint_names() const { return joint_names_; }
   const Eigen::VectorXd& lower_limits() const { return lower_; }      // (dof) rad
@@ -46,6 +56,11 @@ class Robot {
   const std::vector<int>& qpos_address() const { return qpos_adr_; }  // (dof) into qpos
   const std::vector<int>& dof_address() const { return dof_adr_; }    // (dof) into qvel
   int end_effector_site() const { return ee_site_; }
+  // Unit vector in the end-effector site's frame that points out of the tool.
+  const Eigen::Vector3d& approach_axis() const { return approach_axis_; }
+  // The robot's declared noise model (`pchekov:noise:*`), sized for the planning arm; the
+  // entries it does not declare take NoiseModel::Default's values.
+  const NoiseModel& noise() const { return noise_; }
 
   // True when body `body` is a link of the planning arm (moves with one of its joints).
   bool IsArmBody(int body) const { return arm_body_[body]; }
@@ -75,11 +90,18 @@ class Robot {
   Matrix6Xd EndEffectorJacobian(mjData* d, const Eigen::VectorXd& q) const;
 
  private:
-  Robot(ModelPtr model, std::string scene_path, std::string arm);
+  Robot(ModelPtr model, std::string scene_path, const std::string& arm);
+  // the construction steps: the planning joints and their limits, the end-effector site
+  void ReadJoints(const std::string& where);
+  void ReadTorqueLimits();
+  void MarkArmBodies();
+  void ReadEndEffector(const std::string& where);
 
   ModelPtr model_;
   std::string scene_path_;
   std::string arm_;
+  std::vector<std::string> declared_arms_;
+  std::string title_;
   std::string model_hash_;
   std::vector<std::string> joint_names_;
   std::vector<int> qpos_adr_, dof_adr_;
@@ -87,6 +109,8 @@ class Robot {
   Eigen::VectorXd home_qpos_;
   std::vector<bool> arm_body_;
   int ee_site_ = -1;
+  Eigen::Vector3d approach_axis_ = Eigen::Vector3d::UnitZ();
+  NoiseModel noise_;
 };
 
 }  // namespace pchekov

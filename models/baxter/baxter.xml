@@ -8,8 +8,8 @@
   torso, head and pedestal. No meshes, cylinders or ellipsoids (MuJoCo 2.2.2 convex-collider bugs).
   Collision classes (contype / conaffinity):
     env        1 / 2   torso, head, pedestal and every scene obstacle
-    right_col  2 / 7   right (planning) arm: collides with env, left arm and itself
-    left_col   4 / 2   left (fixed) arm: collides with the right arm only
+    right_col  2 / 7   right arm: collides with env, the left arm and itself
+    left_col   4 / 7   left arm: collides with env, the right arm and itself
   Qpos order: right_s0..right_w2 (0-6), left_s0..left_w2 (7-13), head_pan (14).
   See README.md in this folder.
 -->
@@ -18,22 +18,26 @@
   <option timestep="0.002" integrator="Euler"/>
   <!-- room for the many (inactive) contacts that signed-distance queries with a margin produce -->
   <size nconmax="1000" njmax="500"/>
-  <!-- joint velocity limits (rad/s) from the URDF; MJCF has no field for them -->
+  <!-- pchekov's declaration (docs/scenes.md): the two arms that can plan, with their joints in
+       order, end-effector site (the null-gripper endpoint; its z axis points out of the hand) and
+       velocity limits from the URDF (rad/s; MJCF has no field for them), and the noise model
+       (calibrated with tools/calibrate_noise.sh so that deterministic Chekov collides in 20-45%
+       of noisy executions on the pole scene) -->
   <custom>
-    <numeric name="velocity_limit_right_s0" data="1.5"/>
-    <numeric name="velocity_limit_right_s1" data="1.5"/>
-    <numeric name="velocity_limit_right_e0" data="1.5"/>
-    <numeric name="velocity_limit_right_e1" data="1.5"/>
-    <numeric name="velocity_limit_right_w0" data="4.0"/>
-    <numeric name="velocity_limit_right_w1" data="4.0"/>
-    <numeric name="velocity_limit_right_w2" data="4.0"/>
-    <numeric name="velocity_limit_left_s0" data="1.5"/>
-    <numeric name="velocity_limit_left_s1" data="1.5"/>
-    <numeric name="velocity_limit_left_e0" data="1.5"/>
-    <numeric name="velocity_limit_left_e1" data="1.5"/>
-    <numeric name="velocity_limit_left_w0" data="4.0"/>
-    <numeric name="velocity_limit_left_w1" data="4.0"/>
-    <numeric name="velocity_limit_left_w2" data="4.0"/>
+    <text name="pchekov:arm:right:joints" data="right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 right_w2"/>
+    <text name="pchekov:arm:right:end_effector" data="right_gripper"/>
+    <numeric name="pchekov:arm:right:approach_axis" data="0 0 1"/>
+    <numeric name="pchekov:arm:right:velocity_limits" data="1.5 1.5 1.5 1.5 4.0 4.0 4.0"/>
+    <text name="pchekov:arm:left:joints" data="left_s0 left_s1 left_e0 left_e1 left_w0 left_w1 left_w2"/>
+    <text name="pchekov:arm:left:end_effector" data="left_gripper"/>
+    <numeric name="pchekov:arm:left:approach_axis" data="0 0 1"/>
+    <numeric name="pchekov:arm:left:velocity_limits" data="1.5 1.5 1.5 1.5 4.0 4.0 4.0"/>
+    <numeric name="pchekov:noise:initial_position_std" data="0.0125"/>
+    <numeric name="pchekov:noise:initial_velocity_std" data="0.0125"/>
+    <numeric name="pchekov:noise:acceleration_psd" data="7.8125e-4"/>
+    <numeric name="pchekov:noise:camera_position_std" data="0.0125"/>
+    <numeric name="pchekov:noise:camera_orientation_std" data="0.0625"/>
+    <numeric name="pchekov:noise:encoder_std" data="0.025"/>
   </custom>
 
   <default>
@@ -47,7 +51,7 @@
       <geom contype="2" conaffinity="7" group="0" rgba="0.72 0.16 0.14 1"/>
     </default>
     <default class="left_col">
-      <geom contype="4" conaffinity="2" group="0" rgba="0.60 0.22 0.20 1"/>
+      <geom contype="4" conaffinity="7" group="0" rgba="0.60 0.22 0.20 1"/>
     </default>
   </default>
 
@@ -199,6 +203,15 @@
     <!-- right shoulder capsules overlap the torso column at the mount -->
     <exclude body1="torso" body2="right_upper_shoulder"/>
     <exclude body1="torso" body2="right_lower_shoulder"/>
+    <!-- the same for the left arm, so that either arm can plan -->
+    <exclude body1="left_upper_shoulder" body2="left_upper_elbow"/>
+    <exclude body1="left_lower_shoulder" body2="left_lower_elbow"/>
+    <exclude body1="left_upper_elbow" body2="left_upper_forearm"/>
+    <exclude body1="left_lower_elbow" body2="left_lower_forearm"/>
+    <exclude body1="left_upper_forearm" body2="left_wrist"/>
+    <exclude body1="left_upper_forearm" body2="left_hand"/>
+    <exclude body1="torso" body2="left_upper_shoulder"/>
+    <exclude body1="torso" body2="left_lower_shoulder"/>
   </contact>
 
   <actuator>

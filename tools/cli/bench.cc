@@ -17,6 +17,7 @@ namespace {
 
 struct CollisionBenchOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   int configs = 20000;  // random configurations per measurement
   int repeats = 9;      // measurements per figure; the median is reported
   int threads = std::max(1u, std::thread::hardware_concurrency());
@@ -42,7 +43,7 @@ double Rate(int n, int threads, Check check) {
 }
 
 int RunCollisionBench(const CollisionBenchOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   const mjModel* m = robot.model();
   std::mt19937_64 rng(o.seed);
@@ -155,7 +156,7 @@ void AddBenchCommand(CLI::App& app, Run& run) {
   CLI::App* collision = bench->add_subcommand(
       "collision", "Rate of c(q) on one and on all threads against raw mj_kinematics + "
                    "mj_collision on the same configurations");
-  AddSceneOption(*collision, co->scene);
+  AddSceneOption(*collision, co->scene, co->arm);
   collision->add_option("--configs", co->configs, "random configurations per measurement")
       ->capture_default_str()
       ->check(CLI::Range(100, 10000000));

@@ -27,7 +27,8 @@ namespace {
 
 struct BenchExecuteOptions {
   std::string scene = "pole";
-  std::string goal;  // empty: home with s0 - 0.5, e1 + 0.3, w1 - 0.3
+  std::string arm;  // empty: the scene's planning arm
+  std::string goal;  // empty: home with every joint 0.3 rad nearer the middle of its range
   int runs = 8;      // executions per measurement
   int repeats = 3;   // measurements per figure; the median is reported
   int threads = std::max(1u, std::thread::hardware_concurrency());
@@ -71,14 +72,13 @@ double PerCall(int count, F f) {
 }
 
 int RunBenchExecute(const BenchExecuteOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   const Eigen::VectorXd start = robot.HomeArm();
   Eigen::VectorXd goal = start;
   if (o.goal.empty()) {
-    goal[0] -= 0.5;
-    goal[3] += 0.3;
-    goal[5] -= 0.3;
+    const Eigen::VectorXd middle = 0.5 * (robot.lower_limits() + robot.upper_limits());
+    goal += (middle - start).cwiseMax(-0.3).cwiseMin(0.3);
   } else {
     goal = ParseVector(o.goal, "--goal");
   }
@@ -87,7 +87,7 @@ int RunBenchExecute(const BenchExecuteOptions& o) {
   if (!edge.valid) throw Error("bench execute: the straight path from home to --goal collides");
   // a typical plan: 20 waypoints 0.1 s apart
   const Trajectory nominal = TimeParameterize(Resample({start, goal}, 20), 0.1);
-  const NoiseModel noise = NoiseModel::Default(robot.dof());
+  const NoiseModel noise = robot.noise();
   const LqgResult lqg = ComputeLqgMp(robot, nominal, noise);
 
   ExecutionSettings base;
@@ -232,10 +232,10 @@ void AddBenchExecuteCommand(CLI::App& bench, Run& run) {
       "execute",
       "Simulated seconds per CPU second of the executor on a typical plan (goal: 200x "
       "real time per core), executions per second, and the cost of its MuJoCo calls");
-  AddSceneOption(*cmd, o->scene);
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--goal", o->goal,
-                  "goal configuration, 7 values in rad (default: home with s0 - 0.5, e1 + 0.3, "
-                  "w1 - 0.3)");
+                  "goal configuration, one value per planning joint in rad (default: home with "
+                  "every joint 0.3 rad nearer the middle of its range)");
   cmd->add_option("--runs", o->runs, "executions per measurement")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));

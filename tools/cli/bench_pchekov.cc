@@ -27,6 +27,7 @@ using Clock = std::chrono::steady_clock;
 
 struct BenchPChekovOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   int queries = 10;
   unsigned seed = 1;
   std::string cache_dir;  // empty: DefaultCacheDir()
@@ -54,20 +55,19 @@ struct SceneGoal {
   double paper_seconds = NAN;   // the paper's p-Chekov planning time (Table I, s)
 };
 
-SceneGoal GoalFor(SceneKind kind) {
-  if (kind == SceneKind::kPole) return {0.5, 19.34};
-  if (kind == SceneKind::kContainer) return {1.0, 31.17};
+SceneGoal GoalFor(PaperScenario scenario) {
+  if (scenario == PaperScenario::kPole) return {0.5, 19.34};
+  if (scenario == PaperScenario::kContainer) return {1.0, 31.17};
   return {};
 }
 
 int RunBenchPChekov(BenchPChekovOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   ValidatePChekovSettings(checker, o.pchekov);
-  const SceneKind kind = DetectSceneKind(robot.model());
-  const SceneGoal goal = GoalFor(kind);
+  const SceneGoal goal = GoalFor(PaperScenarioOf(robot));
   const Roadmap roadmap = Roadmap::LoadOrBuild(
       checker, o.roadmap, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir);
   const Chekov chekov(checker, roadmap, o.pchekov.chekov);
@@ -234,7 +234,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   CLI::App* cmd = bench.add_subcommand(
       "pchekov", "p-Chekov against deterministic Chekov on the same sampled queries: planning "
                  "time median/p90, risk estimation time, loop iterations, chance constraints met");
-  AddSceneOption(*cmd, o->scene);
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--queries", o->queries, "sampled start/goal queries")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
@@ -249,7 +249,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(1, 20));
   cmd->add_option("--samples", o->pchekov.risk.samples,
-                  "MC/QMC collision checks per waypoint (0: nodes^7)")
+                  "MC/QMC collision checks per waypoint (0: nodes^dof)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--mode", o->mode, "risk mode: discrete or continuous")

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "pchekov/baseline.h"
 #include "pchekov/collision.h"
+#include "pchekov/experiment.h"
 #include "pchekov/path.h"
 #include "pchekov/planner.h"
 #include "pchekov/queries.h"
@@ -34,6 +35,7 @@ double SecondsSince(Clock::time_point start) {
 
 struct BenchPlanOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   int queries = 20;
   unsigned seed = 1;
   std::string cache_dir;  // empty: DefaultCacheDir()
@@ -84,13 +86,13 @@ struct Goals {
   double paper_seconds = NAN;   // the paper's deterministic Chekov planning time (s)
 };
 
-Goals GoalsFor(SceneKind kind) {
-  switch (kind) {
-    case SceneKind::kPole:
+Goals GoalsFor(PaperScenario scenario) {
+  switch (scenario) {
+    case PaperScenario::kPole:
       return {"pole", 0.95, 0.050, 1.10};
-    case SceneKind::kContainer:
+    case PaperScenario::kContainer:
       return {"container", 0.90, 0.100, 1.27};
-    case SceneKind::kGeneric:
+    case PaperScenario::kNone:
       break;
   }
   return {};
@@ -171,10 +173,10 @@ SubproblemFloor MeasureFloor(ipopt::QuadraticProgram qp, bool use_ipopt, int rep
 }
 
 int RunBenchPlan(const BenchPlanOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   const unsigned cores = std::thread::hardware_concurrency();
-  const Goals goals = GoalsFor(DetectSceneKind(robot.model()));
+  const Goals goals = GoalsFor(PaperScenarioOf(robot));
 
   // setup, timed apart from planning
   const auto roadmap_start = Clock::now();
@@ -393,7 +395,7 @@ void AddBenchPlanCommand(CLI::App& bench, Run& run) {
       "Chekov, OMPL RRTConnect + simplification, and TrajOpt from a straight line on "
       "the same sampled queries: success rate, planning time median/p90, path length, and "
       "where Chekov's time goes (Ipopt subproblems, distances, edge checks)");
-  AddSceneOption(*cmd, o->scene);
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--queries", o->queries, "sampled start/goal queries")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));

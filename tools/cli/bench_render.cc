@@ -17,6 +17,7 @@ namespace {
 
 struct RenderBenchOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   std::string plan;     // empty: a made-up 20-waypoint plan with covariances
   int runs = 100;       // made-up execution traces drawn in every frame
   int frames = 8;       // frames per measurement, spread over the video
@@ -82,7 +83,7 @@ double FrameRate(RiskRenderer& renderer, int frames) {
 }
 
 int RunRenderBench(const RenderBenchOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   PlanFile plan;
   if (o.plan.empty()) {
@@ -169,7 +170,7 @@ void AddBenchRenderCommand(CLI::App& bench, Run& run) {
   CLI::App* cmd = bench.add_subcommand(
       "render", "Frames per second of risk-video frames at 640x480 and 1280x720, with and without "
                 "ghost arms");
-  AddSceneOption(*cmd, o->scene);
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--plan", o->plan, "plan JSON to render (default: a made-up 20-waypoint plan)");
   cmd->add_option("--runs", o->runs, "made-up execution traces drawn in each frame")
       ->capture_default_str()

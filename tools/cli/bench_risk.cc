@@ -34,6 +34,7 @@ double SecondsSince(Clock::time_point start) {
 
 struct BenchRiskOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   int waypoints = 10;            // test waypoints (each with its own reference)
   int threads = std::max(1u, std::thread::hardware_concurrency());
   unsigned seed = 1;             // query sampling and covariance scaling
@@ -74,11 +75,11 @@ TrajectoryRisk Estimate1(const CollisionChecker& checker, const Eigen::VectorXd&
 
 int RunBenchRisk(const BenchRiskOptions& o) {
   const auto bench_start = Clock::now();
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   const int dof = robot.dof();
   const Eigen::VectorXd& radii = checker.sweep_radii();
-  const NoiseModel noise = NoiseModel::Default(dof);
+  const NoiseModel noise = robot.noise();
   std::mt19937 rng(o.seed);
 
   // test waypoints: along the straight joint-space line from a sampled start towards its goal
@@ -150,7 +151,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
 
   // the estimators
   std::vector<Row> rows;
-  // samples: MC/QMC collision checks per waypoint (GH: nodes^7)
+  // samples: MC/QMC collision checks per waypoint (GH: nodes^dof)
   auto add = [&](const std::string& name, RiskEstimator e, int nodes, bool shortcut,
                  int samples = 0) {
     Row r;
@@ -296,7 +297,7 @@ void AddBenchRiskCommand(CLI::App& bench, Run& run) {
       "risk",
       "Collision risk estimators (Gauss-Hermite, Monte Carlo, quasi-Monte Carlo) on waypoints "
       "near obstacles: error against a Monte Carlo reference, time, shortcut skip rate");
-  AddSceneOption(*cmd, o->scene);
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--waypoints", o->waypoints, "test waypoints")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));

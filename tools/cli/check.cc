@@ -12,13 +12,14 @@ namespace {
 
 struct CheckOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   std::string q;                // empty: the home pose
   double query_distance = 0.3;  // m
   bool json = false;
 };
 
 int RunCheck(const CheckOptions& options) {
-  const Robot robot = Robot::Load(ResolveScene(options.scene));
+  const Robot robot = Robot::Load(ResolveScene(options.scene), options.arm);
   const Eigen::VectorXd q = options.q.empty() ? robot.HomeArm() : ParseVector(options.q, "--q");
   robot.CheckConfiguration(q, "--q");
   CollisionSettings settings;
@@ -69,10 +70,10 @@ void AddCheckCommand(CLI::App& app, Run& run) {
   CLI::App* cmd = app.add_subcommand(
       "check", "Report whether an arm configuration collides, with which geoms, and its minimum "
                "distance to obstacles. Exit status: 0 free, 3 in collision, 1 error.");
-  AddSceneOption(*cmd, options->scene);
+  AddSceneOption(*cmd, options->scene, options->arm);
   cmd->add_option("--q", options->q,
-                  "the 7 planning-arm joint values s0,s1,e0,e1,w0,w1,w2 in rad (default: the "
-                  "scene's home keyframe)");
+                  "the planning arm's joint values in rad, comma-separated, one per joint in "
+                  "the order the scene declares them (default: the scene's home keyframe)");
   cmd->add_option("--query-distance", options->query_distance,
                   "how far to look for the nearest obstacle (m)")
       ->capture_default_str()

@@ -36,7 +36,8 @@ void AddValidateCommand(CLI::App& app, Run& run);
 void AddSummaryCommand(CLI::App& app, Run& run);
 void AddExperimentCommand(CLI::App& app, Run& run);  // tools/cli/experiment.cc
 
-// A scene given as a path, or as a short name ("pole", "container") of a scene in scenes/.
+// A scene given as a path, or as the name of a scene in scenes/ ("pole" and "container" also
+// find tabletop_pole.xml and tabletop_container.xml).
 std::string ResolveScene(const std::string& scene);
 
 // The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
@@ -46,8 +47,10 @@ std::string DefaultCacheDir();
 const CLI::Validator& PositiveFinite();
 const CLI::Validator& NonNegativeFinite();
 
-// Adds --scene with its help text and the default scene.
-CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene);
+// Adds --scene with its help text and the default scene, and --arm.
+void AddSceneOption(CLI::App& cmd, std::string& scene, std::string& arm);
+// Adds --arm: which of the scene's declared arms plans; empty means `default_text` (help).
+void AddArmOption(CLI::App& cmd, std::string& arm, const std::string& default_text);
 
 // --screen-samples and --screen-factor (plan, experiment, bench pchekov): p-Chekov's screen.
 void AddScreenOptions(CLI::App& cmd, PChekovSettings& s);

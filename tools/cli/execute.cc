@@ -23,6 +23,7 @@ namespace {
 struct ExecuteOptions {
   std::string plan;
   std::string scene;  // empty: the plan's scene
+  std::string arm;    // empty: the plan's arm
   int runs = 100;
   std::uint64_t seed = 1;
   int threads = 0;  // 0: all cores
@@ -105,12 +106,13 @@ int RunExecute(const ExecuteOptions& o) {
     throw Error(o.plan + ": the plan has no trajectory to execute (status '" + plan.status + "'" +
                 (plan.message.empty() ? "" : ": " + plan.message) + ")");
   }
-  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene),
+                                   o.arm.empty() ? plan.arm : o.arm);
   CheckPlanMatches(plan, robot, o.plan);
 
   // the controller and filter: LQG-MP recomputed, and the plan's own gains when it has them
   const bool has_noise = plan.noise.acceleration_psd.size() > 0;
-  const NoiseModel noise = has_noise ? plan.noise : NoiseModel::Default(robot.dof());
+  const NoiseModel noise = has_noise ? plan.noise : robot.noise();
   const LqgSettings lqg_settings = has_noise ? plan.lqg : LqgSettings{};
   LqgResult lqg = ComputeLqgMp(robot, plan.trajectory, noise, lqg_settings);
   std::string gains = "recomputed";
@@ -202,7 +204,8 @@ void AddExecuteCommand(CLI::App& app, Run& run) {
       "discrete-time collisions and write them as JSON");
   cmd->add_option("--plan", o->plan, "plan JSON (pchekov plan)")->required();
   cmd->add_option("--scene", o->scene,
-                  "scene MJCF file, or 'pole' / 'container' (default: the plan's scene)");
+                  "scene MJCF file or scene name (default: the plan's scene)");
+  AddArmOption(*cmd, o->arm, "the plan's arm");
   cmd->add_option("--runs", o->runs, "noisy executions")->capture_default_str();
   cmd->add_option("--seed", o->seed, "batch seed (each run derives its own)")
       ->capture_default_str();

@@ -27,6 +27,7 @@ namespace {
 
 struct ExperimentOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   std::string preset = "paper";
   ExperimentSettings settings;
   std::string estimator = ToString(PChekovSettings().risk.estimator);
@@ -62,8 +63,9 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   s.pchekov.risk.mode = RiskModeFromString(o.mode);
   ApplyTimeLimit(o.no_time_limit, s.pchekov);  // config.json records 1e9 as time_limit
   // the default noise model, scaled (as pchekov plan --noise-scale)
-  const Robot robot = Robot::Load(s.scene);
-  s.pchekov.noise = NoiseModel::Default(robot.dof()).Scaled(o.noise_scale);
+  s.arm = o.arm;
+  const Robot robot = Robot::Load(s.scene, s.arm);
+  s.pchekov.noise = robot.noise().Scaled(o.noise_scale);
   return s;
 }
 
@@ -122,7 +124,8 @@ std::string Pct(double v) {
 
 // summary, plots and the final report; the exit status
 int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots) {
-  ExperimentSummary s = Summarize(folder.records(), experiment.settings(), experiment.scene_kind());
+  ExperimentSummary s = Summarize(folder.records(), experiment.settings(),
+                                  experiment.paper_scenario(), experiment.robot().title());
   // the plots first, so that the summary lists only those written; a gnuplot failure is
   // reported after the summary is saved
   std::string plot_error;
@@ -385,7 +388,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       " Exit status: 0 every case finished, 6 every case finished but some recorded an error "
       "(see their message in cases.jsonl), 1 error (bad option, folder of another "
       "configuration, gnuplot failure: see --no-plots), 105 and up command-line syntax.");
-  AddSceneOption(*cmd, o->scene);
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--out", o->out, "results folder (created; resumed when it exists)")->required();
   cmd->add_option("--preset", o->preset,
                   "paper: 500 cases, 100 runs; smoke: 10 cases, 20 runs, --samples 128 --nodes 2 "
@@ -414,7 +417,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
                  ->capture_default_str()
                  ->check(CLI::Range(1, 20));
   o->samples = cmd->add_option("--samples", o->settings.pchekov.risk.samples,
-                               "MC/QMC collision checks per waypoint (0: nodes^7)")
+                               "MC/QMC collision checks per waypoint (0: nodes^dof)")
                    ->capture_default_str()
                    ->check(CLI::NonNegativeNumber);
   cmd->add_option("--mode", o->mode,

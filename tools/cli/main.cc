@@ -1,4 +1,4 @@
-// pchekov: chance-constrained motion planning for a Baxter arm in MuJoCo.
+// pchekov: chance-constrained motion planning for robot arms in MuJoCo.
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -19,7 +19,8 @@ std::string ResolveScene(const std::string& scene) {
   for (const std::string& candidate : {dir + scene + ".xml", dir + "tabletop_" + scene + ".xml"}) {
     if (std::ifstream(candidate).good()) return candidate;
   }
-  throw Error("--scene: no scene file '" + scene + "' (give a path, or 'pole' or 'container')");
+  throw Error("--scene: no scene file '" + scene + "' (give a path, or the name of a scene in " +
+              dir + ")");
 }
 
 std::string DefaultCacheDir() {
@@ -27,10 +28,17 @@ std::string DefaultCacheDir() {
   return std::string(PCHEKOV_SOURCE_DIR) + "/cache";
 }
 
-CLI::Option* AddSceneOption(CLI::App& cmd, std::string& scene) {
-  return cmd.add_option("--scene", scene,
-                        "scene MJCF file, or 'pole' / 'container' for the scenes in scenes/")
+void AddSceneOption(CLI::App& cmd, std::string& scene, std::string& arm) {
+  cmd.add_option("--scene", scene,
+                 "scene MJCF file, or the name of one in scenes/ (pole, container, iiwa_shelf, "
+                 "...)")
       ->capture_default_str();
+  AddArmOption(cmd, arm, "the scene's planning arm, or its only one");
+}
+
+void AddArmOption(CLI::App& cmd, std::string& arm, const std::string& default_text) {
+  cmd.add_option("--arm", arm,
+                 "the arm that plans, of those the scene declares (default: " + default_text + ")");
 }
 
 void AddScreenOptions(CLI::App& cmd, PChekovSettings& s) {
@@ -129,7 +137,7 @@ void AddCommands(CLI::App& app, Run& run, std::string& log_level) {
 }  // namespace pchekov::cli
 
 int main(int argc, char** argv) {
-  CLI::App app{"pchekov: chance-constrained motion planning (p-Chekov) for a Baxter arm in MuJoCo"};
+  CLI::App app{"pchekov: chance-constrained motion planning (p-Chekov) for robot arms in MuJoCo"};
   std::string log_level = "warn";
   pchekov::cli::Run run;
   pchekov::cli::AddCommands(app, run, log_level);

@@ -19,6 +19,7 @@ namespace {
 
 struct PlanOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   std::string start, goal;   // empty: the home pose
   bool deterministic = false;
   std::string out = "plan.json";
@@ -43,13 +44,13 @@ int RunPlan(PlanOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
   ApplyTimeLimit(o.no_time_limit, o.pchekov);
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
   const Eigen::VectorXd goal = ParseVector(o.goal, "--goal");
   robot.CheckConfiguration(start, "--start");
   robot.CheckConfiguration(goal, "--goal");
   const CollisionChecker checker(robot);
-  o.pchekov.noise = NoiseModel::Default(robot.dof()).Scaled(o.noise_scale);
+  o.pchekov.noise = robot.noise().Scaled(o.noise_scale);
   ValidatePChekovSettings(checker, o.pchekov);
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
@@ -98,9 +99,9 @@ void AddPlanCommand(CLI::App& app, Run& run) {
               "and write it as JSON with its noise model, covariances and risks. Exit status: 0 "
               "planned (p-Chekov: estimated risk within --chance), 4 no plan found, 5 p-Chekov "
               "plan whose estimated risk exceeds --chance (the file still records why), 1 error.");
-  AddSceneOption(*cmd, o->scene);
-  cmd->add_option("--start", o->start, "start configuration, 7 values in rad (default: home)");
-  cmd->add_option("--goal", o->goal, "goal configuration, 7 values in rad")->required();
+  AddSceneOption(*cmd, o->scene, o->arm);
+  cmd->add_option("--start", o->start, "start configuration: one value per planning joint, in rad (default: home)");
+  cmd->add_option("--goal", o->goal, "goal configuration: one value per planning joint, in rad")->required();
   cmd->add_flag("--deterministic", o->deterministic,
                 "deterministic Chekov (roadmap + TrajOpt); its risk is still estimated and saved");
   cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta on the total collision risk")
@@ -112,7 +113,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(1, 20));
   cmd->add_option("--samples", o->pchekov.risk.samples,
-                  "MC/QMC collision checks per waypoint (0: nodes^7)")
+                  "MC/QMC collision checks per waypoint (0: nodes^dof)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--mode", o->mode,

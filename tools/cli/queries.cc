@@ -11,6 +11,7 @@ namespace {
 
 struct QueriesOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   int count = 10;
   unsigned seed = 1;
   double near_limit_share = 0.1;
@@ -18,7 +19,7 @@ struct QueriesOptions {
 };
 
 int RunQueries(const QueriesOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   QuerySettings settings;
   settings.near_limit_share = o.near_limit_share;
@@ -39,9 +40,10 @@ void AddQueriesCommand(CLI::App& app, Run& run) {
   auto o = std::make_shared<QueriesOptions>();
   CLI::App* cmd = app.add_subcommand(
       "queries",
-      "Sample collision-free start/goal pairs over the table (pole scene: on opposite sides of "
-      "the pole; container scene: goal inside the container). Same seed, same file.");
-  AddSceneOption(*cmd, o->scene);
+      "Sample collision-free start/goal pairs in the query regions the scene declares "
+      "(pchekov:queries:*; without them, anywhere within the arm's reach). Same seed, same "
+      "file.");
+  AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--count", o->count, "number of queries")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));

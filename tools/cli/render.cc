@@ -16,7 +16,8 @@ namespace pchekov::cli {
 namespace {
 
 struct RenderOptions {
-  std::string scene = "pole";
+  std::string scene;  // empty: the plan's scene
+  std::string arm;    // empty: the plan's arm
   std::string plan, exec, compare, compare_exec;
   std::string out;  // empty: renders/<plan name>.mp4
   RiskVideoSettings video;
@@ -30,7 +31,9 @@ std::string Stem(const std::string& path) {
 }
 
 int RunRender(const RenderOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const PlanFile plan = PlanFromJson(ReadFile(o.plan), o.plan);
+  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene),
+                                  o.arm.empty() ? plan.arm : o.arm);
   std::string out = o.out;
   if (out.empty()) {
     ::mkdir("renders", 0755);  // the default folder, made when missing
@@ -39,7 +42,6 @@ int RunRender(const RenderOptions& o) {
   const RenderOutput output = RenderOutput::FromPath(out);
 
   // inputs: each must match the scene
-  const PlanFile plan = PlanFromJson(ReadFile(o.plan), o.plan);
   CheckPlanMatches(plan, robot, o.plan);
   std::optional<ExecutionFile> exec, compare_exec;
   std::optional<PlanFile> compare;
@@ -91,8 +93,9 @@ void AddRenderCommand(CLI::App& app, Run& run) {
       "render", "Render a plan's risk video (nominal motion, ghost arms at about 2 sigma tinted "
                 "by collision, the per-waypoint risk against its bound, execution traces) and a "
                 "still summary beside it, off-screen through OSMesa");
-  AddSceneOption(*cmd, o->scene);
   cmd->add_option("--plan", o->plan, "plan JSON (pchekov plan)")->required();
+  cmd->add_option("--scene", o->scene, "scene MJCF file or scene name (default: the plan's scene)");
+  AddArmOption(*cmd, o->arm, "the plan's arm");
   cmd->add_option("--exec", o->exec, "executions of the plan (pchekov execute) to draw as traces");
   cmd->add_option("--compare", o->compare,
                   "a second plan (e.g. deterministic Chekov) rendered beside the first");
@@ -119,9 +122,9 @@ void AddRenderCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
   cmd->add_option("--ghost-axes", o->video.ghost_axes,
-                  "principal axes with ghosts (two ghosts each; 0: none)")
+                  "principal axes with ghosts (two ghosts each, at most one per joint; 0: none)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 7));
+      ->check(CLI::Range(0, 1000));
   cmd->add_flag("!--linear-risk", o->video.log_risk, "risk figure on a linear scale (default log)");
   cmd->callback([&run, o] { run = [o] { return RunRender(*o); }; });
 }

@@ -26,6 +26,7 @@ using Clock = std::chrono::steady_clock;
 
 struct RoadmapOptions {
   std::string scene = "pole";
+  std::string arm;  // empty: the scene's planning arm
   RoadmapSettings settings;
   std::string out;        // empty: the cache path under cache_dir
   std::string cache_dir;  // empty: DefaultCacheDir()
@@ -134,7 +135,7 @@ int RunCompare(const RoadmapOptions& o, const CollisionChecker& checker) {
 }
 
 int RunRoadmap(const RoadmapOptions& o) {
-  const Robot robot = Robot::Load(ResolveScene(o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   if (o.compare > 0) return RunCompare(o, checker);
 
@@ -168,7 +169,7 @@ void AddRoadmapCommand(CLI::App& app, Run& run) {
       "roadmap",
       "Build the scene's sparse roadmap (OMPL PRM) and save it (by default to the "
       "cache file that planning reuses); print its size and build time.");
-  AddSceneOption(*cmd, options->scene);
+  AddSceneOption(*cmd, options->scene, options->arm);
   cmd->add_option("--nodes", options->settings.nodes, "collision-free milestones to sample")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));

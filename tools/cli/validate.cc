@@ -14,6 +14,7 @@ namespace {
 struct ValidateOptions {
   std::string plan;
   std::string scene;  // empty: the plan's scene
+  std::string arm;    // empty: the plan's arm
   std::string json;   // empty: no JSON output
   ValidationSettings settings;
 };
@@ -23,11 +24,12 @@ int RunValidate(const ValidateOptions& o) {
   if (plan.trajectory.size() < 2) {
     throw Error("validate: plan '" + o.plan + "' has no trajectory (status " + plan.status + ")");
   }
-  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene));
+  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene),
+                                   o.arm.empty() ? plan.arm : o.arm);
   CheckPlanMatches(plan, robot, o.plan);
   // old plans carry no noise model: the defaults
   const NoiseModel noise =
-      plan.noise.acceleration_psd.size() == 0 ? NoiseModel::Default(robot.dof()) : plan.noise;
+      plan.noise.acceleration_psd.size() == 0 ? robot.noise() : plan.noise;
   ValidationReport report =
       ValidateModels(robot, plan.trajectory, noise, plan.lqg, plan.risk, o.settings);
   report.plan = o.plan;
@@ -51,6 +53,7 @@ void AddValidateCommand(CLI::App& app, Run& run) {
                   "error.");
   cmd->add_option("--plan", o->plan, "plan JSON (pchekov plan)")->required();
   cmd->add_option("--scene", o->scene, "scene MJCF file or short name (default: the plan's)");
+  AddArmOption(*cmd, o->arm, "the plan's arm");
   cmd->add_option("--runs", o->settings.runs, "noisy executions")
       ->capture_default_str()
       ->check(CLI::Range(30, 10000000));
