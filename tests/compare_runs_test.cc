@@ -147,5 +147,32 @@ TEST_F(CompareRuns, RefusesOtherStartsAndMissingFolders) {
   EXPECT_TRUE(Has(missing.err, "cannot read " + a_ + "_none/cases.jsonl")) << missing.err;
 }
 
+
+// --same-records: equal but for the *_seconds fields passes; any other field fails, named
+TEST_F(CompareRuns, SameRecordsIgnoresOnlyTimes) {
+  std::ifstream in(a_ + "/cases.jsonl");
+  std::vector<json> records;
+  for (std::string line; std::getline(in, line);) records.push_back(json::parse(line));
+  std::vector<json> retimed = records;
+  retimed[0]["pchekov"]["planning_seconds"] = 7.5;
+  retimed[3]["chekov"]["risk_seconds"] = 0.25;
+  const std::string same = WriteFolder("retimed", retimed);
+  const test::CommandResult r = test::RunCommand(Script() + " --same-records " + a_ + " " + same);
+  EXPECT_EQ(r.status, 0) << r.out << r.err;
+  EXPECT_TRUE(Has(r.out, "records equal but for their times: 4 of 4")) << r.out;
+
+  retimed[1]["pchekov"]["estimated_risk"] = 0.5;
+  retimed[3]["pchekov"]["path_length"] = 6.5;
+  const std::string other = WriteFolder("changed", retimed);
+  const test::CommandResult changed =
+      test::RunCommand(Script() + " --same-records " + a_ + " " + other);
+  EXPECT_EQ(changed.status, 1);
+  EXPECT_TRUE(Has(changed.out, "records equal but for their times: 2 of 4")) << changed.out;
+  EXPECT_TRUE(Has(changed.out, "case 1 differs in pchekov.estimated_risk")) << changed.out;
+  EXPECT_TRUE(Has(changed.out, "case 3 differs in pchekov.path_length")) << changed.out;
+  fs::remove_all(same);
+  fs::remove_all(other);
+}
+
 }  // namespace
 }  // namespace pchekov

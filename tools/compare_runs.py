@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Compares two `pchekov experiment` results folders on the cases both hold.
 
-Usage: tools/compare_runs.py RUN_A RUN_B [--cases N]
+Usage: tools/compare_runs.py RUN_A RUN_B [--cases N] [--same-records]
 
 Reads each folder's cases.jsonl and prints, for the first N cases (default: all that both
 folders hold), the figures of summary.md's table recomputed over those cases only, then how
 many cases' continuous-time satisfaction differs (satisfied only in RUN_A, only in RUN_B) and
-each of them. Exit status 1 with a one-line message when a
-folder has no cases.jsonl or the two hold different starts and goals.
+each of them. With --same-records it also checks that every case's record is the same in both
+folders in every field but the wall-clock times (seconds, *_seconds) and lists the fields that differ.
+Exit status 1 with a one-line message when a folder has no cases.jsonl, the two hold different
+starts and goals, or (with --same-records) a record differs.
 """
 import argparse
 import json
@@ -57,12 +59,32 @@ def figures(records):
     ]
 
 
+def without_times(value):
+    """The record with every wall-clock field (seconds, *_seconds) left out, at any depth."""
+    if isinstance(value, dict):
+        return {k: without_times(v) for k, v in value.items()
+                if k != "seconds" and not k.endswith("_seconds")}
+    return value
+
+
+def differing_fields(x, y, prefix=""):
+    """Dotted names of the fields whose values differ between two records."""
+    if isinstance(x, dict) and isinstance(y, dict):
+        names = []
+        for k in sorted(set(x) | set(y)):
+            names += differing_fields(x.get(k), y.get(k), f"{prefix}{k}.")
+        return names
+    return [] if x == y else [prefix.rstrip(".")]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      epilog=__doc__.split("\n\n")[2])
     parser.add_argument("run_a")
     parser.add_argument("run_b")
     parser.add_argument("--cases", type=int, help="only the first N cases")
+    parser.add_argument("--same-records", action="store_true",
+                        help="require equal records but for their seconds and *_seconds fields")
     args = parser.parse_args()
     a, b = load(args.run_a, args.cases), load(args.run_b, args.cases)
     common = sorted(set(a) & set(b))
@@ -95,6 +117,14 @@ def main():
         print(f"  case {k}: {x['pchekov_status']}, rate {x['continuous']['rate']:.2f} "
               f"(estimate {x['estimated_risk']:.3f}) against {y['pchekov_status']}, rate "
               f"{y['continuous']['rate']:.2f} (estimate {y['estimated_risk']:.3f})")
+    if args.same_records:
+        changed = {k: differing_fields(without_times(a[k]), without_times(b[k])) for k in common}
+        changed = {k: v for k, v in changed.items() if v}
+        print(f"records equal but for their times: {len(common) - len(changed)} of {len(common)}")
+        for k, fields in changed.items():
+            print(f"  case {k} differs in {', '.join(fields)}")
+        if changed:
+            sys.exit(1)
 
 
 if __name__ == "__main__":
