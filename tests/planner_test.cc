@@ -6,6 +6,8 @@
 #include <limits>
 
 #include "pchekov/error.h"
+#include "pchekov/executor.h"
+#include "pchekov/lqg.h"
 #include "pchekov/plan_io.h"
 #include "pchekov/queries.h"
 #include "planning_scene.h"
@@ -61,6 +63,46 @@ INSTANTIATE_TEST_SUITE_P(BothScenes, ScenePlanning,
                          [](const auto& info) {
                            return std::string(info.param).find("pole") != std::string::npos ? "pole" : "container";
                          });
+
+// Baxter's left arm plans in the mirrored pole scene, where the right arm is an obstacle: the
+// plan is valid, and noisy executions move only the left arm and find its contacts
+TEST(LeftArm, PlansAndExecutesInTheMirroredPoleScene) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole_left.xml");
+  const Robot& robot = scene.robot;
+  ASSERT_EQ(robot.arm(), "left");
+  ASSERT_EQ(robot.joint_names().front(), "left_s0");
+  const CollisionChecker& checker = scene.checker;
+  const Chekov planner(checker, scene.roadmap);
+  const auto queries = SampleQueries(checker, 3, 7);
+  const Query* planned = nullptr;
+  PlanResult r;
+  for (const Query& q : queries) {
+    // the pole stands at y = +0.35, so the two regions lie on either side of it
+    EXPECT_GT(std::max(q.start_ee.y(), q.goal_ee.y()), 0.45 - 1e-9);
+    EXPECT_LT(std::min(q.start_ee.y(), q.goal_ee.y()), 0.25 + 1e-9);
+    if (planned) continue;
+    r = planner.Plan(q.start, q.goal);
+    if (r.status == PlanStatus::kSuccess) planned = &q;
+  }
+  ASSERT_NE(planned, nullptr) << "none of 3 queries planned";
+  ExpectValidTrajectory(checker, r, planned->start, planned->goal);
+  const NoiseModel noise = robot.noise().Scaled(3.0);  // enough noise for some contacts
+  const LqgResult lqg = ComputeLqgMp(robot, r.trajectory, noise, LqgSettings{});
+  ExecutionSettings settings;
+  settings.runs = 40;
+  settings.seed = 3;
+  const ExecutionFile e = Execute(robot, r.trajectory, noise, lqg, settings);
+  ASSERT_EQ(e.runs.size(), 40u);
+  int collided = 0;
+  for (const ExecutionRun& run : e.runs) {
+    if (!run.collided) continue;
+    ++collided;
+    ASSERT_EQ(run.first_collision_geoms.size(), 2u);
+    EXPECT_EQ(run.first_collision_geoms[0].rfind("left_", 0), 0u) << run.first_collision_geoms[0];
+  }
+  EXPECT_GT(collided, 0);  // at three times the noise, some runs touch something
+  EXPECT_LT(collided, 40);
+}
 
 TEST(Chekov, InvalidStartAndGoalAreStatusesNamingTheProblem) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
