@@ -380,9 +380,11 @@ TEST_P(SceneAgreement, QueriesLeaveTheKinematicsOfMjKinematics) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, SceneAgreement,
-                         ::testing::Values("tabletop_pole.xml", "tabletop_container.xml"),
+                         ::testing::Values("tabletop_pole.xml", "tabletop_container.xml",
+                                           "tabletop_pole_left.xml", "iiwa_shelf.xml"),
                          [](const auto& info) {
-                           return info.param == "tabletop_pole.xml" ? "pole" : "container";
+                           std::string name = info.param;
+                           return name.substr(0, name.size() - 4);  // without ".xml"
                          });
 
 // one joint turning: the probe sphere's points are at most 0.4 m + r from the s0 axis, so the
