@@ -28,8 +28,15 @@
     <!-- rad/s, the URDF's <limit velocity> (85 85 100 75 130 135 135 deg/s) -->
     <numeric name="pchekov:arm:iiwa:velocity_limits"
              data="1.4835298641951802 1.4835298641951802 1.7453292519943295 1.3089969389957472 2.2689280275926285 2.356194490192345 2.356194490192345"/>
-    <!-- noise model (pchekov:noise:*): not declared yet, to be calibrated for this arm;
-         until then pchekov uses its built-in base values (with a warning). -->
+    <!-- noise model: the base values at scale 1, which tools/calibrate_noise.sh --scene iiwa_shelf
+         0.75 1 1.5 2 puts in the 20-45% band (deterministic Chekov collides in 32.3% of noisy
+         executions; 24.6% at 0.75, 47.2% at 1.5: models/iiwa14/README.md) -->
+    <numeric name="pchekov:noise:initial_position_std" data="0.0125"/>
+    <numeric name="pchekov:noise:initial_velocity_std" data="0.0125"/>
+    <numeric name="pchekov:noise:acceleration_psd" data="7.8125e-4"/>
+    <numeric name="pchekov:noise:camera_position_std" data="0.0125"/>
+    <numeric name="pchekov:noise:camera_orientation_std" data="0.0625"/>
+    <numeric name="pchekov:noise:encoder_std" data="0.025"/>
   </custom>
 
   <default>
