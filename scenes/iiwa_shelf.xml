@@ -1,20 +1,21 @@
 <!-- pchekov scene: the KUKA iiwa 14 on a stand in front of a shelf (see models/iiwa14/README.md).
      World frame = the robot's base frame (iiwa_link_0); the floor is 0.60 m below it.
      Shelf (all boards and panels 0.02 m thick, class env): open front at x = 0.55, back panel at
-     x = 0.90..0.92, side panels at |y| = 0.30..0.32, boards spanning x 0.55..0.90, |y| <= 0.30:
+     x = 0.90..0.92, side panels at |y| = 0.40..0.42, boards spanning x 0.55..0.90, |y| <= 0.40:
        bottom board  z -0.02..0.00
-       middle board  z  0.30..0.32   lower compartment z 0.00..0.30 (0.30 m clear)
-       top board     z  0.62..0.64   upper compartment z 0.32..0.62 (0.30 m clear)
-     Queries: the end effector 0.08..0.16 m inside the lower compartment (start region) and the
-     upper one (goal region), at compartment mid-height +-0.03 m, approach axis horizontal into the
-     shelf (+x) within 0.5 rad; motions between them pass the middle board's front edge. -->
+       middle board  z  0.38..0.40   lower compartment z 0.00..0.38 (0.38 m clear)
+       top board     z  0.78..0.80   upper compartment z 0.40..0.78 (0.38 m clear)
+     Queries: the end effector 0.03..0.09 m inside the lower compartment (start region) and the
+     upper one (goal region), within 0.05 m of the compartment's mid-height, approach axis
+     horizontal into the shelf (+x) within 0.5 rad; motions between them pass the middle board's
+     front edge. -->
 <mujoco model="iiwa_shelf">
   <include file="../models/iiwa14/iiwa14.xml"/>
 
   <custom>
     <text name="pchekov:title" data="KUKA iiwa 14 at a shelf"/>
-    <numeric name="pchekov:queries:start_region" data="0.63 -0.12 0.12 0.71 0.12 0.18"/>
-    <numeric name="pchekov:queries:goal_region" data="0.63 -0.12 0.44 0.71 0.12 0.50"/>
+    <numeric name="pchekov:queries:start_region" data="0.58 -0.15 0.14 0.64 0.15 0.24"/>
+    <numeric name="pchekov:queries:goal_region" data="0.58 -0.15 0.54 0.64 0.15 0.64"/>
     <numeric name="pchekov:queries:approach_direction" data="1 0 0"/>
     <numeric name="pchekov:queries:max_tilt" data="0.5"/>
     <text name="pchekov:queries:either_way" data="true"/>
@@ -41,16 +42,17 @@
 
     <geom name="floor" class="env" type="plane" pos="0 0 -0.6" size="3 3 0.1" material="floor" rgba="1 1 1 1"/>
 
-    <!-- stand under the base: x -0.24..0.16, |y| <= 0.16, from the floor to z = 0 -->
-    <geom name="stand" class="env" type="box" pos="-0.04 0 -0.3" size="0.2 0.16 0.3" rgba="0.30 0.30 0.32 1"/>
+    <!-- stand under the base: x -0.24..0.16, |y| <= 0.16, from the floor to z = -0.05, the base's
+         lowest spheres resting on it (link 1, the first to turn, stays 0.13 m clear of it) -->
+    <geom name="stand" class="env" type="box" pos="-0.04 0 -0.325" size="0.2 0.16 0.275" rgba="0.30 0.30 0.32 1"/>
 
     <!-- shelf -->
-    <geom name="shelf_side_left" class="env" type="box" pos="0.735 0.31 0.02" size="0.185 0.01 0.62" rgba="0.62 0.47 0.32 1"/>
-    <geom name="shelf_side_right" class="env" type="box" pos="0.735 -0.31 0.02" size="0.185 0.01 0.62" rgba="0.62 0.47 0.32 1"/>
-    <geom name="shelf_back" class="env" type="box" pos="0.91 0 0.02" size="0.01 0.3 0.62" rgba="0.55 0.42 0.29 1"/>
-    <geom name="shelf_board_bottom" class="env" type="box" pos="0.725 0 -0.01" size="0.175 0.3 0.01" rgba="0.62 0.47 0.32 1"/>
-    <geom name="shelf_board_middle" class="env" type="box" pos="0.725 0 0.31" size="0.175 0.3 0.01" rgba="0.62 0.47 0.32 1"/>
-    <geom name="shelf_board_top" class="env" type="box" pos="0.725 0 0.63" size="0.175 0.3 0.01" rgba="0.62 0.47 0.32 1"/>
+    <geom name="shelf_side_left" class="env" type="box" pos="0.735 0.41 0.10" size="0.185 0.01 0.70" rgba="0.62 0.47 0.32 1"/>
+    <geom name="shelf_side_right" class="env" type="box" pos="0.735 -0.41 0.10" size="0.185 0.01 0.70" rgba="0.62 0.47 0.32 1"/>
+    <geom name="shelf_back" class="env" type="box" pos="0.91 0 0.10" size="0.01 0.40 0.70" rgba="0.55 0.42 0.29 1"/>
+    <geom name="shelf_board_bottom" class="env" type="box" pos="0.725 0 -0.01" size="0.175 0.40 0.01" rgba="0.62 0.47 0.32 1"/>
+    <geom name="shelf_board_middle" class="env" type="box" pos="0.725 0 0.39" size="0.175 0.40 0.01" rgba="0.62 0.47 0.32 1"/>
+    <geom name="shelf_board_top" class="env" type="box" pos="0.725 0 0.79" size="0.175 0.40 0.01" rgba="0.62 0.47 0.32 1"/>
   </worldbody>
 
   <keyframe>

@@ -29,8 +29,7 @@
     <numeric name="pchekov:arm:iiwa:velocity_limits"
              data="1.4835298641951802 1.4835298641951802 1.7453292519943295 1.3089969389957472 2.2689280275926285 2.356194490192345 2.356194490192345"/>
     <!-- noise model: the base values at scale 1, which tools/calibrate_noise.sh --scene iiwa_shelf
-         0.75 1 1.5 2 puts in the 20-45% band (deterministic Chekov collides in 32.3% of noisy
-         executions; 24.6% at 0.75, 47.2% at 1.5: models/iiwa14/README.md) -->
+         0.75 1 1.5 puts in the 20-45% band (models/iiwa14/README.md) -->
     <numeric name="pchekov:noise:initial_position_std" data="0.0125"/>
     <numeric name="pchekov:noise:initial_velocity_std" data="0.0125"/>
     <numeric name="pchekov:noise:acceleration_psd" data="7.8125e-4"/>
@@ -185,6 +184,15 @@
          configurations); the real wrist cannot hit itself within the joint 6 range, and Drake's
          URDF filters links 5-7 as one collision group ("wrist") -->
     <exclude body1="iiwa_link_5" body2="iiwa_link_7"/>
+    <!-- links two apart (and the base and link 3) never touch, but pass within 2-6 cm of each
+         other at the joint between them, which would cap every safety distance planning can ask
+         for at that gap; excluded, as on Baxter -->
+    <exclude body1="iiwa_link_0" body2="iiwa_link_2"/>
+    <exclude body1="iiwa_link_0" body2="iiwa_link_3"/>
+    <exclude body1="iiwa_link_1" body2="iiwa_link_3"/>
+    <exclude body1="iiwa_link_2" body2="iiwa_link_4"/>
+    <exclude body1="iiwa_link_3" body2="iiwa_link_5"/>
+    <exclude body1="iiwa_link_4" body2="iiwa_link_6"/>
   </contact>
 
   <actuator>
