@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include <unistd.h>
+
 #include "test_util.h"
 
 namespace pchekov {
@@ -159,6 +161,81 @@ TEST(Cli, CheckReportsFreeAndCollidingConfigurations) {
   EXPECT_EQ(down.status, 3) << down.out << down.err;
   EXPECT_NE(down.out.find("collision:  yes"), std::string::npos) << down.out;
   EXPECT_NE(down.out.find("table"), std::string::npos) << down.out;
+}
+
+
+// every command on the second robot, the iiwa at its shelf (a small roadmap in a folder of
+// the test's own): the scene's declaration reaches every command, and their files carry the
+// iiwa's joints
+TEST(Cli, EveryCommandRunsOnTheIiwa) {
+  const std::string dir = "/tmp/pchekov_iiwa_cli_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string roadmap = " --cache-dir " + dir + " --roadmap-nodes 300";
+  const Result check = RunCli("check --scene iiwa_shelf --json");
+  ASSERT_EQ(check.status, 0) << check.err;
+  EXPECT_FALSE(nlohmann::json::parse(check.out).at("collision").get<bool>());
+
+  const Result queries = RunCli("queries --scene iiwa_shelf --count 4 --seed 1 --out " + dir + "/q.json");
+  ASSERT_EQ(queries.status, 0) << queries.err;
+  std::ifstream in(dir + "/q.json");
+  const nlohmann::json q = nlohmann::json::parse(in);
+  ASSERT_EQ(q.size(), 4u);
+  // one deterministic plan among the four queries (a 300-node roadmap misses some)
+  auto values = [](const nlohmann::json& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : ",") + std::to_string(x.get<double>());
+    return s;
+  };
+  std::string query;
+  for (const auto& entry : q) {
+    ASSERT_EQ(entry.at("start").size(), 7u);
+    const std::string candidate = " --start " + values(entry.at("start")) + " --goal " + values(entry.at("goal"));
+    if (RunCli("plan --scene iiwa_shelf --deterministic --samples 64" + roadmap + candidate +
+               " --out " + dir + "/chekov.json").status == 0) {
+      query = candidate;
+      break;
+    }
+  }
+  ASSERT_FALSE(query.empty()) << "no query of 4 planned";
+  const Result pchekov = RunCli("plan --scene iiwa_shelf --chance 0.1 --samples 64" + roadmap +
+                                query + " --out " + dir + "/pchekov.json");
+  EXPECT_TRUE(pchekov.status == 0 || pchekov.status == 5) << pchekov.err;
+  std::ifstream plan_in(dir + "/pchekov.json");
+  const nlohmann::json plan = nlohmann::json::parse(plan_in);
+  EXPECT_EQ(plan.at("arm"), "iiwa");
+  EXPECT_EQ(plan.at("joints").front(), "iiwa_joint_1");
+  EXPECT_EQ(plan.at("joints").size(), 7u);
+
+  for (const char* name : {"chekov", "pchekov"}) {
+    const Result e = RunCli(std::string("execute --runs 10 --seed 1 --plan ") + dir + "/" + name +
+                            ".json --out " + dir + "/" + name + "_exec.json");
+    EXPECT_EQ(e.status, 0) << e.err;
+  }
+  const Result summary = RunCli("summary --plan " + dir + "/chekov.json --exec " + dir +
+                                "/chekov_exec.json --plan " + dir + "/pchekov.json --exec " + dir +
+                                "/pchekov_exec.json");
+  EXPECT_EQ(summary.status, 0) << summary.err;
+  EXPECT_NE(summary.out.find("p-chekov"), std::string::npos) << summary.out;
+  const Result validate = RunCli("validate --runs 30 --plan " + dir + "/chekov.json");
+  EXPECT_EQ(validate.status, 0) << validate.err;
+  EXPECT_NE(validate.out.find("every model agrees"), std::string::npos) << validate.out;
+  const Result render = RunCli("render --plan " + dir + "/pchekov.json --exec " + dir +
+                               "/pchekov_exec.json --width 64 --height 48 --fps 1 --hold 0 --out " +
+                               dir + "/frames/");
+  EXPECT_EQ(render.status, 0) << render.err;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/frames.png") ||
+              !std::filesystem::is_empty(dir + "/frames"))
+      << render.out << render.err;
+
+  const Result experiment = RunCli("experiment --scene iiwa_shelf --preset smoke --cases 2 --no-plots" +
+                                   roadmap + " --out " + dir + "/experiment");
+  EXPECT_TRUE(experiment.status == 0 || experiment.status == 6) << experiment.err;
+  std::ifstream summary_in(dir + "/experiment/summary.json");
+  ASSERT_TRUE(summary_in.good());
+  const nlohmann::json s = nlohmann::json::parse(summary_in);
+  EXPECT_EQ(s.at("scene_name"), "KUKA iiwa 14 at a shelf");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -174,7 +174,7 @@ struct TableRow {
 // The summary of a results folder.
 struct ExperimentSummary {
   std::string scene;
-  std::string scene_name;          // "Tabletop with a Pole", "Tabletop with a Container", or file
+  std::string scene_name;          // the scene's title (Robot::title())
   double chance = 0;
   double tolerance = 1.5;
   std::string risk_mode;           // p-Chekov's: "continuous" or "discrete"

@@ -30,8 +30,9 @@ struct NoiseModel {
   // 0.0625 rad and encoder_std 0.025 rad (1.25 x the first guess, which gave a steady per-joint
   // position std of about 0.011, 0.015 and 0.018 rad for dT = 0.1, 0.2 and 0.3 s along Baxter
   // trajectories of T = 20 waypoints).
-  // Encoders are on because the 6-d camera alone cannot observe the 7-dof arm's self-motion,
-  // whose uncertainty then grows without bound (double-integrated random walk). Throws
+  // Encoders are on because the 6-d camera alone cannot observe the self-motion of an arm with
+  // more than 6 joints, whose uncertainty then grows without bound (double-integrated random
+  // walk). Throws
   // pchekov::Error when dof <= 0.
   static NoiseModel Default(int dof);
   // This model with every standard deviation multiplied by `factor` (acceleration_psd, a

@@ -83,7 +83,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
   std::mt19937 rng(o.seed);
 
   // test waypoints: along the straight joint-space line from a sampled start towards its goal
-  // (they lie on both sides of the pole), the first state within a random clearance in
+  // (on the pole scene, on either side of the pole), the first state within a random clearance in
   // [1, 4] cm of an obstacle; its covariance is LQG-MP's at that point of the line, scaled so
   // that the risk comes near a random target in [1, 25]%
   std::vector<TestWaypoint> tests;

@@ -111,7 +111,7 @@ void AddRenderCommand(CLI::App& app, Run& run) {
   cmd->add_option("--fps", o->video.fps, "frames per second of plan time, 1..240")
       ->capture_default_str();
   cmd->add_option("--camera", o->video.camera,
-                  "a scene camera (workspace, overhead) or a free camera "
+                  "a camera of the scene (e.g. workspace) or a free camera "
                   "\"lookat=x,y,z;distance=d;azimuth=a;elevation=e\"")
       ->capture_default_str();
   cmd->add_option("--hold", o->video.hold_seconds, "still frames at the end (s)")
