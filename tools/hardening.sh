@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Hardening checks (issue 8), each in its own build folder, one build at a time:
-#   static  no exit()/abort() in the library (source grep and the archive's symbols)
+#   static  no exit()/abort() in the library (source grep and the archive's symbols), and no
+#           robot's joint, site or geom names in the code (scenes declare them)
 #   asan    the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
 #   tsan    the threaded tests under ThreadSanitizer (build-tsan/; TSAN_TESTS below)
 #   leak    a plan, execute and render cycle under LeakSanitizer (tools/leak_check.sh)
@@ -72,6 +73,14 @@ step_static() {
     fi
   fi
   echo "hardening: no exit/abort in src/ and include/ (nor in build/libpchekov.a when built)"
+  # the code knows no robot: Baxter's and the iiwa's joint, site and geom names live in models/
+  # and scenes/ only (docs/scenes.md)
+  if grep -rnE '"(right|left)_[a-z0-9_]+"|_gripper"|"iiwa_[a-z0-9_]+"|mjOBJ_(GEOM|JOINT|SITE|BODY), *"' \
+       "$root/src" "$root/include" "$root/tools/cli"; then
+    echo "hardening: the code names a robot's joint, site or geom (above); declare it in the scene" >&2
+    return 1
+  fi
+  echo "hardening: no robot's joint, site or geom names in src/, include/ and tools/cli/"
 }
 
 step_asan() {
