@@ -56,7 +56,9 @@ class Sampler {
         rng_(seed), data_(robot_.MakeData()) {}
 
   // a collision-free configuration whose end effector lies in `box`, or throws
-  Eigen::VectorXd Configuration(const Box3& box, bool near_limit, const std::string& what) {
+  // (`region` names the box in errors)
+  Eigen::VectorXd Configuration(const Box3& box, const std::string& region, bool near_limit,
+                                const std::string& what) {
     std::uniform_real_distribution<double> u(0, 1);
     const int n = robot_.dof();
     const Eigen::VectorXd& lo = robot_.lower_limits();
@@ -90,8 +92,8 @@ class Sampler {
     }
     throw Error("SampleQueries: scene '" + robot_.scene_path() + "': no collision-free " +
                 what + " found in " + std::to_string(settings_.max_poses) +
-                " sampled poses; check that the arm reaches pchekov:queries:" + what +
-                "_region with its approach axis within max_tilt of approach_direction");
+                " sampled poses in " + region + "; check that the arm reaches it with its " +
+                "approach axis within max_tilt of approach_direction");
   }
 
   Eigen::Vector3d EndEffector(const Eigen::VectorXd& q) {
@@ -138,6 +140,11 @@ std::optional<Box3> DeclaredBox(const mjModel* m, const std::string& where, cons
     throw Error(where + ", " + Entry(field) + ": the box is empty (a min above its max)");
   }
   return box;
+}
+
+// how errors name a region: its entry, or the reach box when the scene declares none
+std::string RegionName(const QueryRegions& regions, const char* field) {
+  return regions.declared ? Entry(field) : "the arm's reach box";
 }
 
 // the arm's reach: a box around its first joint as wide as the chain from there to the site
@@ -221,11 +228,13 @@ std::vector<Query> SampleQueries(const CollisionChecker& checker, int count, uns
     const bool swap = regions.either_way && sampler.Uniform() < 0.5;
     const Box3& a = swap ? regions.goal : regions.start;
     const Box3& b = swap ? regions.start : regions.goal;
+    const std::string a_name = RegionName(regions, swap ? "goal_region" : "start_region");
+    const std::string b_name = RegionName(regions, swap ? "start_region" : "goal_region");
     do {
-      query.start = sampler.Configuration(a, query.near_limit && limit_at_start, "start");
+      query.start = sampler.Configuration(a, a_name, query.near_limit && limit_at_start, "start");
       query.start_ee = sampler.EndEffector(query.start);
     } while (regions.start_exclusion && regions.start_exclusion->Contains(query.start_ee));
-    query.goal = sampler.Configuration(b, query.near_limit && !limit_at_start, "goal");
+    query.goal = sampler.Configuration(b, b_name, query.near_limit && !limit_at_start, "goal");
     query.goal_ee = sampler.EndEffector(query.goal);
     queries.push_back(std::move(query));
   }

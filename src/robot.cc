@@ -36,7 +36,6 @@ std::string HashModel(const mjModel* m) {
   return hex;
 }
 
-
 using internal::CustomNumeric;
 using internal::CustomText;
 
@@ -116,23 +115,22 @@ int PlanningJoint(const mjModel* m, const std::string& where, const std::string&
   return j;
 }
 
-// a numeric entry of 1 value (every joint) or `dof` values, each finite and >= 0 (> 0 when
-// `positive`); nothing when the entry is absent
-std::optional<Eigen::VectorXd> PerJointEntry(const mjModel* m, const std::string& where,
-                                             const std::string& entry, int dof, bool positive) {
+// the values of a numeric entry with 1 value (for every joint) or `size` values, each finite and
+// >= 0; nothing when the entry is absent
+std::optional<Eigen::VectorXd> NonNegativeEntry(const mjModel* m, const std::string& where,
+                                                const std::string& entry, int size) {
   const auto data = CustomNumeric(m, entry);
   if (!data) return std::nullopt;
   const int n = static_cast<int>(data->size());
-  if (n != 1 && n != dof) {
-    throw Error(where + ", " + entry + ": has " + std::to_string(n) + " values; give 1 or " +
-                std::to_string(dof) + " (one per planning joint)");
+  if (n != 1 && n != size) {
+    throw Error(where + ", " + entry + ": has " + std::to_string(n) + " values; give " +
+                (size == 1 ? "1" : "1 or " + std::to_string(size) + " (one per planning joint)"));
   }
-  Eigen::VectorXd v(dof);
-  for (int i = 0; i < dof; ++i) {
+  Eigen::VectorXd v(size);
+  for (int i = 0; i < size; ++i) {
     const double x = (*data)[n == 1 ? 0 : i];
-    if (!std::isfinite(x) || x < 0 || (positive && x == 0)) {
-      throw Error(where + ", " + entry + ": value " + FormatValue(x) + " must be finite and " +
-                  (positive ? "> 0" : ">= 0"));
+    if (!std::isfinite(x) || x < 0) {
+      throw Error(where + ", " + entry + ": value " + FormatValue(x) + " must be finite and >= 0");
     }
     v[i] = x;
   }
@@ -144,14 +142,18 @@ NoiseModel DeclaredNoise(const mjModel* m, const std::string& where, int dof) {
   NoiseModel noise = NoiseModel::Default(dof);
   std::vector<std::string> missing;
   auto vector_field = [&](const char* field, Eigen::VectorXd& value) {
-    const auto v = PerJointEntry(m, where, std::string("pchekov:noise:") + field, dof, false);
-    if (v) value = *v;
-    if (!v) missing.push_back(field);
+    if (const auto v = NonNegativeEntry(m, where, std::string("pchekov:noise:") + field, dof)) {
+      value = *v;
+    } else {
+      missing.push_back(field);
+    }
   };
   auto scalar_field = [&](const char* field, double& value) {
-    const auto v = PerJointEntry(m, where, std::string("pchekov:noise:") + field, 1, false);
-    if (v) value = (*v)[0];
-    if (!v) missing.push_back(field);
+    if (const auto v = NonNegativeEntry(m, where, std::string("pchekov:noise:") + field, 1)) {
+      value = (*v)[0];
+    } else {
+      missing.push_back(field);
+    }
   };
   vector_field("initial_position_std", noise.initial_position_std);
   vector_field("initial_velocity_std", noise.initial_velocity_std);

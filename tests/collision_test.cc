@@ -320,9 +320,9 @@ TEST_P(SceneAgreement, InCollisionAndMinDistanceMatchFullMujocoCollision) {
     ASSERT_NEAR(checker.MinDistance(q, 0.1), expected, 1e-9) << "configuration " << k;
     near += !proximities.empty();
   }
-  // both outcomes were exercised
-  EXPECT_GT(colliding, count / 10);
-  EXPECT_LT(colliding, count - count / 10);
+  // both outcomes were exercised (the iiwa at its shelf collides in about a tenth)
+  EXPECT_GT(colliding, count / 20);
+  EXPECT_LT(colliding, count - count / 20);
   EXPECT_GT(near, colliding);
   EXPECT_GT(checker.pair_count(), 0);
 }
@@ -363,14 +363,17 @@ TEST_P(SceneAgreement, QueriesLeaveTheKinematicsOfMjKinematics) {
     }
     expect_same_poses(k);
   }
-  // another joint away from home: the query sees it
+  // another joint away from home (in scenes that have one: Baxter's): the query sees it
   int other = -1;
   for (int a = 0; a < m->nq && other < 0; ++a) {
     bool arm = false;
     for (int i : robot.qpos_address()) arm |= i == a;
     if (!arm) other = a;
   }
-  ASSERT_GE(other, 0);
+  if (other < 0) {
+    EXPECT_EQ(m->nq, robot.dof());  // the arm is the scene's only mechanism
+    return;
+  }
   fast->qpos[other] += 0.3;
   full->qpos[other] += 0.3;
   const Eigen::VectorXd q = RandomConfiguration(robot, rng);

@@ -234,8 +234,8 @@ TEST(Queries, UnreachableRegionIsRefused) {
     SampleQueries(checker, 1, 1, settings);
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no collision-free start found in 20 sampled poses; "
-                                         "check that the arm reaches pchekov:queries:start_region"),
+    EXPECT_NE(std::string(e.what()).find("no collision-free start found in 20 sampled poses in "
+                                         "pchekov:queries:start_region; check that the arm reaches"),
               std::string::npos)
         << e.what();
   }
