@@ -19,6 +19,10 @@ using test::SourcePath;
 
 const char* const kScenes[] = {"scenes/tabletop_pole.xml", "scenes/tabletop_container.xml"};
 
+// the arms' kinematic chains and joint limits transcribed from Rethink Robotics' baxter.urdf
+// (tests/data/baxter/SOURCE.md): the independent reference the MJCF is checked against
+const char kBaxterUrdf[] = "tests/data/baxter/baxter_kinematics.urdf";
+
 Eigen::Isometry3d ToEigen(const urdf::Pose& pose) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.translation() << pose.position.x, pose.position.y, pose.position.z;
@@ -52,8 +56,8 @@ std::map<std::string, Eigen::Isometry3d> UrdfLinkPoses(const urdf::ModelInterfac
 }
 
 TEST(BaxterModel, ForwardKinematicsMatchesUrdf) {
-  const std::string urdf_path = SourcePath("../shared/reference/baxter/baxter.urdf");
-  if (!std::ifstream(urdf_path).good()) GTEST_SKIP() << "no URDF at " << urdf_path;
+  const std::string urdf_path = SourcePath(kBaxterUrdf);
+  ASSERT_TRUE(std::ifstream(urdf_path).good()) << "no URDF at " << urdf_path;
   const urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDFFile(urdf_path);
   ASSERT_TRUE(urdf) << "urdfdom cannot parse " << urdf_path;
 
@@ -106,10 +110,10 @@ TEST(BaxterModel, ForwardKinematicsMatchesUrdf) {
 }
 
 TEST(BaxterModel, JointLimitsMatchUrdf) {
-  const std::string urdf_path = SourcePath("../shared/reference/baxter/baxter.urdf");
-  if (!std::ifstream(urdf_path).good()) GTEST_SKIP() << "no URDF at " << urdf_path;
+  const std::string urdf_path = SourcePath(kBaxterUrdf);
+  ASSERT_TRUE(std::ifstream(urdf_path).good()) << "no URDF at " << urdf_path;
   const urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDFFile(urdf_path);
-  ASSERT_TRUE(urdf);
+  ASSERT_TRUE(urdf) << "urdfdom cannot parse " << urdf_path;
   const Robot robot = Robot::Load(SourcePath(kScenes[0]));
   for (int i = 0; i < robot.dof(); ++i) {
     const auto joint = urdf->getJoint(robot.joint_names()[i]);
