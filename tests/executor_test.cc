@@ -244,7 +244,13 @@ TEST(Executor, ZeroNoiseTracksTheNominal) {
     // trace every dT / 4 from t = 0 to the end
     EXPECT_EQ(r.end_effector_trace.size(), 10u * 4 + 1);
   }
-  ExpectSameRun(e.runs[0], ExecutionRun(e.runs[0]));
+  // without noise a run's seed changes nothing: the second run is the first, but for its index
+  // and seed
+  ExecutionRun second = e.runs[1];
+  EXPECT_NE(second.seed, e.runs[0].seed);
+  second.index = e.runs[0].index;
+  second.seed = e.runs[0].seed;
+  ExpectSameRun(e.runs[0], second);
   EXPECT_EQ(e.continuous_collision_rate.collisions, 0);
   EXPECT_TRUE(e.satisfies_continuous);
   EXPECT_TRUE(e.satisfies_discrete);
@@ -369,6 +375,7 @@ TEST(Executor, APlanFarFromObstaclesNeverCollides) {
 TEST(Executor, SkippingFreeStepsGivesTheSameRuns) {
   const Robot& robot = Pole();
   const NoiseModel noise = Noise(0.003, 0.003, 2e-3, 0.01, 0.05);
+  std::vector<int> collided;  // runs in contact, per trajectory
   // and a graze (the forearm reaches the pole in some runs)
   for (const Trajectory& nominal :
        {ThroughPole(), Line(HomeWithS0(-0.2), HomeWithS0(0.445), 12, 0.1),
@@ -381,7 +388,13 @@ TEST(Executor, SkippingFreeStepsGivesTheSameRuns) {
     settings.skip_free_steps = false;
     const ExecutionFile every = Execute(robot, nominal, noise, lqg, settings);
     for (int i = 0; i < settings.runs; ++i) ExpectSameRun(skip.runs[i], every.runs[i]);
+    collided.push_back(skip.continuous_collision_rate.collisions);
   }
+  // the cases the comparison is about happened: every run through the pole collides, and the
+  // grazes collide in some runs and not in others
+  EXPECT_EQ(collided[0], 6);
+  EXPECT_GT(collided[1] + collided[2], 0);
+  EXPECT_LT(collided[1] + collided[2], 12);
 }
 
 // --- reproducibility ------------------------------------------------------------------------

@@ -221,12 +221,36 @@ TEST_F(ExperimentSmoke, RelativeOutputFolderGetsItsPlots) {
   }
 }
 
-TEST_F(ExperimentSmoke, PChekovCollidesNoMoreThanChekov) {
+// the table's row of `group` and `subject`, by name
+double TableValue(const json& summary, const std::string& group, const std::string& subject) {
+  std::string current;
+  for (const json& row : summary.at("table")) {
+    if (!row.at("group").get<std::string>().empty()) current = row.at("group");
+    if (current == group && row.at("subject") == subject) return row.at("value").get<double>();
+  }
+  ADD_FAILURE() << "no row " << group << " / " << subject;
+  return NAN;
+}
+
+// p-Chekov does what it is for on the smoke cases: deterministic Chekov collides, p-Chekov much
+// less, and on at least one case p-Chekov's plan meets the chance constraint with no collision
+// where Chekov's collides (a planner that returned Chekov's plans, or none, would fail here)
+TEST_F(ExperimentSmoke, PChekovCollidesLessThanChekov) {
   ASSERT_EQ(first_.status, 0) << first_.err;
   const json s = json::parse(ReadText(smoke_ + "/summary.json"));
-  const double chekov = s.at("table")[2].at("value").get<double>();
-  const double pchekov = s.at("table")[3].at("value").get<double>();
-  EXPECT_LE(pchekov, chekov) << "p-Chekov " << pchekov << ", Chekov " << chekov;
+  const double chekov = TableValue(s, "Overall Collision Rate", "deterministic Chekov");
+  const double pchekov = TableValue(s, "Overall Collision Rate", "p-Chekov");
+  EXPECT_GT(chekov, 0.2) << "the smoke cases should be hard for deterministic Chekov";
+  EXPECT_LT(pchekov, 0.5 * chekov) << "p-Chekov " << pchekov << ", Chekov " << chekov;
+  int rescued = 0;
+  for (const auto& [index, record] : Records(smoke_)) {
+    if (record.at("status") != "done") continue;
+    const json& p = record.at("pchekov");
+    const bool collision_free = p.at("continuous").at("collisions").get<int>() == 0;
+    rescued += p.at("pchekov_status") == "success" && collision_free &&
+               record.at("chekov").at("continuous").at("collisions").get<int>() > 0;
+  }
+  EXPECT_GE(rescued, 1);
 }
 
 TEST_F(ExperimentSmoke, ResumesWithoutRedoingFinishedCases) {

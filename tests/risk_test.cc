@@ -210,11 +210,11 @@ TEST_F(RiskProbeTest, MonteCarloAndQuasiMonteCarloMatchALargeReference) {
     const double tolerance = 2.576 * std::sqrt(ref.p * (1 - ref.p) * (1.0 / 2187 + 1e-5));
     EXPECT_NEAR(p, ref.p, tolerance) << ToString(estimator);
   }
-  // gauss-hermite with 3^7 nodes: the right magnitude
+  // gauss-hermite with 3^7 nodes: a tensor grid of 3 nodes per axis integrates the 0/1
+  // indicator coarsely (here 0.19 against 0.26), so it is held to within 35% of the reference
   s.estimator = RiskEstimator::kGaussHermite;
   const double gh = WaypointRisk(checker_, mean_, covariance, s);
-  EXPECT_GT(gh, 0.3 * ref.p);
-  EXPECT_LT(gh, 3 * ref.p);
+  EXPECT_NEAR(gh, ref.p, 0.35 * ref.p);
 }
 
 TEST(SamplePoints, SamplesOrAsManyAsTheGaussHermiteGrid) {

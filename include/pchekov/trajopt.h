@@ -13,7 +13,8 @@ namespace pchekov {
 // T = 20 by default: on the pole scene (20 sampled queries; roadmap, straight-line and re-solve
 // seeds) T = 10 took about 0.45x the time of T = 20, but 1 of 20 straight-seed trajectories
 // collided along the executed spline between its checked waypoints; T = 20 and T = 30 had none,
-// and T = 30 took 1.7x as long (TrajOptBench.DISABLED_PoleScene in tests/trajopt_test.cc).
+// and T = 30 took 1.7x as long (a benchmark since removed; `pchekov bench plan --waypoints T`
+// measures the times).
 struct TrajOptSettings {
   int waypoints = 20;              // T, including start and goal
   double safety_distance = 0.02;   // signed distance every waypoint keeps from obstacles (m)
