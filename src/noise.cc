@@ -1,7 +1,8 @@
 #include "pchekov/noise.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <cmath>
-#include <sstream>
 #include <string>
 
 #include "pchekov/error.h"
@@ -9,12 +10,7 @@
 namespace pchekov {
 namespace {
 
-std::string FormatValue(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
-}
+std::string FormatValue(double v) { return fmt::format("{:g}", v); }
 
 // throws unless `v` has `dof` finite entries >= 0
 void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof) {

@@ -10,7 +10,6 @@
 #include <fstream>
 #include <limits>
 #include <optional>
-#include <sstream>
 
 #include "custom_entries.h"
 #include "pchekov/error.h"
@@ -19,12 +18,7 @@
 namespace pchekov {
 namespace {
 
-std::string FormatValue(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
-}
+std::string FormatValue(double v) { return fmt::format("{:g}", v); }
 
 std::string HashModel(const mjModel* m) {
   std::vector<unsigned char> buffer(mj_sizeModel(m));
