@@ -303,7 +303,8 @@ void CheckExecutionMatches(const ExecutionFile& execution, const Robot& robot,
   if (execution.model_hash != robot.model_hash()) {
     throw Error(source + ": the execution was made in another scene ('" + execution.scene +
                 "', model " + execution.model_hash + "), not '" + robot.scene_path() + "' (model " +
-                robot.model_hash() + ")");
+                robot.model_hash() + "); execute its plan again with pchekov execute (files " +
+                "saved before the model hash became FNV-1a carry an older hash too)");
   }
   for (size_t i = 0; i < execution.runs.size(); ++i) {
     const auto& dev = execution.runs[i].waypoint_deviation;

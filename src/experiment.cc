@@ -8,6 +8,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "hash.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
@@ -28,13 +29,6 @@ double Since(Clock::time_point t0) {
 json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
 // 64-bit FNV-1a, as hex: identifies a queries file's content in config.json
-std::string HashHex(const std::string& text) {
-  std::uint64_t h = 14695981039346656037ull;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  char out[17];
-  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
-  return out;
-}
 
 json RateJson(const CollisionRate& r) {
   return {{"collisions", r.collisions}, {"runs", r.runs}, {"rate", r.rate},
@@ -253,7 +247,7 @@ std::string Experiment::ConfigJson() const {
   const TrajOptSettings& t = p.chekov.trajopt;
   json cases = s.queries_file.empty()
                    ? json{{"source", "sampled"}, {"seed", s.seed}}
-                   : json{{"source", s.queries_file}, {"hash", HashHex(ReadFile(s.queries_file))}};
+                   : json{{"source", s.queries_file}, {"hash", internal::Hex16(internal::Fnv1a(ReadFile(s.queries_file)))}};
   json j = {
       {"format", 1},
       {"scene", s.scene},

@@ -420,7 +420,8 @@ void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::strin
   if (plan.model_hash != robot.model_hash()) {
     throw Error(source + ": the plan was made in another scene ('" + plan.scene + "', model " +
                 plan.model_hash + "), not '" + robot.scene_path() + "' (model " +
-                robot.model_hash() + ")");
+                robot.model_hash() + "); plan again with pchekov plan in this scene (plans " +
+                "saved before the model hash became FNV-1a carry an older hash too)");
   }
 }
 

@@ -18,6 +18,7 @@
 #include <set>
 #include <sstream>
 
+#include "hash.h"
 #include "ompl_roadmap.h"
 #include "pchekov/error.h"
 #include "pchekov/io.h"
@@ -32,36 +33,13 @@ constexpr internal::RoadmapPlanner kPlanner = internal::RoadmapPlanner::kPrm;
 using Clock = std::chrono::steady_clock;
 
 // 64-bit FNV-1a
-uint64_t Fnv1a(const void* data, size_t size, uint64_t hash = 14695981039346656037ull) {
-  const unsigned char* bytes = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < size; ++i) {
-    hash ^= bytes[i];
-    hash *= 1099511628211ull;
-  }
-  return hash;
-}
-
-std::string Hex(uint64_t value) {
-  char text[17];
-  std::snprintf(text, sizeof(text), "%016" PRIx64, value);
-  return text;
-}
-
-// hash of the compiled model in mujoco's binary format: covers included files and defaults
-uint64_t ModelHash(const mjModel* m) {
-  const int size = mj_sizeModel(m);
-  std::vector<unsigned char> buffer(size);
-  mj_saveModel(m, nullptr, buffer.data(), size);
-  return Fnv1a(buffer.data(), buffer.size());
-}
-
 uint64_t SettingsHash(const RoadmapSettings& s) {
   // %a prints the resolution exactly
   char text[256];
   std::snprintf(text, sizeof(text), "%s v%d %s nodes=%d neighbors=%d edge_resolution=%a seed=%u",
                 kFormatName, kFormatVersion, internal::PlannerName(kPlanner), s.nodes, s.neighbors,
                 s.edge_resolution, s.seed);
-  return Fnv1a(text, std::strlen(text));
+  return internal::Fnv1a(text, std::strlen(text));
 }
 
 void CheckSettings(const RoadmapSettings& s, const std::string& function) {
@@ -163,7 +141,7 @@ void Roadmap::Save(const std::string& path) const {
   nlohmann::json header;
   header["format"] = kFormatName;
   header["version"] = kFormatVersion;
-  header["model_hash"] = Hex(ModelHash(robot.model()));
+  header["model_hash"] = robot.model_hash();
   header["arm"] = robot.arm();
   header["joints"] = robot.joint_names();
   header["settings"] = {{"nodes", settings_.nodes},
@@ -217,7 +195,7 @@ Roadmap Roadmap::Load(const std::string& path, const CollisionChecker& checker,
                   std::to_string(kFormatVersion));
     }
     const std::string hash = in.at("model_hash").get<std::string>();
-    const std::string expected_hash = Hex(ModelHash(robot.model()));
+    const std::string expected_hash = robot.model_hash();
     if (hash != expected_hash) {
       throw Error(where + ": built for another scene (model hash " + hash + ", this scene " +
                   expected_hash + ")");
@@ -296,8 +274,8 @@ std::string Roadmap::CachePath(const CollisionChecker& checker, const RoadmapSet
                 "': " + error.message());
   }
   const Robot& robot = checker.robot();
-  return cache_dir + "/roadmap-" + robot.arm() + "-" + Hex(ModelHash(robot.model())) + "-" +
-         Hex(SettingsHash(settings)) + ".json";
+  return cache_dir + "/roadmap-" + robot.arm() + "-" + robot.model_hash() + "-" +
+         internal::Hex16(SettingsHash(settings)) + ".json";
 }
 
 Roadmap Roadmap::LoadOrBuild(const CollisionChecker& checker, const RoadmapSettings& settings,

@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "custom_entries.h"
+#include "hash.h"
 #include "pchekov/error.h"
 #include "pchekov/mujoco_log.h"
 
@@ -20,14 +21,11 @@ namespace {
 
 std::string FormatValue(double v) { return fmt::format("{:g}", v); }
 
+// the compiled model in MuJoCo's binary format: covers included files and defaults
 std::string HashModel(const mjModel* m) {
   std::vector<unsigned char> buffer(mj_sizeModel(m));
   mj_saveModel(m, nullptr, buffer.data(), static_cast<int>(buffer.size()));
-  uint64_t hash = 1469598103934665603ull;
-  for (unsigned char byte : buffer) hash = (hash ^ byte) * 1099511628211ull;
-  char hex[17];
-  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(hash));
-  return hex;
+  return internal::Hex16(internal::Fnv1a(buffer.data(), buffer.size()));
 }
 
 using internal::CustomNumeric;

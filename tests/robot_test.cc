@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -178,6 +180,30 @@ TEST(Robot, BaxterTorqueLimitsAreTheUrdfEfforts) {
   const Robot robot = Robot::Load(test::SourcePath("scenes/tabletop_pole.xml"));
   const double expected[] = {50, 100, 50, 50, 15, 15, 15};  // baxter.urdf, right arm
   for (int i = 0; i < 7; ++i) EXPECT_DOUBLE_EQ(robot.torque_limits()[i], expected[i]) << i;
+}
+
+// 64-bit FNV-1a, written here from its definition, checked against published test vectors
+uint64_t ReferenceFnv1a(const void* data, size_t size) {
+  uint64_t hash = 14695981039346656037ull;
+  for (size_t i = 0; i < size; ++i) {
+    hash ^= static_cast<const unsigned char*>(data)[i];
+    hash *= 1099511628211ull;
+  }
+  return hash;
+}
+
+TEST(Robot, ModelHashIsTheFnv1aOfTheCompiledModel) {
+  auto of = [](const std::string& s) { return ReferenceFnv1a(s.data(), s.size()); };
+  EXPECT_EQ(of(""), 0xcbf29ce484222325ull);
+  EXPECT_EQ(of("a"), 0xaf63dc4c8601ec8cull);
+  EXPECT_EQ(of("foobar"), 0x85944171f73967e8ull);
+  TempFile file(ProbeArmXml("type='sphere' size='0.05'", ""));
+  const Robot robot = Robot::Load(file.path());
+  std::vector<unsigned char> bytes(mj_sizeModel(robot.model()));
+  mj_saveModel(robot.model(), nullptr, bytes.data(), static_cast<int>(bytes.size()));
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(ReferenceFnv1a(bytes.data(), bytes.size())));
+  EXPECT_EQ(robot.model_hash(), hex);
 }
 
 TEST(Robot, ModelHashIdentifiesTheCompiledScene) {
