@@ -32,8 +32,7 @@ struct NoiseModel {
   // trajectories of T = 20 waypoints).
   // Encoders are on because the 6-d camera alone cannot observe the self-motion of an arm with
   // more than 6 joints, whose uncertainty then grows without bound (double-integrated random
-  // walk). Throws
-  // pchekov::Error when dof <= 0.
+  // walk). Throws pchekov::Error when dof <= 0.
   static NoiseModel Default(int dof);
   // This model with every standard deviation multiplied by `factor` (acceleration_psd, a
   // variance density, by factor^2). Throws pchekov::Error unless factor is positive and finite.
