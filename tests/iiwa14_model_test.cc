@@ -69,6 +69,13 @@ ModelPtr Load(const std::string& relative, std::string* error = nullptr) {
   return m;
 }
 
+// resets `d` to keyframe `home` and returns its index (-1 when missing: `d` is left alone)
+int HomeKey(const mjModel* m, mjData* d) {
+  const int key = mj_name2id(m, mjOBJ_KEY, "home");
+  if (key >= 0) mj_resetDataKeyframe(m, d, key);
+  return key;
+}
+
 urdf::ModelInterfaceSharedPtr LoadUrdf() { return urdf::parseURDFFile(SourcePath(kUrdf)); }
 
 // ---- rigid transforms from the URDF, computed with urdfdom's own types (no MuJoCo kinematics)
@@ -176,8 +183,7 @@ TEST(Iiwa14Model, SceneAndRobotLoadWithoutWarnings) {
     EXPECT_EQ(error, "") << file;
     // a step from home also stays silent (contact and constraint buffers large enough)
     DataPtr d(mj_makeData(m.get()));
-    const int key = mj_name2id(m.get(), mjOBJ_KEY, "home");
-    if (key >= 0) mj_resetDataKeyframe(m.get(), d.get(), key);
+    HomeKey(m.get(), d.get());
     mj_forward(m.get(), d.get());
     mj_step(m.get(), d.get());
     EXPECT_EQ(WarningCapture::text(), "") << file;
@@ -317,9 +323,8 @@ TEST(Iiwa14Model, HomeAndZeroConfigurationsAreContactFree) {
   const ModelPtr m = Load(kScene);
   ASSERT_TRUE(m);
   DataPtr d(mj_makeData(m.get()));
-  const int key = mj_name2id(m.get(), mjOBJ_KEY, "home");
+  const int key = HomeKey(m.get(), d.get());
   ASSERT_GE(key, 0);
-  mj_resetDataKeyframe(m.get(), d.get(), key);
   mj_kinematics(m.get(), d.get());
   mj_collision(m.get(), d.get());
   EXPECT_EQ(d->ncon, 0) << "home";
@@ -340,9 +345,8 @@ TEST(Iiwa14Model, HomeControlsAreGravityTorques) {
   const ModelPtr m = Load(kScene);
   ASSERT_TRUE(m);
   DataPtr d(mj_makeData(m.get()));
-  const int key = mj_name2id(m.get(), mjOBJ_KEY, "home");
+  const int key = HomeKey(m.get(), d.get());
   ASSERT_GE(key, 0);
-  mj_resetDataKeyframe(m.get(), d.get(), key);
   mj_forward(m.get(), d.get());
   for (int i = 0; i < kDof; ++i) {
     EXPECT_NEAR(m->key_ctrl[key * m->nu + i], d->qfrc_bias[i], 1e-3) << JointName(i);
