@@ -8,6 +8,8 @@
 #include <string>
 
 namespace pchekov {
+class Robot;
+struct PlanFile;
 struct PChekovSettings;
 struct TrajOptSettings;
 struct LqgSettings;
@@ -39,6 +41,9 @@ void AddExperimentCommand(CLI::App& app, Run& run);  // tools/cli/experiment.cc
 // A scene given as a path, or as the name of a scene in scenes/ ("pole" and "container" also
 // find tabletop_pole.xml and tabletop_container.xml).
 std::string ResolveScene(const std::string& scene);
+
+// The robot a plan belongs to: `scene` and `arm` when given (--scene, --arm), else the plan's.
+Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::string& arm);
 
 // The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
 std::string DefaultCacheDir();

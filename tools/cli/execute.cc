@@ -106,8 +106,7 @@ int RunExecute(const ExecuteOptions& o) {
     throw Error(o.plan + ": the plan has no trajectory to execute (status '" + plan.status + "'" +
                 (plan.message.empty() ? "" : ": " + plan.message) + ")");
   }
-  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene),
-                                   o.arm.empty() ? plan.arm : o.arm);
+  const Robot robot = LoadPlanRobot(plan, o.scene, o.arm);
   CheckPlanMatches(plan, robot, o.plan);
 
   // the controller and filter: LQG-MP recomputed, and the plan's own gains when it has them

@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "pchekov/error.h"
 #include "pchekov/pchekov.h"
+#include "pchekov/plan_io.h"
 
 namespace pchekov::cli {
 
@@ -21,6 +22,11 @@ std::string ResolveScene(const std::string& scene) {
   }
   throw Error("--scene: no scene file '" + scene + "' (give a path, or the name of a scene in " +
               dir + ")");
+}
+
+Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::string& arm) {
+  return Robot::Load(ResolveScene(scene.empty() ? plan.scene : scene),
+                     arm.empty() ? plan.arm : arm);
 }
 
 std::string DefaultCacheDir() {

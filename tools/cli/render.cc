@@ -32,8 +32,7 @@ std::string Stem(const std::string& path) {
 
 int RunRender(const RenderOptions& o) {
   const PlanFile plan = PlanFromJson(ReadFile(o.plan), o.plan);
-  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene),
-                                  o.arm.empty() ? plan.arm : o.arm);
+  const Robot robot = LoadPlanRobot(plan, o.scene, o.arm);
   std::string out = o.out;
   if (out.empty()) {
     ::mkdir("renders", 0755);  // the default folder, made when missing

@@ -24,8 +24,7 @@ int RunValidate(const ValidateOptions& o) {
   if (plan.trajectory.size() < 2) {
     throw Error("validate: plan '" + o.plan + "' has no trajectory (status " + plan.status + ")");
   }
-  const Robot robot = Robot::Load(ResolveScene(o.scene.empty() ? plan.scene : o.scene),
-                                   o.arm.empty() ? plan.arm : o.arm);
+  const Robot robot = LoadPlanRobot(plan, o.scene, o.arm);
   CheckPlanMatches(plan, robot, o.plan);
   // old plans carry no noise model: the defaults
   const NoiseModel noise =
