@@ -24,6 +24,8 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(PNG REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
+# the core library a user links: model, planning, uncertainty, execution, evaluation, file
+# formats and rendering (docs/architecture.md)
 file(GLOB PCHEKOV_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
 add_library(pchekov ${PCHEKOV_SOURCES})
 add_library(pchekov::pchekov ALIAS pchekov)
@@ -37,11 +39,28 @@ target_link_libraries(pchekov
 target_compile_definitions(pchekov PUBLIC
   PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# the study: the Table I experiment, its summary and plots (above the core; not in it)
+file(GLOB PCHEKOV_STUDY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/study/*.cc)
+add_library(pchekov_study STATIC ${PCHEKOV_STUDY_SOURCES})
+target_include_directories(pchekov_study PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(pchekov_study PRIVATE -Wall -Wextra)
+target_link_libraries(pchekov_study PUBLIC pchekov
+                      PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
+
+# the benchmarks behind `pchekov bench` (they may reach into the core's private headers)
+file(GLOB PCHEKOV_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/bench/*.cc)
+add_library(pchekov_bench STATIC ${PCHEKOV_BENCH_SOURCES})
+target_include_directories(pchekov_bench PRIVATE ${PROJECT_SOURCE_DIR}/tools/cli
+                                                 ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(pchekov_bench PRIVATE -Wall -Wextra)
+target_link_libraries(pchekov_bench PUBLIC pchekov_study
+                      PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json CLI11::CLI11)
+
 file(GLOB PCHEKOV_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/cli/*.cc)
 add_executable(pchekov_cli ${PCHEKOV_CLI_SOURCES})
 set_target_properties(pchekov_cli PROPERTIES OUTPUT_NAME pchekov)
 target_compile_options(pchekov_cli PRIVATE -Wall -Wextra)
-target_link_libraries(pchekov_cli PRIVATE pchekov spdlog::spdlog
+target_link_libraries(pchekov_cli PRIVATE pchekov_bench pchekov_study pchekov spdlog::spdlog
                       nlohmann_json::nlohmann_json CLI11::CLI11)
 
 if(PCHEKOV_BUILD_TESTS)
@@ -51,7 +70,7 @@ if(PCHEKOV_BUILD_TESTS)
   file(GLOB PCHEKOV_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cc)
   add_executable(pchekov_tests ${PCHEKOV_TEST_SOURCES})
   target_compile_options(pchekov_tests PRIVATE -Wall -Wextra)
-  target_link_libraries(pchekov_tests PRIVATE pchekov GTest::gtest_main
+  target_link_libraries(pchekov_tests PRIVATE pchekov_study pchekov GTest::gtest_main
                         nlohmann_json::nlohmann_json PkgConfig::URDFDOM)
   target_compile_definitions(pchekov_tests PRIVATE
     PCHEKOV_CLI_PATH="$<TARGET_FILE:pchekov_cli>")

@@ -298,6 +298,29 @@ ExecutionFile ExecutionFromJson(const std::string& text, const std::string& sour
   return e;
 }
 
+ExecutionFile MakeExecutionFile(const Robot& robot, const ExecutionResult& result,
+                                const ExecutionSettings& settings, double chance,
+                                const std::string& plan, const std::string& planner,
+                                const std::string& gains) {
+  ExecutionFile file;
+  static_cast<ExecutionResult&>(file) = result;
+  file.scene = robot.scene_path();
+  file.model_hash = robot.model_hash();
+  file.plan = plan;
+  file.planner = planner;
+  file.chance = chance;
+  file.seed = settings.seed;
+  file.stop_at_first_collision = settings.stop_at_first_collision;
+  file.contact_forces = settings.contact_forces;
+  file.gains = gains;
+  const ExecutionVerdict verdict = Evaluate(result, chance);
+  file.continuous_collision_rate = verdict.continuous;
+  file.discrete_collision_rate = verdict.discrete;
+  file.satisfies_continuous = verdict.satisfies_continuous;
+  file.satisfies_discrete = verdict.satisfies_discrete;
+  return file;
+}
+
 void CheckExecutionMatches(const ExecutionFile& execution, const Robot& robot,
                            const std::string& source) {
   if (execution.model_hash != robot.model_hash()) {

@@ -5,18 +5,15 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
-#include <boost/math/special_functions/beta.hpp>
 #include <chrono>
+#include <functional>
 #include <cmath>
-#include <condition_variable>
-#include <exception>
 #include <limits>
-#include <mutex>
 #include <random>
 #include <sstream>
-#include <thread>
 
 #include "joint_drive.h"
+#include "parallel.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 
@@ -128,25 +125,16 @@ std::uint64_t RunSeed(std::uint64_t batch_seed, int index) {
   return SplitMix64(batch_seed + kGolden * (static_cast<std::uint64_t>(index) + 1));
 }
 
-CollisionRate ClopperPearson(int collisions, int runs, double confidence) {
-  if (runs < 1 || collisions < 0 || collisions > runs) {
-    throw Error("ClopperPearson: need 0 <= collisions <= runs and runs >= 1, got " +
-                std::to_string(collisions) + " of " + std::to_string(runs));
-  }
-  if (!(confidence > 0 && confidence < 1)) {
-    throw Error("ClopperPearson: confidence " + Format(confidence) + " must be in (0, 1)");
-  }
-  const double tail = 0.5 * (1 - confidence);
-  CollisionRate r;
-  r.collisions = collisions;
-  r.runs = runs;
-  r.rate = static_cast<double>(collisions) / runs;
-  // beta quantiles: lower = B(tail; x, n - x + 1), upper = B(1 - tail; x + 1, n - x)
-  r.lower = collisions == 0 ? 0.0 : boost::math::ibeta_inv(collisions, runs - collisions + 1, tail);
-  r.upper = collisions == runs
-                ? 1.0
-                : boost::math::ibeta_inv(collisions + 1, runs - collisions, 1 - tail);
-  return r;
+int ExecutionResult::continuous_collisions() const {
+  int n = 0;
+  for (const ExecutionRun& r : runs) n += r.collided;
+  return n;
+}
+
+int ExecutionResult::discrete_collisions() const {
+  int n = 0;
+  for (const ExecutionRun& r : runs) n += r.collided_discrete;
+  return n;
 }
 
 struct Executor::Impl {
@@ -204,9 +192,6 @@ void Executor::Impl::Validate() const {
   }
   if (!(settings.trace_dt >= 0) || !std::isfinite(settings.trace_dt)) {
     throw Error("Execute: trace_dt = " + Format(settings.trace_dt) + " s must be finite and >= 0");
-  }
-  if (!(settings.chance > 0 && settings.chance < 1)) {
-    throw Error("Execute: chance = " + Format(settings.chance) + " must be in (0, 1)");
   }
   if (!(settings.skip_distance > 0) || !std::isfinite(settings.skip_distance)) {
     throw Error("Execute: skip_distance = " + Format(settings.skip_distance) +
@@ -699,87 +684,30 @@ double Executor::physics_timestep() const { return impl_->h; }
 int Executor::steps_per_waypoint() const { return impl_->n; }
 double Executor::trace_dt() const { return impl_->trace_every * impl_->h; }
 
-ExecutionFile Executor::RunBatch(const ExecutionProgress& progress) const {
+ExecutionResult Executor::RunBatch(const ExecutionProgress& progress) const {
   const ExecutionSettings& s = impl_->settings;
   const auto start = std::chrono::steady_clock::now();
-  int threads = s.threads > 0 ? s.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, s.runs);
-
-  ExecutionFile out;
-  out.runs.resize(s.runs);
-  impl_->total_steps = impl_->total_exact = impl_->total_queries = 0;
-  std::atomic<int> next{0};
-  std::mutex mutex;
-  std::condition_variable changed;
-  int done = 0, finished_workers = 0;
-  std::exception_ptr failure;
-  std::atomic<bool> abort{false};
-
-  std::vector<std::thread> pool;
-  for (int w = 0; w < threads; ++w) {
-    pool.emplace_back([&] {
-      try {
-        DataPtr d = MakeData();
-        for (int i = next++; i < s.runs && !abort; i = next++) {
-          out.runs[i] = impl_->Run(i, d.get());
-          std::lock_guard<std::mutex> lock(mutex);
-          ++done;
-          changed.notify_one();
-        }
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!failure) failure = std::current_exception();
-        abort = true;
-      }
-      std::lock_guard<std::mutex> lock(mutex);
-      ++finished_workers;
-      changed.notify_one();
-    });
-  }
-  // progress is reported here, on the calling thread
-  int reported = 0;
-  {
-    std::unique_lock<std::mutex> lock(mutex);
-    while (finished_workers < threads) {
-      changed.wait(lock, [&] { return done != reported || finished_workers == threads; });
-      const int now = done;
-      if (now != reported && progress) {
-        lock.unlock();
-        progress(now, s.runs);
-        lock.lock();
-      }
-      reported = now;
-    }
-  }
-  for (auto& th : pool) th.join();
-  if (failure) std::rethrow_exception(failure);
-
-  int continuous = 0, discrete = 0, unstable = 0;
-  for (const ExecutionRun& r : out.runs) {
-    continuous += r.collided;
-    discrete += r.collided_discrete;
-    unstable += !r.warnings.empty();
-  }
-  out.scene = impl_->robot.scene_path();
-  out.model_hash = impl_->robot.model_hash();
-  out.chance = s.chance;
-  out.seed = s.seed;
+  const int threads = internal::ThreadCount(s.threads, s.runs);
+  ExecutionResult out;
   out.physics_timestep = impl_->h;
   out.trace_dt = trace_dt();
   out.dt = impl_->nominal.dt;
-  out.stop_at_first_collision = s.stop_at_first_collision;
-  out.contact_forces = s.contact_forces;
-  out.continuous_collision_rate = ClopperPearson(continuous, s.runs);
-  out.discrete_collision_rate = ClopperPearson(discrete, s.runs);
-  // the paper's rule: at most 150% of Delta (a count, so that 15 of 100 passes for 0.1)
-  const double allowed = 1.5 * s.chance * s.runs + 1e-9;
-  out.satisfies_continuous = continuous <= allowed;
-  out.satisfies_discrete = discrete <= allowed;
+  out.runs.resize(s.runs);
+  impl_->total_steps = impl_->total_exact = impl_->total_queries = 0;
+  std::function<void(long)> report;
+  if (progress) report = [&](long done) { progress(static_cast<int>(done), s.runs); };
+  internal::ParallelFor(
+      s.runs, threads, 1, [&] { return MakeData(); },
+      [&](DataPtr& d, long i) { out.runs[i] = impl_->Run(static_cast<int>(i), d.get()); }, report);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  int unstable = 0;
+  for (const ExecutionRun& r : out.runs) unstable += !r.warnings.empty();
   spdlog::info(
       "execute: {} runs on {} threads in {:.2f} s: continuous {}/{}, discrete {}/{}, "
       "{} runs with MuJoCo warnings",
-      s.runs, threads, out.seconds, continuous, s.runs, discrete, s.runs, unstable);
+      s.runs, threads, out.seconds, out.continuous_collisions(), s.runs,
+      out.discrete_collisions(), s.runs, unstable);
   const double steps = std::max(1L, impl_->total_steps.load());
   spdlog::debug(
       "execute: {} physics steps; margin-0 contact checks at {:.1f}% of them, distance "
@@ -789,9 +717,9 @@ ExecutionFile Executor::RunBatch(const ExecutionProgress& progress) const {
   return out;
 }
 
-ExecutionFile Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
-                      const LqgResult& lqg, const ExecutionSettings& settings,
-                      const ExecutionProgress& progress) {
+ExecutionResult Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
+                        const LqgResult& lqg, const ExecutionSettings& settings,
+                        const ExecutionProgress& progress) {
   const Executor executor(robot, nominal, noise, lqg, settings);
   return executor.RunBatch(progress);
 }

@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <vector>
 
 #include "pchekov/error.h"
@@ -46,6 +48,14 @@ Eigen::VectorXd ParseVector(const std::string& text, const std::string& what) {
   }
   if (values.empty()) throw Error(what + ": no values given");
   return Eigen::Map<Eigen::VectorXd>(values.data(), values.size());
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("cannot read '" + path + "'");
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 void WriteFileAtomic(const std::string& path, const std::string& content) {

@@ -31,7 +31,7 @@ void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof)
 NoiseModel NoiseModel::Default(int dof) {
   if (dof <= 0) throw Error("NoiseModel::Default: dof = " + std::to_string(dof) + " must be > 0");
   NoiseModel noise;
-  // calibrated (README, Noise model): 1.25 x the first guess of 0.01 rad, 0.01 rad/s,
+  // calibrated (docs/algorithms.md, Noise model): 1.25 x the first guess of 0.01 rad, 0.01 rad/s,
   // 5e-4 rad^2/s^3, 0.01 m, 0.05 rad, 0.02 rad, so that deterministic Chekov plans collide in
   // 20-45% of noisy executions
   noise.initial_position_std = Eigen::VectorXd::Constant(dof, 0.0125);

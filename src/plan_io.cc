@@ -425,12 +425,4 @@ void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::strin
   }
 }
 
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot read '" + path + "'");
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 }  // namespace pchekov

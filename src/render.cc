@@ -3,12 +3,11 @@
 #include <GL/osmesa.h>
 #include <fcntl.h>
 #include <png.h>
-#include <spawn.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Eigenvalues>
@@ -24,6 +23,7 @@
 
 #include "pchekov/error.h"
 #include "pchekov/io.h"
+#include "subprocess.h"
 
 extern char** environ;
 
@@ -165,44 +165,30 @@ class FfmpegWriter {
       ::close(fds[1]);
       throw Error("WriteRiskVideo: cannot make a temporary file for ffmpeg's messages");
     }
-    log_path_ = log_template;
-    char size[64], rate[64];
-    std::snprintf(size, sizeof(size), "%dx%d", width, height);
-    std::snprintf(rate, sizeof(rate), "%.6g", fps);
-    std::vector<std::string> args = {"ffmpeg", "-nostdin", "-hide_banner", "-loglevel", "error",
-                                     "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size,
-                                     "-r", rate, "-i", "pipe:0", "-an", "-c:v", "libx264",
-                                     "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p",
-                                     "-movflags", "+faststart", "-f", "mp4", path};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, fds[1], 0);
-    posix_spawn_file_actions_adddup2(&actions, log_fd, 1);
-    posix_spawn_file_actions_adddup2(&actions, log_fd, 2);
-    posix_spawn_file_actions_addclose(&actions, fds[0]);
-    const int err = ::posix_spawnp(&pid_, "ffmpeg", &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    ::close(fds[1]);
     ::close(log_fd);
-    if (err != 0) {
+    log_path_ = log_template;
+    const std::vector<std::string> args = {
+        "ffmpeg", "-nostdin", "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo",
+        "-pix_fmt", "rgb24", "-s", fmt::format("{}x{}", width, height), "-r",
+        fmt::format("{:.6g}", fps), "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
+        "veryfast", "-crf", "20", "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4",
+        path};
+    try {
+      ffmpeg_ = std::make_unique<internal::Subprocess>(args, fds[1], log_path_, "",
+                                                       std::vector<int>{fds[0]});
+    } catch (const Error& e) {
       ::close(fds[0]);
+      ::close(fds[1]);
       std::remove(log_path_.c_str());
-      pid_ = -1;
-      throw Error("WriteRiskVideo: cannot run ffmpeg (" + std::string(std::strerror(err)) +
-                  "); tools/setup.sh installs it");
+      throw Error("WriteRiskVideo: " + std::string(e.what()) + "; tools/setup.sh installs it");
     }
+    ::close(fds[1]);
     fd_ = fds[0];
   }
 
   ~FfmpegWriter() {
     if (fd_ >= 0) ::close(fd_);
-    if (pid_ > 0) {
-      int status;
-      ::waitpid(pid_, &status, 0);
-    }
+    ffmpeg_.reset();  // waits for it
     if (!log_path_.empty()) std::remove(log_path_.c_str());
   }
 
@@ -222,37 +208,22 @@ class FfmpegWriter {
   void Finish() {
     ::close(fd_);
     fd_ = -1;
-    int status = 0;
-    while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
-    }
-    pid_ = -1;
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-      Fail(WIFEXITED(status) ? "ffmpeg exited with status " + std::to_string(WEXITSTATUS(status))
-                             : "ffmpeg was killed");
-    }
+    const std::string failure = ffmpeg_->Wait();
+    if (!failure.empty()) Fail("ffmpeg " + failure);
   }
 
  private:
   [[noreturn]] void Fail(const std::string& what) {
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
-    if (pid_ > 0) {
-      int status;
-      ::waitpid(pid_, &status, 0);
-      pid_ = -1;
-    }
-    // ffmpeg's last message line
-    std::ifstream log(log_path_);
-    std::string line, last;
-    while (std::getline(log, line)) {
-      if (!line.empty()) last = line;
-    }
+    ffmpeg_->Wait();  // returns at once when it has already been waited for
+    const std::string last = ffmpeg_->LastLogLine();
     throw Error("cannot write '" + target_ + "': " + what + (last.empty() ? "" : ": " + last));
   }
 
   std::string target_;
   std::string log_path_;
-  pid_t pid_ = -1;
+  std::unique_ptr<internal::Subprocess> ffmpeg_;
   int fd_ = -1;
 };
 
@@ -553,8 +524,8 @@ std::vector<Ghost> MakeGhosts(const CollisionChecker& checker, const Eigen::Vect
 // --- RiskRenderer -------------------------------------------------------------------------------
 
 struct RiskRenderer::PanelData {
-  const PlanFile* plan = nullptr;
-  const ExecutionFile* execution = nullptr;
+  RiskPanel plan;
+  const ExecutionResult* execution = nullptr;
   std::vector<std::vector<Ghost>> ghosts;       // (T) ghosts of each waypoint
   std::vector<Eigen::Vector3d> nominal_path;    // end-effector positions along the trajectory
   std::vector<std::vector<int>> trace_points;   // per run: decimated trace indices
@@ -604,13 +575,12 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
   long max_geoms = 4 * m->ngeom + 1000;
   for (size_t p = 0; p < panels.size(); ++p) {
     const std::string where = "RiskRenderer: plan " + std::to_string(p + 1) + ": ";
-    const PlanFile* plan = panels[p].plan;
-    if (!plan) throw Error(where + "null plan");
+    const RiskPanel* plan = &panels[p];
     const Trajectory& traj = plan->trajectory;
     const int n = traj.size();
     if (n < 2 || !(traj.dt > 0)) {
       throw Error(where + "needs at least 2 waypoints and dt > 0 (has " + std::to_string(n) +
-                  ", dt " + Format("%g", traj.dt) + "; status '" + plan->status + "')");
+                  ", dt " + Format("%g", traj.dt) + ")");
     }
     for (int t = 0; t < n; ++t) {
       if (traj.q[t].size() != robot.dof()) {
@@ -632,11 +602,10 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     check_size("segment_bound", plan->segment_bound.size(), n - 1);
 
     auto panel = std::make_unique<PanelData>();
-    panel->plan = plan;
-    panel->execution = panels[p].execution;
+    panel->plan = *plan;
+    panel->execution = plan->execution;
     panel->duration = traj.duration();
-    panel->continuous = plan->risk_settings.mode == RiskMode::kContinuous &&
-                        plan->segment_risk.size() == static_cast<size_t>(n - 1);
+    panel->continuous = plan->segment_risk.size() == static_cast<size_t>(n - 1);
 
     // ghosts of every waypoint
     panel->ghosts.resize(n);
@@ -654,7 +623,7 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     }
 
     // decimated execution traces
-    if (const ExecutionFile* e = panel->execution) {
+    if (const ExecutionResult* e = panel->execution) {
       if (!e->runs.empty() && !(e->trace_dt > 0)) {
         throw Error(where + "execution trace_dt " + Format("%g", e->trace_dt) + " is not positive");
       }
@@ -796,7 +765,7 @@ void RiskRenderer::Draw(double time, bool summary) {
   const int count = static_cast<int>(panels_.size());
   for (int p = 0; p < count; ++p) {
     PanelData& panel = *panels_[p];
-    const Trajectory& traj = panel.plan->trajectory;
+    const Trajectory& traj = panel.plan.trajectory;
     const int n = traj.size();
     const double t = std::min(time, panel.duration);
     // current waypoint: the riskiest in the summary
@@ -870,7 +839,7 @@ void RiskRenderer::Draw(double time, bool summary) {
 
     // execution traces up to now, colliding runs in red, their first contact marked
     int collided = 0, runs = 0;
-    if (const ExecutionFile* e = panel.execution) {
+    if (const ExecutionResult* e = panel.execution) {
       const double dt = e->trace_dt;
       for (size_t i = 0; i < e->runs.size(); ++i) {
         const ExecutionRun& run = e->runs[i];
@@ -897,7 +866,7 @@ void RiskRenderer::Draw(double time, bool summary) {
     mjr_render(viewport, scn, &r.con);
 
     // the risk figure, bottom right
-    if (!panel.plan->risk.empty() || !panel.plan->bound.empty()) {
+    if (!panel.plan.risk.empty() || !panel.plan.bound.empty()) {
       const int fw = static_cast<int>(viewport.width * (count == 1 ? 0.36 : 0.62));
       const int fh = static_cast<int>(viewport.height * 0.34);
       panel.figure->selection = summary ? current : static_cast<float>(t / traj.dt);
@@ -918,7 +887,7 @@ void RiskRenderer::Draw(double time, bool summary) {
     }
 
     // text: planner, time, waypoint, risk, bound, executions
-    const PlanFile& plan = *panel.plan;
+    const RiskPanel& plan = panel.plan;
     std::string labels = "planner\n", values = plan.planner.empty() ? "?\n" : plan.planner + "\n";
     if (summary) {
       labels += "duration\nwaypoints\n";

@@ -189,7 +189,7 @@ StepLinearization LinearizeStep(const Robot& robot, const mjModel* m, mjData* d,
   return out;
 }
 
-IdentifiedDynamics IdentifyDynamics(const ExecutionFile& runs, const LqgResult& lqg) {
+IdentifiedDynamics IdentifyDynamics(const ExecutionResult& runs, const LqgResult& lqg) {
   const int n = static_cast<int>(lqg.A.rows()), dof = static_cast<int>(lqg.B.cols());
   const int T = lqg.size();
   Eigen::MatrixXd XX = Eigen::MatrixXd::Zero(n + dof, n + dof), YX = Eigen::MatrixXd::Zero(n, n + dof);
@@ -294,7 +294,7 @@ ObservationValidation ValidateObservation(const Robot& robot, const Trajectory& 
 }
 
 // runs' deviations less the noise-free offsets
-DistributionValidation ValidateDistribution(const ExecutionFile& runs, const LqgResult& lqg,
+DistributionValidation ValidateDistribution(const ExecutionResult& runs, const LqgResult& lqg,
                                             const std::vector<Eigen::VectorXd>& offsets,
                                             const ValidationSettings& s) {
   const int n = static_cast<int>(lqg.A.rows()), dof = static_cast<int>(lqg.B.cols());
@@ -366,7 +366,7 @@ DistributionValidation ValidateDistribution(const ExecutionFile& runs, const Lqg
 }
 
 RiskValidation ValidateRisk(const CollisionChecker& checker, const Trajectory& traj,
-                            const ExecutionFile& runs, const std::vector<double>& predicted,
+                            const ExecutionResult& runs, const std::vector<double>& predicted,
                             const ValidationSettings& s) {
   const int T = traj.size(), dof = checker.robot().dof();
   RiskValidation out;
@@ -500,10 +500,11 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
 
   report.observation = ValidateObservation(robot, trajectory, lqg, settings);
 
-  const ExecutionFile runs = executor.RunBatch();
-  report.continuous_collision_rate = runs.continuous_collision_rate;
+  const ExecutionResult runs = executor.RunBatch();
+  report.continuous_collision_rate =
+      ClopperPearson(runs.continuous_collisions(), static_cast<int>(runs.runs.size()));
   spdlog::info("validate: {} executions in {:.1f} s, continuous collision rate {:.3f}",
-               runs.runs.size(), runs.seconds, runs.continuous_collision_rate.rate);
+               runs.runs.size(), runs.seconds, report.continuous_collision_rate.rate);
 
   // the noise-free execution's deviations: what the executor tracks differs from the nominal
   std::vector<Eigen::VectorXd> offsets;
@@ -520,7 +521,7 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
     DataPtr d = noise_free.MakeData();
     offsets = noise_free.RunOne(0, d.get()).waypoint_deviation;
   }
-  ExecutionFile corrected = runs;
+  ExecutionResult corrected = runs;
   for (ExecutionRun& run : corrected.runs) {
     for (size_t t = 0; t < run.waypoint_deviation.size() && t < offsets.size(); ++t) {
       run.waypoint_deviation[t] -= offsets[t];

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "pchekov/error.h"
+#include "pchekov/io.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
 #include "pchekov/plan_io.h"
@@ -190,6 +191,36 @@ TEST(ExecutionIo, RejectsBadInput) {
         j["runs"][1]["first_collision_geoms"] = {"a", "b"};
       },
       "the summary counts 1 continuous");
+}
+
+TEST(ExecutionIo, MakeExecutionFileRecordsTheProvenanceAndThePapersVerdict) {
+  const Robot pole = Robot::Load(test::SourcePath("scenes/tabletop_pole.xml"));
+  ExecutionResult result;
+  result.dt = 0.1;
+  result.trace_dt = 0.025;
+  result.physics_timestep = 0.002;
+  for (int i = 0; i < 20; ++i) result.runs.push_back(MakeRun(i, i < 3));  // 3 of 20 collide
+  ExecutionSettings settings;
+  settings.seed = 42;
+  settings.contact_forces = true;
+  const ExecutionFile file =
+      MakeExecutionFile(pole, result, settings, 0.1, "plan.json", "p-chekov", "plan");
+  EXPECT_EQ(file.model_hash, pole.model_hash());
+  EXPECT_EQ(file.scene, pole.scene_path());
+  EXPECT_EQ(file.plan, "plan.json");
+  EXPECT_EQ(file.planner, "p-chekov");
+  EXPECT_EQ(file.gains, "plan");
+  EXPECT_EQ(file.seed, 42u);
+  EXPECT_TRUE(file.contact_forces);
+  EXPECT_FALSE(file.stop_at_first_collision);
+  EXPECT_EQ(file.runs.size(), 20u);
+  EXPECT_EQ(file.dt, 0.1);
+  EXPECT_EQ(file.continuous_collision_rate.collisions, 3);
+  EXPECT_EQ(file.discrete_collision_rate.collisions, 3);
+  EXPECT_TRUE(file.satisfies_continuous);  // 3 <= 1.5 x 0.1 x 20
+  const ExecutionFile strict =
+      MakeExecutionFile(pole, result, settings, 0.05, "plan.json", "p-chekov", "plan");
+  EXPECT_FALSE(strict.satisfies_continuous);  // 3 > 1.5 x 0.05 x 20
 }
 
 TEST(ExecutionIo, CheckMatchesTheScene) {

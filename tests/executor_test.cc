@@ -13,6 +13,7 @@
 
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
+#include "pchekov/evaluation.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -143,40 +144,6 @@ void ExpectSameRun(const ExecutionRun& a, const ExecutionRun& b) {
 
 // --- statistics -----------------------------------------------------------------------------
 
-// P(X <= k) for X ~ Binomial(n, p), summed directly
-double BinomialCdf(int k, int n, double p) {
-  double sum = 0;
-  for (int i = 0; i <= k; ++i) {
-    sum += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) +
-                    i * std::log(p) + (n - i) * std::log1p(-p));
-  }
-  return sum;
-}
-
-TEST(ExecutorStats, ClopperPearsonMatchesBinomialTails) {
-  // closed forms at the ends: (0 of n) upper = 1 - 0.025^(1/n), (n of n) lower = 0.025^(1/n)
-  const CollisionRate none = ClopperPearson(0, 100);
-  EXPECT_EQ(none.lower, 0);
-  EXPECT_NEAR(none.upper, 1 - std::pow(0.025, 0.01), 1e-12);
-  const CollisionRate all = ClopperPearson(100, 100);
-  EXPECT_EQ(all.upper, 1);
-  EXPECT_NEAR(all.lower, std::pow(0.025, 0.01), 1e-12);
-  // inside: the bounds are where the binomial tails equal 2.5%
-  for (const auto& [k, n] :
-       std::vector<std::pair<int, int>>{{1, 100}, {15, 100}, {27, 100}, {5, 20}}) {
-    const CollisionRate r = ClopperPearson(k, n);
-    EXPECT_DOUBLE_EQ(r.rate, static_cast<double>(k) / n);
-    EXPECT_LT(r.lower, r.rate);
-    EXPECT_GT(r.upper, r.rate);
-    EXPECT_NEAR(1 - BinomialCdf(k - 1, n, r.lower), 0.025, 1e-9) << k << "/" << n;
-    EXPECT_NEAR(BinomialCdf(k, n, r.upper), 0.025, 1e-9) << k << "/" << n;
-  }
-  EXPECT_THROW(ClopperPearson(0, 0), Error);
-  EXPECT_THROW(ClopperPearson(3, 2), Error);
-  EXPECT_THROW(ClopperPearson(-1, 2), Error);
-  EXPECT_THROW(ClopperPearson(1, 2, 1.0), Error);
-}
-
 TEST(ExecutorStats, RunSeedsAreDistinctAndDeterministic) {
   std::vector<std::uint64_t> seeds;
   for (int i = 0; i < 1000; ++i) seeds.push_back(RunSeed(7, i));
@@ -223,7 +190,7 @@ TEST(Executor, ZeroNoiseTracksTheNominal) {
   const Executor executor(robot, nominal, ZeroNoise(), lqg, settings);
   EXPECT_EQ(executor.steps_per_waypoint(), 65);  // 0.13 s / 0.002 s
   EXPECT_NEAR(executor.physics_timestep(), 0.002, 1e-12);
-  const ExecutionFile e = executor.RunBatch();
+  const ExecutionResult e = executor.RunBatch();
   ASSERT_EQ(e.runs.size(), 2u);
   double max_qdd = 0;
   for (const auto& qdd : nominal.qdd) max_qdd = std::max(max_qdd, qdd.cwiseAbs().maxCoeff());
@@ -251,9 +218,9 @@ TEST(Executor, ZeroNoiseTracksTheNominal) {
   second.index = e.runs[0].index;
   second.seed = e.runs[0].seed;
   ExpectSameRun(e.runs[0], second);
-  EXPECT_EQ(e.continuous_collision_rate.collisions, 0);
-  EXPECT_TRUE(e.satisfies_continuous);
-  EXPECT_TRUE(e.satisfies_discrete);
+  EXPECT_EQ(e.continuous_collisions(), 0);
+  EXPECT_TRUE(Evaluate(e, 0.1).satisfies_continuous);
+  EXPECT_TRUE(Evaluate(e, 0.1).satisfies_discrete);
   EXPECT_NEAR(e.trace_dt, 0.13 / 4, 0.002);
 }
 
@@ -282,11 +249,11 @@ TEST(Executor, APlanThroughThePoleCollidesInEveryRun) {
   ExecutionSettings settings;
   settings.runs = 8;
   settings.seed = 11;
-  const ExecutionFile e = Execute(robot, nominal, noise, HandLqg(nominal, noise), settings);
-  EXPECT_EQ(e.continuous_collision_rate.collisions, 8);
-  EXPECT_EQ(e.discrete_collision_rate.collisions, 8);
-  EXPECT_FALSE(e.satisfies_continuous);
-  EXPECT_FALSE(e.satisfies_discrete);
+  const ExecutionResult e = Execute(robot, nominal, noise, HandLqg(nominal, noise), settings);
+  EXPECT_EQ(e.continuous_collisions(), 8);
+  EXPECT_EQ(e.discrete_collisions(), 8);
+  EXPECT_FALSE(Evaluate(e, 0.1).satisfies_continuous);
+  EXPECT_FALSE(Evaluate(e, 0.1).satisfies_discrete);
   // independent check of the discrete record: c(q) at the true waypoint positions
   for (const ExecutionRun& r : e.runs) {
     ASSERT_EQ(r.first_collision_geoms.size(), 2u);
@@ -313,10 +280,9 @@ TEST(Executor, StopAtFirstCollisionEndsTheRun) {
   const LqgResult lqg = HandLqg(nominal, noise);
   ExecutionSettings settings;
   settings.runs = 3;
-  const ExecutionFile full = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult full = Execute(robot, nominal, noise, lqg, settings);
   settings.stop_at_first_collision = true;
-  const ExecutionFile stopped = Execute(robot, nominal, noise, lqg, settings);
-  EXPECT_TRUE(stopped.stop_at_first_collision);
+  const ExecutionResult stopped = Execute(robot, nominal, noise, lqg, settings);
   for (int i = 0; i < 3; ++i) {
     const ExecutionRun& a = full.runs[i];
     const ExecutionRun& b = stopped.runs[i];
@@ -337,10 +303,9 @@ TEST(Executor, ContactForcesOnlyActAfterTheFirstContact) {
   const LqgResult lqg = HandLqg(nominal, noise);
   ExecutionSettings settings;
   settings.runs = 2;
-  const ExecutionFile off = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult off = Execute(robot, nominal, noise, lqg, settings);
   settings.contact_forces = true;
-  const ExecutionFile on = Execute(robot, nominal, noise, lqg, settings);
-  EXPECT_TRUE(on.contact_forces);
+  const ExecutionResult on = Execute(robot, nominal, noise, lqg, settings);
   for (int i = 0; i < 2; ++i) {
     EXPECT_TRUE(on.runs[i].collided);
     EXPECT_EQ(on.runs[i].first_collision_time, off.runs[i].first_collision_time);
@@ -360,10 +325,10 @@ TEST(Executor, APlanFarFromObstaclesNeverCollides) {
   const NoiseModel noise = NoiseModel::Default(robot.dof());
   ExecutionSettings settings;
   settings.runs = 8;
-  const ExecutionFile e = Execute(robot, nominal, noise, HandLqg(nominal, noise), settings);
-  EXPECT_EQ(e.continuous_collision_rate.collisions, 0);
-  EXPECT_EQ(e.discrete_collision_rate.collisions, 0);
-  EXPECT_TRUE(e.satisfies_continuous);
+  const ExecutionResult e = Execute(robot, nominal, noise, HandLqg(nominal, noise), settings);
+  EXPECT_EQ(e.continuous_collisions(), 0);
+  EXPECT_EQ(e.discrete_collisions(), 0);
+  EXPECT_TRUE(Evaluate(e, 0.1).satisfies_continuous);
   for (const ExecutionRun& r : e.runs) {
     EXPECT_LT(r.max_position_error, 0.1);
     EXPECT_GT(r.max_position_error, 0);
@@ -384,11 +349,11 @@ TEST(Executor, SkippingFreeStepsGivesTheSameRuns) {
     ExecutionSettings settings;
     settings.runs = 6;
     settings.seed = 5;
-    const ExecutionFile skip = Execute(robot, nominal, noise, lqg, settings);
+    const ExecutionResult skip = Execute(robot, nominal, noise, lqg, settings);
     settings.skip_free_steps = false;
-    const ExecutionFile every = Execute(robot, nominal, noise, lqg, settings);
+    const ExecutionResult every = Execute(robot, nominal, noise, lqg, settings);
     for (int i = 0; i < settings.runs; ++i) ExpectSameRun(skip.runs[i], every.runs[i]);
-    collided.push_back(skip.continuous_collision_rate.collisions);
+    collided.push_back(skip.continuous_collisions());
   }
   // the cases the comparison is about happened: every run through the pole collides, and the
   // grazes collide in some runs and not in others
@@ -408,10 +373,10 @@ TEST(Executor, SameSeedSameRunsWhateverTheThreadCount) {
   settings.runs = 6;
   settings.seed = 42;
   settings.threads = 1;
-  const ExecutionFile one = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult one = Execute(robot, nominal, noise, lqg, settings);
   settings.threads = 2;
   int progress_calls = 0, last_done = 0;
-  const ExecutionFile two = Execute(robot, nominal, noise, lqg, settings, [&](int done, int total) {
+  const ExecutionResult two = Execute(robot, nominal, noise, lqg, settings, [&](int done, int total) {
     ++progress_calls;
     EXPECT_EQ(total, 6);
     EXPECT_GT(done, last_done);
@@ -419,17 +384,17 @@ TEST(Executor, SameSeedSameRunsWhateverTheThreadCount) {
   });
   EXPECT_GE(progress_calls, 1);
   EXPECT_EQ(last_done, 6);
-  const ExecutionFile again = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult again = Execute(robot, nominal, noise, lqg, settings);
   for (int i = 0; i < 6; ++i) {
     ExpectSameRun(one.runs[i], two.runs[i]);
     ExpectSameRun(one.runs[i], again.runs[i]);
   }
   // this plan grazes the pole in some runs, not all
-  EXPECT_GT(one.continuous_collision_rate.collisions, 0);
-  EXPECT_LT(one.continuous_collision_rate.collisions, 6);
-  EXPECT_EQ(one.continuous_collision_rate.collisions, two.continuous_collision_rate.collisions);
+  EXPECT_GT(one.continuous_collisions(), 0);
+  EXPECT_LT(one.continuous_collisions(), 6);
+  EXPECT_EQ(one.continuous_collisions(), two.continuous_collisions());
   settings.seed = 43;
-  const ExecutionFile other = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult other = Execute(robot, nominal, noise, lqg, settings);
   EXPECT_NE(other.runs[0].waypoint_deviation[3], one.runs[0].waypoint_deviation[3]);
 }
 
@@ -454,7 +419,7 @@ TEST(Executor, KalmanEstimateErrorIsConsistentWithItsCovariance) {
   ExecutionSettings settings;
   settings.runs = 200;
   settings.seed = 2024;
-  const ExecutionFile e = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult e = Execute(robot, nominal, noise, lqg, settings);
   const int T = nominal.size(), n = 2 * robot.dof();
   const double k = settings.runs * n;
   const double lo = ChiSquareQuantile(k, -3.29), hi = ChiSquareQuantile(k, 3.29);
@@ -473,7 +438,7 @@ TEST(Executor, KalmanEstimateErrorIsConsistentWithItsCovariance) {
                 lo / k, hi / k);
   }
   EXPECT_NEAR(total / T, 1.0, 0.06);
-  EXPECT_EQ(e.continuous_collision_rate.collisions, 0);
+  EXPECT_EQ(e.continuous_collisions(), 0);
 }
 
 // --- control steps between waypoints -------------------------------------------------------
@@ -491,7 +456,7 @@ TEST(Executor, ControlStepsDivideTheWaypointIntervalAndTrackWithoutNoise) {
   const Executor executor(robot, nominal, ZeroNoise(), lqg, settings);
   EXPECT_EQ(executor.steps_per_waypoint(), 66);  // 3 x ceil(0.0433 s / 0.002 s)
   EXPECT_NEAR(executor.physics_timestep(), 0.13 / 66, 1e-15);
-  const ExecutionFile e = executor.RunBatch();
+  const ExecutionResult e = executor.RunBatch();
   const ExecutionRun& r = e.runs.at(0);
   EXPECT_LT(r.max_position_error, 1e-9);
   EXPECT_NEAR(r.end_time, nominal.duration(), 1e-12);
@@ -515,7 +480,7 @@ TEST(Executor, StateCovarianceAtWaypointsMatchesLqgMpWithControlSteps) {
   ExecutionSettings settings;
   settings.runs = 200;
   settings.seed = 77;
-  const ExecutionFile e = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult e = Execute(robot, nominal, noise, lqg, settings);
   const int T = nominal.size(), n = 2 * robot.dof();
   const double k = settings.runs * n;
   const double lo = ChiSquareQuantile(k, -3.29), hi = ChiSquareQuantile(k, 3.29);
@@ -567,9 +532,6 @@ TEST(Executor, RejectsBadInput) {
   ExecutionSettings zero_runs;
   zero_runs.runs = 0;
   expect_error(nominal, noise, lqg, zero_runs, "runs = 0");
-  ExecutionSettings bad_chance;
-  bad_chance.chance = 0;
-  expect_error(nominal, noise, lqg, bad_chance, "chance");
   NoiseModel short_noise = noise;
   short_noise.acceleration_psd.resize(3);
   expect_error(nominal, short_noise, lqg, {}, "acceleration_psd");

@@ -446,7 +446,7 @@ TEST(LqgValidate, DefaultIsValidAndDocumented) {
   ASSERT_EQ(noise.initial_position_std.size(), 7);
   ASSERT_EQ(noise.initial_velocity_std.size(), 7);
   ASSERT_EQ(noise.acceleration_psd.size(), 7);
-  // the calibrated values documented in lqg.h and the README
+  // the calibrated values documented in lqg.h and docs/algorithms.md
   EXPECT_EQ(noise.initial_position_std, Eigen::VectorXd::Constant(7, 0.0125));
   EXPECT_EQ(noise.initial_velocity_std, Eigen::VectorXd::Constant(7, 0.0125));
   EXPECT_EQ(noise.acceleration_psd, Eigen::VectorXd::Constant(7, 7.8125e-4));

@@ -91,7 +91,7 @@ TEST(LeftArm, PlansAndExecutesInTheMirroredPoleScene) {
   ExecutionSettings settings;
   settings.runs = 40;
   settings.seed = 3;
-  const ExecutionFile e = Execute(robot, r.trajectory, noise, lqg, settings);
+  const ExecutionResult e = Execute(robot, r.trajectory, noise, lqg, settings);
   ASSERT_EQ(e.runs.size(), 40u);
   int collided = 0;
   for (const ExecutionRun& run : e.runs) {

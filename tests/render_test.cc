@@ -110,14 +110,9 @@ class TempDir {
 
 // a short plan on the pole scene: home to home + 0.4 rad on s0 and e1, small covariances,
 // made-up risks and bounds
-PlanFile PolePlan(const Robot& robot, double position_std = 0.03) {
-  PlanFile plan;
-  plan.scene = robot.scene_path();
-  plan.model_hash = robot.model_hash();
-  plan.arm = robot.arm();
-  plan.joints = robot.joint_names();
+RiskPanel PolePlan(const Robot& robot, double position_std = 0.03) {
+  RiskPanel plan;
   plan.planner = "p-chekov";
-  plan.status = "success";
   Eigen::VectorXd goal = robot.HomeArm();
   goal[0] += 0.4;
   goal[3] += 0.4;
@@ -132,7 +127,6 @@ PlanFile PolePlan(const Robot& robot, double position_std = 0.03) {
     plan.segment_risk.push_back(2e-4 * (t + 1));
     plan.segment_bound.push_back(0.1 / (n - 1));
   }
-  plan.risk_settings.mode = RiskMode::kContinuous;
   plan.chance = 0.1;
   plan.total_risk = 0.004;
   return plan;
@@ -140,10 +134,8 @@ PlanFile PolePlan(const Robot& robot, double position_std = 0.03) {
 
 // three noisy executions of `plan`: end-effector traces offset from the nominal one, the last
 // one colliding at 0.5 s
-ExecutionFile PoleExecutions(const Robot& robot, const PlanFile& plan) {
-  ExecutionFile e;
-  e.model_hash = robot.model_hash();
-  e.planner = plan.planner;
+ExecutionResult PoleExecutions(const Robot& robot, const RiskPanel& plan) {
+  ExecutionResult e;
   e.trace_dt = 0.02;
   DataPtr d = robot.MakeData();
   for (int i = 0; i < 3; ++i) {
@@ -158,6 +150,12 @@ ExecutionFile PoleExecutions(const Robot& robot, const PlanFile& plan) {
   e.runs[2].collided = true;
   e.runs[2].first_collision_time = 0.5;
   return e;
+}
+
+// `plan` shown with `executions` (null: none)
+RiskPanel Shown(RiskPanel plan, const ExecutionResult* executions) {
+  plan.execution = executions;
+  return plan;
 }
 
 RiskVideoSettings SmallVideo() {
@@ -263,9 +261,9 @@ TEST(Render, GhostsLieAlongThePrincipalAxesAndAreCheckedForCollision) {
 TEST(Render, ShortVideoDecodesWithTheExpectedFramesAndSize) {
   const Robot robot = Robot::Load(SourcePath("scenes/tabletop_pole.xml"));
   const CollisionChecker checker(robot);
-  const PlanFile plan = PolePlan(robot);
-  const ExecutionFile executions = PoleExecutions(robot, plan);
-  RiskRenderer renderer(checker, {{&plan, &executions}}, SmallVideo());
+  const RiskPanel plan = PolePlan(robot);
+  const ExecutionResult executions = PoleExecutions(robot, plan);
+  RiskRenderer renderer(checker, {Shown(plan, &executions)}, SmallVideo());
   ASSERT_EQ(renderer.frame_count(), 6);  // 1 s at 5 fps, both ends
   const TempDir dir;
   const std::string out = dir.path() + "/risk.mp4";
@@ -302,13 +300,13 @@ TEST(Render, ShortVideoDecodesWithTheExpectedFramesAndSize) {
 TEST(Render, SummaryOfAFixedPlanShowsGhostsTracesAndTheFigure) {
   const Robot robot = Robot::Load(SourcePath("scenes/tabletop_pole.xml"));
   const CollisionChecker checker(robot);
-  const PlanFile plan = PolePlan(robot);
-  const ExecutionFile executions = PoleExecutions(robot, plan);
+  const RiskPanel plan = PolePlan(robot);
+  const ExecutionResult executions = PoleExecutions(robot, plan);
   RiskVideoSettings settings = SmallVideo();
   settings.width = 320;
   settings.height = 240;
   settings.summary_waypoints = 4;
-  const Image full = RiskRenderer(checker, {{&plan, &executions}}, settings).Summary();
+  const Image full = RiskRenderer(checker, {Shown(plan, &executions)}, settings).Summary();
   const TempDir dir;
   WritePng(full, dir.path() + "/summary.png");
   const Image read = ReadPng(dir.path() + "/summary.png");
@@ -316,21 +314,21 @@ TEST(Render, SummaryOfAFixedPlanShowsGhostsTracesAndTheFigure) {
   EXPECT_GT(Variance(read), 200);  // not blank
 
   // deterministic, and each part of the picture shows: ghosts, traces, risk figure
-  EXPECT_EQ(RiskRenderer(checker, {{&plan, &executions}}, settings).Summary().rgb, full.rgb);
-  PlanFile no_ghosts = plan;
+  EXPECT_EQ(RiskRenderer(checker, {Shown(plan, &executions)}, settings).Summary().rgb, full.rgb);
+  RiskPanel no_ghosts = plan;
   no_ghosts.covariance.clear();
-  EXPECT_GT(DifferentPixels(full, RiskRenderer(checker, {{&no_ghosts, &executions}}, settings).Summary()), 200);
-  EXPECT_GT(DifferentPixels(full, RiskRenderer(checker, {{&plan, nullptr}}, settings).Summary()), 20);
-  PlanFile no_risk = plan;
+  EXPECT_GT(DifferentPixels(full, RiskRenderer(checker, {Shown(no_ghosts, &executions)}, settings).Summary()), 200);
+  EXPECT_GT(DifferentPixels(full, RiskRenderer(checker, {Shown(plan, nullptr)}, settings).Summary()), 20);
+  RiskPanel no_risk = plan;
   no_risk.risk.clear();
   no_risk.bound.clear();
   no_risk.segment_risk.clear();
   no_risk.segment_bound.clear();
-  EXPECT_GT(DifferentPixels(full, RiskRenderer(checker, {{&no_risk, &executions}}, settings).Summary()), 1000);
+  EXPECT_GT(DifferentPixels(full, RiskRenderer(checker, {Shown(no_risk, &executions)}, settings).Summary()), 1000);
 
   // two plans side by side
-  const PlanFile wide = PolePlan(robot, 0.08);
-  const Image split = RiskRenderer(checker, {{&plan, &executions}, {&wide, nullptr}}, settings).Summary();
+  const RiskPanel wide = PolePlan(robot, 0.08);
+  const Image split = RiskRenderer(checker, {Shown(plan, &executions), Shown(wide, nullptr)}, settings).Summary();
   EXPECT_EQ(split.width, 320);
   EXPECT_GT(Variance(split), 200);
 }
@@ -338,35 +336,35 @@ TEST(Render, SummaryOfAFixedPlanShowsGhostsTracesAndTheFigure) {
 TEST(Render, BadInputIsAnErrorAndLeavesNothingBehind) {
   const Robot robot = Robot::Load(SourcePath("scenes/tabletop_pole.xml"));
   const CollisionChecker checker(robot);
-  const PlanFile plan = PolePlan(robot);
+  const RiskPanel plan = PolePlan(robot);
   RiskVideoSettings s = SmallVideo();
 
   s.camera = "side";
-  const std::string camera = ErrorOf([&] { RiskRenderer(checker, {{&plan, nullptr}}, s); });
+  const std::string camera = ErrorOf([&] { RiskRenderer(checker, {Shown(plan, nullptr)}, s); });
   EXPECT_NE(camera.find("no camera 'side'"), std::string::npos) << camera;
   EXPECT_NE(camera.find("workspace, overhead"), std::string::npos) << camera;
   s = SmallVideo();
   s.width = 0;
-  EXPECT_NE(ErrorOf([&] { RiskRenderer(checker, {{&plan, nullptr}}, s); }).find("width 0"),
+  EXPECT_NE(ErrorOf([&] { RiskRenderer(checker, {Shown(plan, nullptr)}, s); }).find("width 0"),
             std::string::npos);
   s = SmallVideo();
   s.fps = 0;
-  EXPECT_NE(ErrorOf([&] { RiskRenderer(checker, {{&plan, nullptr}}, s); }).find("fps 0"),
+  EXPECT_NE(ErrorOf([&] { RiskRenderer(checker, {Shown(plan, nullptr)}, s); }).find("fps 0"),
             std::string::npos);
-  PlanFile bad = plan;
+  RiskPanel bad = plan;
   bad.risk.pop_back();
-  EXPECT_NE(ErrorOf([&] { RiskRenderer(checker, {{&bad, nullptr}}, SmallVideo()); }).find("'risk' has 5"),
+  EXPECT_NE(ErrorOf([&] { RiskRenderer(checker, {Shown(bad, nullptr)}, SmallVideo()); }).find("'risk' has 5"),
             std::string::npos);
   bad = plan;
   bad.trajectory = Trajectory();
-  EXPECT_THROW(RiskRenderer(checker, {{&bad, nullptr}}, SmallVideo()), Error);
+  EXPECT_THROW(RiskRenderer(checker, {Shown(bad, nullptr)}, SmallVideo()), Error);
   EXPECT_THROW(RiskRenderer(checker, {}, SmallVideo()), Error);
   EXPECT_THROW(RenderOutput::FromPath("renders/a.avi"), Error);
   EXPECT_THROW(RenderOutput::FromPath("renders/a.png"), Error);      // a still needs a pattern
   EXPECT_THROW(RenderOutput::FromPath("renders/a_%d%d.png"), Error);
 
   const TempDir dir;
-  RiskRenderer renderer(checker, {{&plan, nullptr}}, SmallVideo());
+  RiskRenderer renderer(checker, {Shown(plan, nullptr)}, SmallVideo());
   // a missing folder: reported before rendering, nothing made
   const std::string missing = ErrorOf([&] {
     WriteRiskVideo(renderer, RenderOutput::FromPath(dir.path() + "/no/such/folder/a.mp4"));
@@ -404,7 +402,7 @@ TEST(Render, BadInputIsAnErrorAndLeavesNothingBehind) {
   // odd sizes do not fit H.264's yuv420p
   s = SmallVideo();
   s.width = 161;
-  RiskRenderer odd(checker, {{&plan, nullptr}}, s);
+  RiskRenderer odd(checker, {Shown(plan, nullptr)}, s);
   EXPECT_NE(ErrorOf([&] { WriteRiskVideo(odd, RenderOutput::FromPath(dir.path() + "/c.mp4")); })
                 .find("even width and height"),
             std::string::npos);

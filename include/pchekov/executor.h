@@ -4,13 +4,13 @@
 // truth that the planner's risk estimates are measured against.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "pchekov/execution_io.h"
 #include "pchekov/lqg.h"
 #include "pchekov/path.h"
 #include "pchekov/robot.h"
@@ -23,12 +23,44 @@ struct ExecutionSettings {
   int threads = 0;                       // worker threads; 0 = hardware concurrency
   bool stop_at_first_collision = false;  // end a run at its first contact (else run to the end)
   double trace_dt = 0;                   // end-effector trace spacing (s); 0 = dT / 4
-  double chance = 0.1;                   // Delta of the paper's rule: rate <= 1.5 Delta
   bool contact_forces = false;           // contacts push the arm (else detected, not simulated)
   bool skip_free_steps = true;           // skip contact checks that a distance bound rules out
   double skip_distance = 0.1;            // query distance of that bound (m), > 0
   double hold_stiffness = 400;           // PD law holding the other joints at home (1/s^2)
   double hold_damping = 40;              // (1/s)
+};
+
+// One noisy execution of a plan in full dynamics.
+struct ExecutionRun {
+  int index = 0;                      // run number in the batch
+  std::uint64_t seed = 0;             // this run's own seed (derived from the batch seed)
+  bool collided = false;              // continuous time: a contact at any physics step
+  double first_collision_time = -1;   // (s) first contact, -1 when none
+  std::vector<std::string> first_collision_geoms;  // the two geoms of the first contact
+  bool collided_discrete = false;     // a contact at a waypoint time
+  int first_collision_waypoint = -1;  // first waypoint in contact, -1 when none
+  std::vector<int> colliding_waypoints;  // every waypoint in contact (discrete time)
+  double max_position_error = 0;      // max over time of |q - q*| (rad, Euclidean, arm joints)
+  double max_end_effector_error = 0;  // max over time of the site's position error (m)
+  std::vector<std::string> warnings;  // MuJoCo warnings raised during the run (instability...)
+  int saturated_steps = 0;            // physics steps where a planning-arm motor hit its limit
+  double end_time = 0;                // (s) when the run ended: the duration unless it stopped
+  std::vector<Eigen::Vector3d> end_effector_trace;  // site position every trace_dt (m, world)
+  // (T; fewer when the run stopped early) true [q - q*; qd - qd*] at waypoints (2 dof)
+  std::vector<Eigen::VectorXd> waypoint_deviation;
+  std::vector<Eigen::VectorXd> waypoint_estimate;   // (same) the Kalman filter's xh_t (2 dof)
+};
+
+// A batch of executions of one nominal trajectory.
+struct ExecutionResult {
+  double physics_timestep = 0;  // (s)
+  double trace_dt = 0;          // spacing of end_effector_trace samples (s)
+  double dt = 0;                // waypoint spacing dT of the trajectory (s)
+  double seconds = 0;           // wall-clock time of the batch
+  std::vector<ExecutionRun> runs;
+
+  int continuous_collisions() const;  // runs that collided in continuous time
+  int discrete_collisions() const;    // runs that collided at a waypoint
 };
 
 // Called on the thread that called Execute() after each finished run (in completion order).
@@ -37,11 +69,6 @@ using ExecutionProgress = std::function<void(int done, int total)>;
 // The seed of run `index` of a batch: the index-th output of a SplitMix64 stream started at
 // `batch_seed`, so that every run has its own std::mt19937_64 stream whatever thread runs it.
 std::uint64_t RunSeed(std::uint64_t batch_seed, int index);
-
-// Clopper-Pearson (exact binomial) interval of `collisions` out of `runs` at `confidence`
-// (0.95: 2.5% in each tail; lower = 0 when collisions = 0, upper = 1 when collisions = runs).
-// Throws pchekov::Error unless 0 <= collisions <= runs, runs >= 1, confidence in (0, 1).
-CollisionRate ClopperPearson(int collisions, int runs, double confidence = 0.95);
 
 // Executes a nominal trajectory of `robot`'s arm under `noise`, with the controller and filter
 // of `lqg` (LQG-MP along the same trajectory, usually ComputeLqgMp(robot, nominal, noise)).
@@ -92,9 +119,9 @@ CollisionRate ClopperPearson(int collisions, int runs, double confidence = 0.95)
 // the trajectory (size, control steps, dt, dimensions), a nominal trajectory with fewer than 2
 // waypoints or the wrong joint count, a noise model of the wrong size or with negative values,
 // and a model whose arm joints lack motors.
-ExecutionFile Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
-                      const LqgResult& lqg, const ExecutionSettings& settings = {},
-                      const ExecutionProgress& progress = nullptr);
+ExecutionResult Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
+                        const LqgResult& lqg, const ExecutionSettings& settings = {},
+                        const ExecutionProgress& progress = nullptr);
 
 // The same, one run at a time: precomputes the reference once, then RunOne() executes run
 // `index` (seed RunSeed(settings.seed, index)) on a caller-owned mjData made by MakeData().
@@ -110,8 +137,8 @@ class Executor {
   // An mjData for the physics model (all joints at home).
   DataPtr MakeData() const;
   ExecutionRun RunOne(int index, mjData* d) const;
-  // All settings.runs runs on settings.threads threads, with the summary.
-  ExecutionFile RunBatch(const ExecutionProgress& progress = nullptr) const;
+  // All settings.runs runs on settings.threads threads.
+  ExecutionResult RunBatch(const ExecutionProgress& progress = nullptr) const;
 
   const mjModel* physics_model() const;  // the model stepped (contacts off unless contact_forces)
   double physics_timestep() const;       // h (s)

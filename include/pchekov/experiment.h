@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "pchekov/collision.h"
-#include "pchekov/execution_io.h"
+#include "pchekov/evaluation.h"
 #include "pchekov/pchekov.h"
 #include "pchekov/queries.h"
 #include "pchekov/roadmap.h"

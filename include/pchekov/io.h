@@ -1,4 +1,4 @@
-// Parsing of user-supplied values and atomic file output.
+// Parsing of user-supplied values, and reading and atomic writing of files.
 #pragma once
 
 #include <Eigen/Core>
@@ -10,6 +10,9 @@ namespace pchekov {
 // vector. Throws pchekov::Error naming `what` and the offending token for an empty list, a token
 // that is not a number, or a non-finite value.
 Eigen::VectorXd ParseVector(const std::string& text, const std::string& what);
+
+// Reads a whole file; throws pchekov::Error naming the path when it cannot.
+std::string ReadFile(const std::string& path);
 
 // Writes `content` to `path` through a temporary file in the same folder and a rename, so that
 // readers see the old file or the new one, never a partial one. Throws pchekov::Error naming the

@@ -12,7 +12,7 @@
 
 namespace pchekov {
 
-// The saved form of a plan (format version 2). README.md documents every field.
+// The saved form of a plan (format version 2). docs/file-formats.md documents every field.
 struct PlanFile {
   int version = 2;
   std::string scene;                    // scene file the plan was made in
@@ -64,8 +64,5 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source);
 
 // Throws pchekov::Error unless `plan` was made for `robot`'s scene (model hash, arm, joints).
 void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::string& source);
-
-// Reads a whole file; throws pchekov::Error naming the path when it cannot.
-std::string ReadFile(const std::string& path);
 
 }  // namespace pchekov

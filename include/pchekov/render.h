@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "pchekov/collision.h"
-#include "pchekov/execution_io.h"
-#include "pchekov/plan_io.h"
+#include "pchekov/executor.h"
+#include "pchekov/path.h"
 
 namespace pchekov {
 
@@ -106,10 +106,19 @@ struct RiskVideoSettings {
   RenderQuality quality = {16, 8, -1};  // coarser capsules than MuJoCo's default: 2.5x faster
 };
 
-// One plan to show, with its executions when given (null: none).
+// One plan to show: its trajectory, what the risk estimate said about it, and its executions.
+// The risk fields may be empty (a plan without an assessment).
 struct RiskPanel {
-  const PlanFile* plan = nullptr;
-  const ExecutionFile* execution = nullptr;
+  std::string planner;                      // the label shown ("chekov", "p-chekov"; empty: "?")
+  Trajectory trajectory;
+  std::vector<Eigen::MatrixXd> covariance;  // (T) joint-position covariances
+  std::vector<double> risk;                 // (T) waypoint risks
+  std::vector<double> bound;                // (T) waypoint bounds (discrete mode)
+  std::vector<double> segment_risk;         // (T - 1) segment risks (continuous mode)
+  std::vector<double> segment_bound;        // (T - 1) segment bounds (continuous mode)
+  double total_risk = 0;
+  double chance = 0;                        // Delta the risk was assessed against
+  const ExecutionResult* execution = nullptr;  // its executions, or null; must outlive the renderer
 };
 
 // A ghost arm: a configuration drawn from a waypoint's distribution.
@@ -126,12 +135,11 @@ std::vector<Ghost> MakeGhosts(const CollisionChecker& checker, const Eigen::Vect
                               const Eigen::MatrixXd& covariance, double sigma, int axes);
 
 // Renders risk videos and stills of one plan, or of two side by side (split screen, e.g.
-// deterministic Chekov beside p-Chekov). The checker (and its Robot) and the panels' plans and
-// executions must outlive the renderer; each plan must have been made for the checker's scene
-// (the caller checks with CheckPlanMatches / CheckExecutionMatches).
+// deterministic Chekov beside p-Chekov). The checker (and its Robot) and the panels' executions
+// must outlive the renderer; each plan must have been made for the checker's scene.
 class RiskRenderer {
  public:
-  // Throws pchekov::Error for no or more than 2 panels, a null plan, a plan without waypoints,
+  // Throws pchekov::Error for no or more than 2 panels, a plan with fewer than 2 waypoints,
   // covariance / risk / bound vectors of the wrong size, bad settings (size, fps, camera), or
   // when the renderer cannot be made.
   RiskRenderer(const CollisionChecker& checker, std::vector<RiskPanel> panels,

@@ -9,14 +9,15 @@
 #include <string>
 #include <vector>
 
-#include "pchekov/execution_io.h"
+#include "pchekov/evaluation.h"
+#include "pchekov/executor.h"
 #include "pchekov/lqg.h"
 #include "pchekov/path.h"
 #include "pchekov/robot.h"
 
 namespace pchekov {
 
-// What to run and the acceptance bounds of each model (README.md, "pchekov validate").
+// What to run and the acceptance bounds of each model (docs/algorithms.md, "Model validation").
 struct ValidationSettings {
   int runs = 1000;                     // noisy executions (>= 30)
   std::uint64_t seed = 1;              // executor batch seed

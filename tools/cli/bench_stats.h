@@ -1,4 +1,4 @@
-// Order statistics and JSON helpers shared by the benchmarks.
+// Order statistics and JSON helpers shared by the benchmarks (tools/bench/) and `roadmap --compare`.
 #pragma once
 
 #include <algorithm>

@@ -10,6 +10,8 @@
 namespace pchekov {
 class Robot;
 struct PlanFile;
+struct RiskPanel;
+struct ExecutionResult;
 struct PChekovSettings;
 struct TrajOptSettings;
 struct LqgSettings;
@@ -24,15 +26,15 @@ void AddCommands(CLI::App& app, Run& run, std::string& log_level);
 
 void AddCheckCommand(CLI::App& app, Run& run);
 void AddBenchCommand(CLI::App& app, Run& run);
-void AddBenchPlanCommand(CLI::App& bench, Run& run);  // bench plan (tools/cli/bench_plan.cc)
-void AddBenchRiskCommand(CLI::App& bench, Run& run);  // bench risk (tools/cli/bench_risk.cc)
-void AddBenchPChekovCommand(CLI::App& bench, Run& run);  // tools/cli/bench_pchekov.cc
-void AddBenchRenderCommand(CLI::App& bench, Run& run);  // bench render (tools/cli/bench_render.cc)
+void AddBenchPlanCommand(CLI::App& bench, Run& run);  // bench plan (tools/bench/bench_plan.cc)
+void AddBenchRiskCommand(CLI::App& bench, Run& run);  // bench risk (tools/bench/bench_risk.cc)
+void AddBenchPChekovCommand(CLI::App& bench, Run& run);  // tools/bench/bench_pchekov.cc
+void AddBenchRenderCommand(CLI::App& bench, Run& run);  // bench render (tools/bench/bench_render.cc)
 void AddQueriesCommand(CLI::App& app, Run& run);
 void AddRoadmapCommand(CLI::App& app, Run& run);
 void AddPlanCommand(CLI::App& app, Run& run);
 void AddExecuteCommand(CLI::App& app, Run& run);
-void AddBenchExecuteCommand(CLI::App& bench, Run& run);  // bench execute (tools/cli/bench_execute.cc)
+void AddBenchExecuteCommand(CLI::App& bench, Run& run);  // bench execute (tools/bench/bench_execute.cc)
 void AddRenderCommand(CLI::App& app, Run& run);
 void AddValidateCommand(CLI::App& app, Run& run);
 void AddSummaryCommand(CLI::App& app, Run& run);
@@ -44,6 +46,9 @@ std::string ResolveScene(const std::string& scene);
 
 // The robot a plan belongs to: `scene` and `arm` when given (--scene, --arm), else the plan's.
 Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::string& arm);
+
+// What the renderer shows of a saved plan, with its executions when given (null: none).
+RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution);
 
 // The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
 std::string DefaultCacheDir();

@@ -2,6 +2,8 @@
 // and LQR feedback, and count its collisions.
 #include <unistd.h>
 
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,6 +12,7 @@
 #include <string>
 
 #include "commands.h"
+#include "progress.h"
 #include "pchekov/error.h"
 #include "pchekov/execution_io.h"
 #include "pchekov/executor.h"
@@ -50,50 +53,12 @@ double GainDifference(const std::vector<Eigen::MatrixXd>& a, const std::vector<E
   return worst;
 }
 
-// mujoco's warnings are counted in each run's record; keep them off the terminal
-void QuietMujocoWarning(const char*) {}
-
 std::string FormatRate(const CollisionRate& r) {
   char text[128];
   std::snprintf(text, sizeof(text), "%d/%d = %.3f [95%% CI %.3f, %.3f]", r.collisions, r.runs,
                 r.rate, r.lower, r.upper);
   return text;
 }
-
-// a single updating line on a terminal, a plain line every ~10% otherwise
-class Progress {
- public:
-  explicit Progress(int total)
-      : total_(total), tty_(isatty(fileno(stderr))), start_(std::chrono::steady_clock::now()) {}
-
-  void Update(int done) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    const double eta = done > 0 ? elapsed * (total_ - done) / done : 0;
-    if (tty_) {
-      const int width = 30;
-      const int filled = total_ > 0 ? width * done / total_ : width;
-      std::fprintf(stderr, "\rexecuting [%s%s] %d/%d runs, %.0f s elapsed, ETA %.0f s   ",
-                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), done,
-                   total_, elapsed, eta);
-      if (done == total_) std::fprintf(stderr, "\n");
-      std::fflush(stderr);
-      return;
-    }
-    const int decile = 10 * done / total_;
-    if (decile > last_decile_ || done == total_) {
-      last_decile_ = decile;
-      std::fprintf(stderr, "execute: %d/%d runs (%.1f s, ETA %.0f s)\n", done, total_, elapsed,
-                   eta);
-    }
-  }
-
- private:
-  int total_;
-  bool tty_;
-  std::chrono::steady_clock::time_point start_;
-  int last_decile_ = 0;
-};
 
 int RunExecute(const ExecuteOptions& o) {
   if (o.runs < 1) throw Error("--runs: must be >= 1, got " + std::to_string(o.runs));
@@ -145,26 +110,26 @@ int RunExecute(const ExecuteOptions& o) {
   settings.threads = o.threads;
   settings.stop_at_first_collision = o.stop_at_first_collision;
   settings.contact_forces = o.contact_forces;
-  settings.chance =
+  const double chance =
       o.chance > 0 ? o.chance : (plan.chance > 0 && plan.chance < 1 ? plan.chance : 0.1);
 
-  Progress progress(o.runs);
-  auto* previous_warning = mju_user_warning;
-  mju_user_warning = QuietMujocoWarning;
-  ExecutionFile file;
-  try {
-    file = Execute(robot, plan.trajectory, noise, lqg, settings, [&](int done, int total) {
-      (void)total;
-      progress.Update(done);
+  ProgressReport progress("executing", "runs", o.runs);
+  int decile = 0;  // plain lines at every tenth of the runs
+  ExecutionResult result;
+  {
+    const QuietMujocoWarnings quiet;  // the executor records them per run
+    result = Execute(robot, plan.trajectory, noise, lqg, settings, [&](int done, int total) {
+      std::string line;
+      if (10 * done / total > decile || done == total) {
+        decile = 10 * done / total;
+        line = fmt::format("execute: {}/{} runs ({:.1f} s, ETA {})", done, total,
+                           progress.elapsed(), ProgressReport::Duration(progress.Eta(done)));
+      }
+      progress.Update(done, line);
     });
-  } catch (...) {
-    mju_user_warning = previous_warning;
-    throw;
   }
-  mju_user_warning = previous_warning;
-  file.plan = o.plan;
-  file.planner = plan.planner;
-  file.gains = gains;
+  const ExecutionFile file =
+      MakeExecutionFile(robot, result, settings, chance, o.plan, plan.planner, gains);
   WriteFileAtomic(o.out, ExecutionToJson(file));
 
   int warned = 0;
@@ -182,7 +147,7 @@ int RunExecute(const ExecuteOptions& o) {
   std::printf(
       "  chance constraint %.3g (satisfied when the rate is at most %.3g): continuous %s, "
       "discrete %s\n",
-      settings.chance, 1.5 * settings.chance,
+      chance, kPaperTolerance * chance,
       file.satisfies_continuous ? "satisfied" : "NOT satisfied",
       file.satisfies_discrete ? "satisfied" : "NOT satisfied");
   if (warned > 0) {

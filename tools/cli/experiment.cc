@@ -2,6 +2,8 @@
 // splits the cases across MPI ranks when started by mpirun (built with MPI).
 #include <unistd.h>
 
+#include <spdlog/fmt/fmt.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "progress.h"
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "pchekov/queries.h"
@@ -43,9 +46,6 @@ struct ExperimentOptions {
   CLI::Option* samples = nullptr;
 };
 
-// mujoco's warnings during executions are counted in the executor; keep them off the terminal
-void QuietMujocoWarning(const char*) {}
-
 ExperimentSettings Resolve(ExperimentOptions& o) {
   ExperimentSettings s = o.settings;
   if (o.preset == "smoke") {
@@ -69,50 +69,29 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   return s;
 }
 
-// a single updating line on a terminal, a plain line per case otherwise
+// the progress bar, or a plain line per case with its rates
 class Progress {
  public:
-  Progress(int total, int already)
-      : total_(total), already_(already), tty_(isatty(fileno(stderr))),
-        start_(std::chrono::steady_clock::now()) {}
+  Progress(int total, int already) : report_("experiment", "cases", total, already), total_(total),
+                                     finished_(already) {}
 
   void Update(const CaseRecord& r) {
-    ++done_;
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    const int finished = already_ + done_;
-    const double eta = elapsed * (total_ - finished) / done_;
-    char rates[96] = "";
+    ++finished_;
+    std::string rates;
     if (r.status == CaseStatus::kDone) {
-      std::snprintf(rates, sizeof rates, "chekov %.0f%%, p-chekov %.0f%%",
-                    100 * r.chekov.continuous.rate, 100 * r.pchekov.continuous.rate);
+      rates = fmt::format(": chekov {:.0f}%, p-chekov {:.0f}%", 100 * r.chekov.continuous.rate,
+                          100 * r.pchekov.continuous.rate);
     }
-    if (tty_) {
-      const int width = 30;
-      const int filled = width * finished / total_;
-      std::fprintf(stderr, "\rexperiment [%s%s] %d/%d cases, %.0f s elapsed, ETA %s   ",
-                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(),
-                   finished, total_, elapsed, Duration(eta).c_str());
-      if (finished == total_) std::fprintf(stderr, "\n");
-    } else {
-      std::fprintf(stderr, "experiment: case %d %s%s%s (%d/%d), %.0f s elapsed, ETA %s\n",
-                   r.index, ToString(r.status).c_str(), *rates ? ": " : "", rates, finished,
-                   total_, elapsed, Duration(eta).c_str());
-    }
-    std::fflush(stderr);
+    report_.Update(finished_, fmt::format("experiment: case {} {}{} ({}/{}), {:.0f} s elapsed, "
+                                          "ETA {}",
+                                          r.index, ToString(r.status), rates, finished_, total_,
+                                          report_.elapsed(),
+                                          ProgressReport::Duration(report_.Eta(finished_))));
   }
 
  private:
-  static std::string Duration(double s) {
-    char text[32];
-    if (s < 120) std::snprintf(text, sizeof text, "%.0f s", s);
-    else if (s < 7200) std::snprintf(text, sizeof text, "%.0f min", s / 60);
-    else std::snprintf(text, sizeof text, "%.1f h", s / 3600);
-    return text;
-  }
-  int total_, already_, done_ = 0;
-  bool tty_;
-  std::chrono::steady_clock::time_point start_;
+  ProgressReport report_;
+  int total_, finished_;
 };
 
 std::string Pct(double v) {
@@ -343,12 +322,7 @@ int RunMpi(const ExperimentSettings& settings, const std::string& out, bool plot
 int RunExperiment(ExperimentOptions& o) {
   if (o.out.empty()) throw Error("--out: give the results folder");
   const ExperimentSettings settings = Resolve(o);
-  auto* previous_warning = mju_user_warning;
-  mju_user_warning = QuietMujocoWarning;
-  struct Restore {
-    decltype(mju_user_warning) previous;
-    ~Restore() { mju_user_warning = previous; }
-  } restore{previous_warning};
+  const QuietMujocoWarnings quiet;  // the executor records them per run
 #ifdef PCHEKOV_WITH_MPI
   if (LauncherSize() >= 1) return RunMpi(settings, o.out, !o.no_plots);
 #else
@@ -452,7 +426,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
                 "depend on the machine's speed (the sanitizer builds' tests use it)")
       ->excludes("--time-limit");
   cmd->add_option("--noise-scale", o->noise_scale,
-                  "multiplies every std of the default noise model (README, Noise model)")
+                  "multiplies every std of the default noise model (docs/algorithms.md)")
       ->capture_default_str()
       ->check(PositiveFinite());
   cmd->add_option("--roadmap-nodes", o->settings.roadmap.nodes, "roadmap milestones")

@@ -11,6 +11,7 @@
 #include "pchekov/error.h"
 #include "pchekov/pchekov.h"
 #include "pchekov/plan_io.h"
+#include "pchekov/render.h"
 
 namespace pchekov::cli {
 
@@ -22,6 +23,23 @@ std::string ResolveScene(const std::string& scene) {
   }
   throw Error("--scene: no scene file '" + scene + "' (give a path, or the name of a scene in " +
               dir + ")");
+}
+
+RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution) {
+  RiskPanel panel;
+  panel.planner = plan.planner;
+  panel.trajectory = plan.trajectory;
+  panel.covariance = plan.covariance;
+  panel.risk = plan.risk;
+  panel.bound = plan.bound;
+  if (plan.risk_settings.mode == RiskMode::kContinuous) {
+    panel.segment_risk = plan.segment_risk;
+    panel.segment_bound = plan.segment_bound;
+  }
+  panel.total_risk = plan.total_risk;
+  panel.chance = plan.chance;
+  panel.execution = execution;
+  return panel;
 }
 
 Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::string& arm) {

@@ -121,7 +121,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::IsMember({"discrete", "continuous"}));
   cmd->add_option("--noise-scale", o->noise_scale,
-                  "multiplies every std of the default noise model (README, Noise model)")
+                  "multiplies every std of the default noise model (docs/algorithms.md)")
       ->capture_default_str()
       ->check(PositiveFinite());
   cmd->add_option("--risk-seed", o->pchekov.risk.seed, "MC/QMC seed")->capture_default_str();

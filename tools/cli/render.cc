@@ -8,6 +8,7 @@
 #include "commands.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
+#include "pchekov/io.h"
 #include "pchekov/execution_io.h"
 #include "pchekov/plan_io.h"
 #include "pchekov/render.h"
@@ -59,8 +60,8 @@ int RunRender(const RenderOptions& o) {
   }
 
   const CollisionChecker checker(robot);
-  std::vector<RiskPanel> panels = {{&plan, exec ? &*exec : nullptr}};
-  if (compare) panels.push_back({&*compare, compare_exec ? &*compare_exec : nullptr});
+  std::vector<RiskPanel> panels = {PanelOf(plan, exec ? &*exec : nullptr)};
+  if (compare) panels.push_back(PanelOf(*compare, compare_exec ? &*compare_exec : nullptr));
   const auto start = std::chrono::steady_clock::now();
   RiskRenderer renderer(checker, panels, o.video);
   std::fprintf(stderr, "render: %d frames (%.2f s at %g fps), %dx%d, camera %s\n",

@@ -5,6 +5,7 @@
 
 #include "commands.h"
 #include "pchekov/error.h"
+#include "pchekov/io.h"
 #include "pchekov/execution_io.h"
 #include "pchekov/plan_io.h"
 

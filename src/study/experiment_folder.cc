@@ -16,7 +16,6 @@
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "pchekov/io.h"
-#include "pchekov/plan_io.h"
 
 namespace pchekov {
 namespace {

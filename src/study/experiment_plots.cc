@@ -1,7 +1,5 @@
 // The experiment's plots, drawn by gnuplot (pngcairo) from data files in a temporary folder.
 #include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -12,13 +10,12 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
-#include "pchekov/plan_io.h"
-
-extern char** environ;
+#include "subprocess.h"
 
 namespace pchekov {
 namespace {
@@ -64,43 +61,23 @@ std::string Quote(const std::string& s) {
 
 // runs gnuplot on `script` in `folder`; throws with its last message line unless it exits with 0
 void RunGnuplot(const std::string& folder, const std::string& script) {
-  // absolute: the file actions below run after the chdir
   const std::string cwd = std::filesystem::absolute(folder).string();
-  const std::string log = cwd + "/gnuplot.log";
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
-  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  std::vector<std::string> args = {"gnuplot", script};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int err = ::posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (err != 0) {
-    throw Error("WritePlots: cannot run gnuplot (" + std::string(std::strerror(err)) +
-                "); install the Debian package gnuplot-nox, or pass --no-plots");
+  std::unique_ptr<internal::Subprocess> gnuplot;
+  try {
+    gnuplot = std::make_unique<internal::Subprocess>(std::vector<std::string>{"gnuplot", script},
+                                                     -1, cwd + "/gnuplot.log", cwd);
+  } catch (const Error& e) {
+    throw Error("WritePlots: " + std::string(e.what()) +
+                "; install the Debian package gnuplot-nox, or pass --no-plots");
   }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
-  std::string last, line;
-  std::ifstream in(log);
-  while (std::getline(in, line)) {
-    if (line.find_first_not_of(" \t^") != std::string::npos) last = line;
-  }
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 127) {
+  const std::string failure = gnuplot->Wait();
+  if (failure.empty()) return;
+  if (gnuplot->exit_status() == 127) {
     throw Error("WritePlots: gnuplot not found; install the Debian package gnuplot-nox, or pass "
                 "--no-plots");
   }
-  throw Error("WritePlots: gnuplot " +
-              (WIFEXITED(status) ? "exited with status " + std::to_string(WEXITSTATUS(status))
-                                 : std::string("was killed")) +
-              (last.empty() ? "" : ": " + last));
+  const std::string last = gnuplot->LastLogLine();
+  throw Error("WritePlots: gnuplot " + failure + (last.empty() ? "" : ": " + last));
 }
 
 std::string Num(double v) {

@@ -9,6 +9,7 @@
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
+#include "pchekov/io.h"
 #include "pchekov/plan_io.h"
 #include "pchekov/render.h"
 
@@ -51,8 +52,8 @@ PlanFile MadeUpPlan(const Robot& robot) {
 }
 
 // traces around the nominal end-effector path, sampled every 10 ms; every tenth run collides
-ExecutionFile MadeUpExecutions(const Robot& robot, const PlanFile& plan, int runs) {
-  ExecutionFile e;
+ExecutionResult MadeUpExecutions(const Robot& robot, const PlanFile& plan, int runs) {
+  ExecutionResult e;
   e.trace_dt = 0.01;
   DataPtr d = robot.MakeData();
   for (int i = 0; i < runs; ++i) {
@@ -92,8 +93,8 @@ int RunRenderBench(const RenderBenchOptions& o) {
     plan = PlanFromJson(ReadFile(o.plan), o.plan);
     CheckPlanMatches(plan, robot, o.plan);
   }
-  const ExecutionFile executions = MadeUpExecutions(robot, plan, o.runs);
-  const RiskPanel panel = {&plan, o.runs > 0 ? &executions : nullptr};
+  const ExecutionResult executions = MadeUpExecutions(robot, plan, o.runs);
+  const RiskPanel panel = PanelOf(plan, o.runs > 0 ? &executions : nullptr);
 
   struct Row {
     int width, height;

@@ -56,7 +56,7 @@ struct Figure {
 Figure Measure(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
                const LqgResult& lqg, ExecutionSettings settings) {
   const double cpu0 = CpuSeconds(), wall0 = WallSeconds();
-  const ExecutionFile e = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult e = Execute(robot, nominal, noise, lqg, settings);
   const double cpu = CpuSeconds() - cpu0, wall = WallSeconds() - wall0;
   double simulated = 0;
   for (const ExecutionRun& r : e.runs) simulated += r.end_time;
@@ -214,7 +214,7 @@ int RunBenchExecute(const BenchExecuteOptions& o) {
   std::printf("    %-52s %8.2f us\n", "mj_step1 + mj_step2, contacts off (executor physics)",
               Median(t_step_off));
   std::printf("    %-52s %8.2f us\n", "mj_step, contacts on", Median(t_step_on));
-  std::printf("    %-52s %8.2f us\n", "mj_inverse (not used: see README)", Median(t_inverse));
+  std::printf("    %-52s %8.2f us\n", "mj_inverse (unused: docs/algorithms.md)", Median(t_inverse));
   std::printf("    %-52s %8.2f us\n", "mj_kinematics", kin);
   std::printf("    %-52s %8.2f us\n", "mj_collision, margin 0 (beyond kinematics)",
               Median(t_collision) - kin);

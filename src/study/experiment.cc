@@ -13,7 +13,7 @@
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
 #include "pchekov/path.h"
-#include "pchekov/plan_io.h"
+#include "pchekov/io.h"
 #include "pchekov/planner.h"
 
 namespace pchekov {
@@ -383,17 +383,15 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
       es.runs = s.runs;
       es.seed = CaseExecutionSeed(s.seed, index, k);
       es.threads = s.threads;
-      es.chance = s.pchekov.chance;
-      const ExecutionFile e = Execute(impl_->robot, p.plan.trajectory, p.noise, lqg, es);
+      const ExecutionResult e = Execute(impl_->robot, p.plan.trajectory, p.noise, lqg, es);
+      const ExecutionVerdict verdict = Evaluate(e, s.pchekov.chance, s.tolerance);
       o.executed = true;
       o.execution_seed = es.seed;
-      o.continuous = e.continuous_collision_rate;
-      o.discrete = e.discrete_collision_rate;
+      o.continuous = verdict.continuous;
+      o.discrete = verdict.discrete;
       for (const ExecutionRun& run : e.runs) o.edge_only_runs += run.collided && !run.collided_discrete;
-      // integer test: collisions <= tolerance * chance * runs
-      const double allowed = limit * s.runs + 1e-9;
-      o.satisfies_continuous = o.continuous.collisions <= allowed;
-      o.satisfies_discrete = o.discrete.collisions <= allowed;
+      o.satisfies_continuous = verdict.satisfies_continuous;
+      o.satisfies_discrete = verdict.satisfies_discrete;
       o.execution_seconds = Since(te);
     }
     r.status = CaseStatus::kDone;

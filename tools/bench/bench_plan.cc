@@ -10,8 +10,8 @@
 #include <thread>
 #include <vector>
 
-#include "../../src/ipopt_solver.h"
-#include "../../src/qp_solver.h"
+#include "ipopt_solver.h"
+#include "qp_solver.h"
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/baseline.h"
