@@ -19,16 +19,13 @@
 #include <ompl/util/Exception.h>
 #include <spdlog/spdlog.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <random>
-#include <thread>
 
+#include "parallel.h"
 #include "pchekov/error.h"
 
 namespace pchekov {
@@ -310,28 +307,14 @@ void KeepValidEdges(const CollisionChecker& checker, double resolution, int thre
   const std::vector<std::pair<int, int>>& edges = graph->edges;
   const int count = static_cast<int>(edges.size());
   std::vector<char> valid(count, 0);
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto work = [&] {
-    try {
-      for (int i = next++; i < count; i = next++) {
-        const auto [a, b] = edges[i];
-        valid[i] = checker.CheckEdge(graph->milestones[a], graph->milestones[b], resolution).valid;
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      error = std::current_exception();
-      next = count;
-    }
-  };
   threads = std::max(1, std::min(threads, count / 16));
   graph->threads = threads;
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  internal::ParallelFor(
+      count, threads, 1, [] { return 0; },
+      [&](int&, long i) {
+        const auto [a, b] = edges[i];
+        valid[i] = checker.CheckEdge(graph->milestones[a], graph->milestones[b], resolution).valid;
+      });
   std::vector<std::pair<int, int>> kept;
   for (int i = 0; i < count; ++i) {
     if (valid[i]) kept.push_back(edges[i]);
