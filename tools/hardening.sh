@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Hardening checks (issue 8), each in its own build folder, one build at a time:
-#   static  no exit()/abort() in the library (source grep and the archive's symbols), and no
-#           robot's joint, site or geom names in the code (scenes declare them)
+# Hardening checks, each in its own build folder, one build at a time:
+#   static  no exit()/abort() in the library (source grep and the archive's symbols), no
+#           robot's joint, site or geom names in the code (scenes declare them), and includes
+#           that point down the layers only (tools/check_layers.py, docs/architecture.md)
 #   asan    the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
 #   tsan    the threaded tests under ThreadSanitizer (build-tsan/; TSAN_TESTS below)
 #   leak    a plan, execute and render cycle under LeakSanitizer (tools/leak_check.sh)
@@ -53,7 +54,7 @@ sanitizer_reports() {  # ctest log: fail on any sanitizer report, also from CLI 
 step_static() {
   # the library must throw pchekov::Error, never end the process
   local f found=0
-  for f in "$root"/src/*.cc "$root"/src/*.h "$root"/include/pchekov/*.h; do
+  for f in "$root"/src/*.cc "$root"/src/*.h "$root"/src/study/*.cc "$root"/include/pchekov/*.h; do
     # code only: // comments removed
     if sed 's://.*$::' "$f" |
          grep -nE '(^|[^_[:alnum:]])(std::)?(exit|_Exit|quick_exit|abort|terminate)[[:space:]]*\(' |
@@ -76,11 +77,13 @@ step_static() {
   # the code knows no robot: Baxter's and the iiwa's joint, site and geom names live in models/
   # and scenes/ only (docs/scenes.md)
   if grep -rnE '"(right|left)_[a-z0-9_]+"|_gripper"|"iiwa_[a-z0-9_]+"|mjOBJ_(GEOM|JOINT|SITE|BODY), *"' \
-       "$root/src" "$root/include" "$root/tools/cli"; then
+       "$root/src" "$root/include" "$root/tools/cli" "$root/tools/bench"; then
     echo "hardening: the code names a robot's joint, site or geom (above); declare it in the scene" >&2
     return 1
   fi
-  echo "hardening: no robot's joint, site or geom names in src/, include/ and tools/cli/"
+  echo "hardening: no robot's joint, site or geom names in src/, include/ and tools/"
+  # layers point down (docs/architecture.md)
+  python3 "$root/tools/check_layers.py" "$root"
 }
 
 step_asan() {
