@@ -186,263 +186,371 @@ PChekov::PChekov(const CollisionChecker& checker, const Roadmap& roadmap, PCheko
   ValidatePChekovSettings(checker_, settings_);
 }
 
-PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                            const PChekovResult* first) const {
-  if (first && settings_.initial_hit_in > 0) {
+namespace {
+
+// `first` must be EvaluatePlanRisk's result for this start and goal, and only with no
+// initial hit-in distance
+void CheckFirst(const PChekovResult* first, const Eigen::VectorXd& start,
+                const Eigen::VectorXd& goal, const PChekovSettings& s) {
+  if (!first) return;
+  if (s.initial_hit_in > 0) {
     throw Error(
         "PChekov::Plan: `first` (deterministic Chekov's plan) cannot be the first plan "
         "with initial_hit_in > 0");
   }
-  if (first) {
-    const Trajectory& tr = first->plan.trajectory;
-    const bool failed = first->plan.status != PlanStatus::kSuccess && first->iterations.empty();
-    const bool assessed = first->plan.status == PlanStatus::kSuccess &&
-                          first->iterations.size() == 1 && tr.size() >= 2 &&
-                          tr.q.front() == start && tr.q.back() == goal;
-    if (!failed && !assessed) {
-      throw Error("PChekov::Plan: `first` must be EvaluatePlanRisk's result for this start and goal");
-    }
+  const Trajectory& tr = first->plan.trajectory;
+  const bool failed = first->plan.status != PlanStatus::kSuccess && first->iterations.empty();
+  const bool assessed = first->plan.status == PlanStatus::kSuccess &&
+                        first->iterations.size() == 1 && tr.size() >= 2 &&
+                        tr.q.front() == start && tr.q.back() == goal;
+  if (!failed && !assessed) {
+    throw Error("PChekov::Plan: `first` must be EvaluatePlanRisk's result for this start and goal");
   }
-  // the reused first plan's time counts as already spent, its estimate's once the loop uses it
-  const auto t0 =
-      Clock::now() - std::chrono::duration_cast<Clock::duration>(
-                         std::chrono::duration<double>(first ? first->plan.timings.total : 0.0));
-  double reused_seconds = 0;
-  auto elapsed = [&] { return Since(t0) + reused_seconds; };
-  const PChekovSettings& s = settings_;
-  const NoiseModel noise = ResolvedNoise(s, checker_.robot());
-  const std::optional<RiskSettings> screen = ScreenSettings(s, checker_.robot().dof());
-  const int T = s.chekov.trajopt.waypoints;
-  PChekovResult result;
-  result.noise = noise;
-  // the lowest-risk iteration so far: returned when the loop ends without meeting its bounds
-  struct Snapshot {
-    int iteration = -1;
-    PlanResult plan;
-    LqgResult lqg;
-    TrajectoryRisk risk;
-    std::vector<double> bound;
-    bool screened = false;
-  } best;
-  bool screened = false;  // result.risk is the screen's
+}
+
+// a successful TrajOpt solve as a plan
+PlanResult FromTrajOpt(TrajOptResult solved, Clock::time_point t_plan) {
+  PlanResult plan;
+  plan.status = PlanStatus::kSuccess;
+  plan.message = "from the previous solution";
+  plan.seed = "previous solution";
+  plan.seeds_tried = 1;
+  plan.trajopt_iterations = solved.iterations;
+  plan.trajectory = std::move(solved.trajectory);
+  plan.clearance = std::move(solved.clearance);
+  plan.cost = solved.cost;
+  plan.timings.trajopt = solved.seconds;
+  plan.timings.total = Since(t_plan);
+  return plan;
+}
+
+// the lowest-risk iteration so far: returned when the loop ends without meeting its bounds
+struct Snapshot {
+  int iteration = -1;
+  PlanResult plan;
+  LqgResult lqg;
+  TrajectoryRisk risk;
+  std::vector<double> bound;
+  bool screened = false;
+};
+
+// One Plan() call: Algorithm 2's loop and the state it carries between iterations.
+class PlanLoop {
+ public:
+  PlanLoop(const CollisionChecker& checker, const Roadmap& roadmap, const PChekovSettings& s,
+           const Eigen::VectorXd& start, const Eigen::VectorXd& goal, const PChekovResult* first)
+      : checker_(checker),
+        roadmap_(roadmap),
+        s_(s),
+        start_(start),
+        goal_(goal),
+        first_(first),
+        // the reused first plan's time counts as already spent, its estimate's once used
+        t0_(Clock::now() -
+            std::chrono::duration_cast<Clock::duration>(
+                std::chrono::duration<double>(first ? first->plan.timings.total : 0.0))),
+        noise_(ResolvedNoise(s, checker.robot())),
+        screen_(ScreenSettings(s, checker.robot().dof())),
+        T_(s.chekov.trajopt.waypoints),
+        n_(Discrete(s) ? T_ : T_ - 1),
+        budget_(s.chance),
+        max_hit_in_(MaxHitIn(checker, s)),
+        hit_in_(T_, std::min(s.initial_hit_in, max_hit_in_)) {
+    result_.noise = noise_;
+  }
+
+  PChekovResult Run();
+
+ private:
+  double Elapsed() const { return Since(t0_) + reused_seconds_; }
+  std::string Against() const {
+    return fmt::format("{} {}", too_risky_.empty() ? "chance" : "budget", budget_);
+  }
+
+  PlanResult PlanTrajectory(int iteration, double left, const PChekovResult* reused);
+  PlanResult PlanWithChekov(double seconds) const;
+  PChekovResult PlanningFailed(int iteration, PlanResult plan);
+  Assessment AssessTrajectory(int iteration, const Trajectory& trajectory,
+                              const PChekovResult* reused);
+  void Allocate(double start_risk, double goal_risk);
+  std::vector<double> Record(int iteration, PlanResult plan, Assessment a,
+                             double planning_seconds, double risk_seconds);
+  std::vector<int> ViolatedEntries(const std::vector<double>& risks) const;
+  void ShareSlackEvenly(const std::vector<double>& risks);
+  void RaiseHitInAndPenalize(const std::vector<int>& violated);
+  void Settle();
+  PChekovResult Finish(PChekovStatus status, std::string message);
+
+  const CollisionChecker& checker_;
+  const Roadmap& roadmap_;
+  const PChekovSettings& s_;
+  const Eigen::VectorXd& start_;
+  const Eigen::VectorXd& goal_;
+  const PChekovResult* first_;
+  const Clock::time_point t0_;
+  double reused_seconds_ = 0;  // the reused first plan's estimate, once the loop uses it
+  const NoiseModel noise_;
+  const std::optional<RiskSettings> screen_;
+  const int T_;
+  const int n_;  // entries of the allocation
+  PChekovResult result_;
+  Snapshot best_;
+  bool screened_ = false;  // result_.risk is the screen's
   // a start and goal whose own risk exceeds chance: the allocation shares out that risk plus
   // kRestShare * chance for the rest of the motion, and the result says the start or goal is
   // too risky unless a later plan (with a safer goal) meets chance after all
-  double budget = s.chance;
-  std::string too_risky;
-  auto against = [&] {
-    return fmt::format("{} {}", too_risky.empty() ? "chance" : "budget", budget);
-  };
-  // a screened result.risk replaced by the full estimate: the plan returned carries that
-  auto settle = [&] {
-    if (!screened) return;
-    result.risk = EstimateTrajectoryRisk(checker_, result.plan.trajectory,
-                                         result.lqg.PositionCovariances(), s.risk);
-    screened = false;
-  };
-  auto finish = [&](PChekovStatus status, std::string message) {
-    if (status != PChekovStatus::kSuccess && best.iteration >= 0 &&
-        best.iteration + 1 != static_cast<int>(result.iterations.size())) {
-      result.plan = std::move(best.plan);
-      result.lqg = std::move(best.lqg);
-      result.risk = std::move(best.risk);
-      result.bound = std::move(best.bound);
-      screened = best.screened;
-      settle();
-      message += fmt::format("; the plan returned is iteration {}'s, the lowest estimated risk "
-                             "({:.4f})", best.iteration + 1, result.risk.total);
-    }
-    if (!too_risky.empty()) {
-      // the goal's risk depends on the trajectory: a later plan may still meet chance
-      const bool met = result.risk.total <= s.chance;
-      message = too_risky + "; " + message + (met ? "; that meets chance" : "");
-      status = met ? PChekovStatus::kSuccess : PChekovStatus::kStartOrGoalTooRisky;
-    }
-    result.status = status;
-    result.message = std::move(message);
-    result.seconds = elapsed();
-    spdlog::info("p-chekov: {} ({}) after {} iterations in {:.3f} s", ToString(status),
-                 result.message, result.iterations.size(), result.seconds);
-    return std::move(result);
-  };
+  double budget_;
+  std::string too_risky_;
+  const double max_hit_in_;
+  std::vector<double> hit_in_;
+  std::vector<ConfigurationPenalty> penalties_;
+  std::vector<double> bound_;  // set by the first iteration, from its start and goal risks
+};
 
-  const double max_hit_in = MaxHitIn(checker_, s);
-  std::vector<double> hit_in(T, std::min(s.initial_hit_in, max_hit_in));
-  std::vector<ConfigurationPenalty> penalties;
-  const int n = Discrete(s) ? T : T - 1;  // entries of the allocation
-  std::vector<double> bound;  // set by the first iteration, from its start and goal risks
-
-  for (int iteration = 0; iteration < s.max_iterations; ++iteration) {
-    const double left = s.time_limit - elapsed();
+PChekovResult PlanLoop::Run() {
+  for (int iteration = 0; iteration < s_.max_iterations; ++iteration) {
+    const double left = s_.time_limit - Elapsed();
     if (left <= 0 && iteration > 0) {
-      settle();
-      return finish(PChekovStatus::kRiskNotMet,
+      Settle();
+      return Finish(PChekovStatus::kRiskNotMet,
                     fmt::format("time limit after {} iterations; estimated risk {:.4f} > {}",
-                                iteration, result.risk.total, against()));
+                                iteration, result_.risk.total, Against()));
     }
 
-    // plan: the previous solution as the seed first, then Chekov's own seeds (or the given
-    // first iteration)
-    const PChekovResult* reused = iteration == 0 ? first : nullptr;
+    // plan with Chekov (or reuse the given first plan)
+    const PChekovResult* reused = iteration == 0 ? first_ : nullptr;
     const auto t_plan = Clock::now();
-    PlanResult plan;
-    if (reused) {
-      plan = reused->plan;
-    } else if (iteration > 0) {
-      TrajOptProblem problem;
-      problem.start = start;
-      problem.goal = goal;
-      problem.seed = result.plan.trajectory.q;
-      problem.hit_in = hit_in;
-      problem.penalties = penalties;
-      TrajOptSettings trajopt = s.chekov.trajopt;
-      trajopt.time_limit = std::min(trajopt.time_limit, std::max(left, 0.1));
-      TrajOptResult solved = SolveTrajOpt(checker_, problem, trajopt);
-      if (solved.status == TrajOptStatus::kSuccess) {
-        plan.status = PlanStatus::kSuccess;
-        plan.message = "from the previous solution";
-        plan.seed = "previous solution";
-        plan.seeds_tried = 1;
-        plan.trajopt_iterations = solved.iterations;
-        plan.trajectory = std::move(solved.trajectory);
-        plan.clearance = std::move(solved.clearance);
-        plan.cost = solved.cost;
-        plan.timings.trajopt = solved.seconds;
-        plan.timings.total = Since(t_plan);
-      }
-    }
-    if (plan.status != PlanStatus::kSuccess && !reused) {
-      // Chekov's own seeds, within `seconds` (at least 0.1 s) and its own limit
-      auto plan_with_chekov = [&](double seconds) {
-        ChekovSettings chekov_settings = s.chekov;
-        chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(seconds, 0.1));
-        return Chekov(checker_, roadmap_, chekov_settings).Plan(start, goal, hit_in, penalties);
-      };
-      plan = plan_with_chekov(left);
-      if (iteration == 0 && s.initial_hit_in > 0 && plan.status != PlanStatus::kSuccess) {
-        spdlog::info("p-chekov: no plan with initial hit-in distance {} m ({}); planning without",
-                     s.initial_hit_in, plan.message);
-        std::fill(hit_in.begin(), hit_in.end(), 0.0);
-        plan = plan_with_chekov(s.time_limit - elapsed());
-      }
-    }
+    PlanResult plan = PlanTrajectory(iteration, left, reused);
     const double planning_seconds = reused ? reused->plan.timings.total : Since(t_plan);
-    if (plan.status != PlanStatus::kSuccess) {
-      if (iteration == 0) {
-        result.plan = std::move(plan);
-        return finish(PChekovStatus::kPlanningFailure,
-                      "deterministic Chekov: " + ToString(result.plan.status) + " (" +
-                          result.plan.message + ")");
-      }
-      settle();
-      return finish(PChekovStatus::kRiskNotMet,
-                    fmt::format("re-planning with larger hit-in distances failed at iteration {} "
-                                "({}); the last plan's estimated risk is {:.4f} > {}",
-                                iteration + 1, plan.message, result.risk.total, against()));
-    }
+    if (plan.status != PlanStatus::kSuccess) return PlanningFailed(iteration, std::move(plan));
 
-    // LQG-MP and the risk of the new trajectory: the screen first, the full estimate unless
-    // the screen rejects the trajectory
+    // LQG-MP and the risk estimate; the first iteration allocates chance
     const auto t_risk = Clock::now();
-    Assessment a;
-    a.lqg = reused && !screen ? reused->lqg
-                              : ComputeLqgMp(checker_.robot(), plan.trajectory, noise, s.lqg);
-    const std::vector<Eigen::MatrixXd> covariances = a.lqg.PositionCovariances();
-    // the start and goal are fixed: their own risk cannot be planned away, so the first and
-    // last entries hold it on top of an even share of the rest. (An even share of all of
-    // chance would leave the goal's segment violated whatever the plan, and the hit-in
-    // distance next to the goal growing until the motion into it takes a detour.)
-    auto allocate = [&](double start_risk, double goal_risk) {
-      const double endpoints = start_risk + goal_risk;
-      double rest = s.chance - endpoints;
-      if (endpoints > s.chance) {
-        too_risky = fmt::format("the start and goal of the first plan alone have estimated "
-                                "risk {:.4f} > chance {}", endpoints, s.chance);
-        budget = endpoints + kRestShare * s.chance;
-        rest = kRestShare * s.chance;
-      }
-      bound.assign(n, rest / n);
-      bound.front() += start_risk;
-      bound.back() += goal_risk;
-    };
-    screened = false;
-    if (screen) {
-      if (iteration == 0) {
-        const Trajectory& tr = plan.trajectory;
-        allocate(WaypointRisk(checker_, tr.q.front(), covariances.front(), s.risk),
-                 WaypointRisk(checker_, tr.q.back(), covariances.back(), s.risk));
-      }
-      TrajectoryRisk quick =
-          EstimateTrajectoryRisk(checker_, plan.trajectory, covariances, *screen);
-      if (quick.total > s.screen_factor * budget) {
-        a.risk = std::move(quick);
-        screened = true;
-      }
-    }
-    if (!screened && reused) {
-      a.risk = reused->risk;
-      reused_seconds = reused->seconds;
-    } else if (!screened) {
-      a.risk = EstimateTrajectoryRisk(checker_, plan.trajectory, covariances, s.risk);
-    }
-    if (iteration == 0 && !screen) allocate(a.risk.waypoint.front(), a.risk.waypoint.back());
-    const std::vector<double> risks = TestedRisks(a.risk, s);
-    result.plan = std::move(plan);
-    result.lqg = std::move(a.lqg);
-    result.risk = std::move(a.risk);
-    result.bound = bound;
-    PChekovIteration it;
-    it.risk = risks;
-    it.bound = bound;
-    it.hit_in = hit_in;
-    it.penalties = static_cast<int>(penalties.size());
-    it.total_risk = result.risk.total;
-    it.screened = screened;
-    it.planning_seconds = planning_seconds;
-    it.risk_seconds = reused && !screen ? reused->iterations[0].risk_seconds
-                                        : Since(t_risk) + (reused ? reused_seconds : 0.0);
-    result.iterations.push_back(it);
-    spdlog::debug("p-chekov iteration {}: total risk {:.4f}{}; risks {}; bounds {}", iteration + 1,
-                  result.risk.total, screened ? " (screen)" : "", FormatRisks(risks),
-                  FormatRisks(bound));
-    if (best.iteration < 0 || result.risk.total < best.risk.total) {
-      best = {iteration, result.plan, result.lqg, result.risk, result.bound, screened};
-    }
+    Assessment a = AssessTrajectory(iteration, plan.trajectory, reused);
+    const double risk_seconds = reused && !screen_
+                                    ? reused->iterations[0].risk_seconds
+                                    : Since(t_risk) + (reused ? reused_seconds_ : 0.0);
+    const std::vector<double> risks =
+        Record(iteration, std::move(plan), std::move(a), planning_seconds, risk_seconds);
 
-    // risk test
-    std::vector<int> violated;
-    for (int i = 0; i < n; ++i) {
-      if (risks[i] > bound[i]) violated.push_back(i);
-    }
-    // the chance constraint is on the sum: a total within budget meets it even when single
-    // entries exceed their bounds, whose slack then goes evenly to every entry
-    if (!violated.empty() && result.risk.total <= budget) {
-      for (int i = 0; i < n; ++i) result.bound[i] = risks[i] + (budget - result.risk.total) / n;
+    // risk test: the chance constraint is on the sum, so a total within budget meets it
+    std::vector<int> violated = ViolatedEntries(risks);
+    if (!violated.empty() && result_.risk.total <= budget_) {
+      ShareSlackEvenly(risks);
       violated.clear();
     }
     if (violated.empty()) {
-      return finish(PChekovStatus::kSuccess,
-                    fmt::format("estimated {} risk {:.4f} <= {}", ToString(s.risk.mode),
-                                result.risk.total, against()));
+      return Finish(PChekovStatus::kSuccess,
+                    fmt::format("estimated {} risk {:.4f} <= {}", ToString(s_.risk.mode),
+                                result_.risk.total, Against()));
     }
 
-    // hit-in distances and penalties at the offending interior waypoints; reallocation
-    std::vector<bool> offending(T, false);
-    for (int i : violated) {
-      offending[i] = true;
-      if (!Discrete(s)) offending[i + 1] = true;  // a segment's both ends
-    }
-    for (int w = 1; w + 1 < T; ++w) {
-      if (!offending[w]) continue;
-      hit_in[w] = std::min(hit_in[w] + s.d_step, max_hit_in);
-      penalties.push_back({w, result.plan.trajectory.q[w]});
-    }
-    bound = ReallocateRisk(bound, risks, budget, s.alpha, s.eta);
+    // larger hit-in distances and penalties where the risk is too high; reallocation
+    RaiseHitInAndPenalize(violated);
+    bound_ = ReallocateRisk(bound_, risks, budget_, s_.alpha, s_.eta);
   }
-  settle();
-  return finish(PChekovStatus::kRiskNotMet,
-                fmt::format("iteration limit {}; estimated risk {:.4f} > {}",
-                            s.max_iterations, result.risk.total, against()));
+  Settle();
+  return Finish(PChekovStatus::kRiskNotMet,
+                fmt::format("iteration limit {}; estimated risk {:.4f} > {}", s_.max_iterations,
+                            result_.risk.total, Against()));
+}
+
+// the previous solution as TrajOpt's seed first, then Chekov's own seeds (or the given first
+// plan); iteration 0 falls back to no hit-in distance when the initial one finds no plan
+PlanResult PlanLoop::PlanTrajectory(int iteration, double left, const PChekovResult* reused) {
+  if (reused) return reused->plan;
+  const auto t_plan = Clock::now();
+  PlanResult plan;
+  if (iteration > 0) {
+    TrajOptProblem problem;
+    problem.start = start_;
+    problem.goal = goal_;
+    problem.seed = result_.plan.trajectory.q;
+    problem.hit_in = hit_in_;
+    problem.penalties = penalties_;
+    TrajOptSettings trajopt = s_.chekov.trajopt;
+    trajopt.time_limit = std::min(trajopt.time_limit, std::max(left, 0.1));
+    TrajOptResult solved = SolveTrajOpt(checker_, problem, trajopt);
+    if (solved.status == TrajOptStatus::kSuccess) return FromTrajOpt(std::move(solved), t_plan);
+  }
+  plan = PlanWithChekov(left);
+  if (iteration == 0 && s_.initial_hit_in > 0 && plan.status != PlanStatus::kSuccess) {
+    spdlog::info("p-chekov: no plan with initial hit-in distance {} m ({}); planning without",
+                 s_.initial_hit_in, plan.message);
+    std::fill(hit_in_.begin(), hit_in_.end(), 0.0);
+    plan = PlanWithChekov(s_.time_limit - Elapsed());
+  }
+  return plan;
+}
+
+// Chekov's own seeds, within `seconds` (at least 0.1 s) and its own limit
+PlanResult PlanLoop::PlanWithChekov(double seconds) const {
+  ChekovSettings chekov_settings = s_.chekov;
+  chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(seconds, 0.1));
+  return Chekov(checker_, roadmap_, chekov_settings).Plan(start_, goal_, hit_in_, penalties_);
+}
+
+// no plan: a planning failure at the first iteration, the risk not met after it
+PChekovResult PlanLoop::PlanningFailed(int iteration, PlanResult plan) {
+  if (iteration == 0) {
+    result_.plan = std::move(plan);
+    return Finish(PChekovStatus::kPlanningFailure,
+                  "deterministic Chekov: " + ToString(result_.plan.status) + " (" +
+                      result_.plan.message + ")");
+  }
+  Settle();
+  return Finish(PChekovStatus::kRiskNotMet,
+                fmt::format("re-planning with larger hit-in distances failed at iteration {} "
+                            "({}); the last plan's estimated risk is {:.4f} > {}",
+                            iteration + 1, plan.message, result_.risk.total, Against()));
+}
+
+// LQG-MP and the risk of a new trajectory: the screen first, the full estimate unless the
+// screen rejects the trajectory; the first iteration allocates chance from its start and goal
+Assessment PlanLoop::AssessTrajectory(int iteration, const Trajectory& trajectory,
+                                      const PChekovResult* reused) {
+  Assessment a;
+  a.lqg = reused && !screen_ ? reused->lqg
+                             : ComputeLqgMp(checker_.robot(), trajectory, noise_, s_.lqg);
+  const std::vector<Eigen::MatrixXd> covariances = a.lqg.PositionCovariances();
+  screened_ = false;
+  if (screen_) {
+    if (iteration == 0) {
+      Allocate(WaypointRisk(checker_, trajectory.q.front(), covariances.front(), s_.risk),
+               WaypointRisk(checker_, trajectory.q.back(), covariances.back(), s_.risk));
+    }
+    TrajectoryRisk quick = EstimateTrajectoryRisk(checker_, trajectory, covariances, *screen_);
+    if (quick.total > s_.screen_factor * budget_) {
+      a.risk = std::move(quick);
+      screened_ = true;
+    }
+  }
+  if (!screened_ && reused) {
+    a.risk = reused->risk;
+    reused_seconds_ = reused->seconds;
+  } else if (!screened_) {
+    a.risk = EstimateTrajectoryRisk(checker_, trajectory, covariances, s_.risk);
+  }
+  if (iteration == 0 && !screen_) Allocate(a.risk.waypoint.front(), a.risk.waypoint.back());
+  return a;
+}
+
+// The start and goal are fixed: their own risk cannot be planned away, so the first and last
+// entries hold it on top of an even share of the rest. (An even share of all of chance would
+// leave the goal's segment violated whatever the plan, and the hit-in distance next to the
+// goal growing until the motion into it takes a detour.)
+void PlanLoop::Allocate(double start_risk, double goal_risk) {
+  const double endpoints = start_risk + goal_risk;
+  double rest = s_.chance - endpoints;
+  if (endpoints > s_.chance) {
+    too_risky_ = fmt::format("the start and goal of the first plan alone have estimated "
+                             "risk {:.4f} > chance {}", endpoints, s_.chance);
+    budget_ = endpoints + kRestShare * s_.chance;
+    rest = kRestShare * s_.chance;
+  }
+  bound_.assign(n_, rest / n_);
+  bound_.front() += start_risk;
+  bound_.back() += goal_risk;
+}
+
+// the assessed plan becomes the result's, logged as an iteration (and kept if the safest so
+// far); returns the risks the chance constraint sums
+std::vector<double> PlanLoop::Record(int iteration, PlanResult plan, Assessment a,
+                                     double planning_seconds, double risk_seconds) {
+  const std::vector<double> risks = TestedRisks(a.risk, s_);
+  result_.plan = std::move(plan);
+  result_.lqg = std::move(a.lqg);
+  result_.risk = std::move(a.risk);
+  result_.bound = bound_;
+  PChekovIteration it;
+  it.risk = risks;
+  it.bound = bound_;
+  it.hit_in = hit_in_;
+  it.penalties = static_cast<int>(penalties_.size());
+  it.total_risk = result_.risk.total;
+  it.screened = screened_;
+  it.planning_seconds = planning_seconds;
+  it.risk_seconds = risk_seconds;
+  result_.iterations.push_back(it);
+  spdlog::debug("p-chekov iteration {}: total risk {:.4f}{}; risks {}; bounds {}", iteration + 1,
+                result_.risk.total, screened_ ? " (screen)" : "", FormatRisks(risks),
+                FormatRisks(bound_));
+  if (best_.iteration < 0 || result_.risk.total < best_.risk.total) {
+    best_ = {iteration, result_.plan, result_.lqg, result_.risk, result_.bound, screened_};
+  }
+  return risks;
+}
+
+std::vector<int> PlanLoop::ViolatedEntries(const std::vector<double>& risks) const {
+  std::vector<int> violated;
+  for (int i = 0; i < n_; ++i) {
+    if (risks[i] > bound_[i]) violated.push_back(i);
+  }
+  return violated;
+}
+
+// a total within budget: the final allocation gives the budget's slack evenly to every entry
+void PlanLoop::ShareSlackEvenly(const std::vector<double>& risks) {
+  for (int i = 0; i < n_; ++i) result_.bound[i] = risks[i] + (budget_ - result_.risk.total) / n_;
+}
+
+// hit-in distances up by d_step and penalties at the offending interior waypoints (both ends
+// of a violated segment)
+void PlanLoop::RaiseHitInAndPenalize(const std::vector<int>& violated) {
+  std::vector<bool> offending(T_, false);
+  for (int i : violated) {
+    offending[i] = true;
+    if (!Discrete(s_)) offending[i + 1] = true;
+  }
+  for (int w = 1; w + 1 < T_; ++w) {
+    if (!offending[w]) continue;
+    hit_in_[w] = std::min(hit_in_[w] + s_.d_step, max_hit_in_);
+    penalties_.push_back({w, result_.plan.trajectory.q[w]});
+  }
+}
+
+// a screened result_.risk replaced by the full estimate: the plan returned carries that
+void PlanLoop::Settle() {
+  if (!screened_) return;
+  result_.risk = EstimateTrajectoryRisk(checker_, result_.plan.trajectory,
+                                        result_.lqg.PositionCovariances(), s_.risk);
+  screened_ = false;
+}
+
+// the result: on failure the lowest-risk iteration's plan; a start or goal too risky is
+// reported unless the plan returned meets chance after all
+PChekovResult PlanLoop::Finish(PChekovStatus status, std::string message) {
+  if (status != PChekovStatus::kSuccess && best_.iteration >= 0 &&
+      best_.iteration + 1 != static_cast<int>(result_.iterations.size())) {
+    result_.plan = std::move(best_.plan);
+    result_.lqg = std::move(best_.lqg);
+    result_.risk = std::move(best_.risk);
+    result_.bound = std::move(best_.bound);
+    screened_ = best_.screened;
+    Settle();
+    message += fmt::format("; the plan returned is iteration {}'s, the lowest estimated risk "
+                           "({:.4f})", best_.iteration + 1, result_.risk.total);
+  }
+  if (!too_risky_.empty()) {
+    // the goal's risk depends on the trajectory: a later plan may still meet chance
+    const bool met = result_.risk.total <= s_.chance;
+    message = too_risky_ + "; " + message + (met ? "; that meets chance" : "");
+    status = met ? PChekovStatus::kSuccess : PChekovStatus::kStartOrGoalTooRisky;
+  }
+  result_.status = status;
+  result_.message = std::move(message);
+  result_.seconds = Elapsed();
+  spdlog::info("p-chekov: {} ({}) after {} iterations in {:.3f} s", ToString(status),
+               result_.message, result_.iterations.size(), result_.seconds);
+  return std::move(result_);
+}
+
+}  // namespace
+
+PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                            const PChekovResult* first) const {
+  CheckFirst(first, start, goal, settings_);
+  return PlanLoop(checker_, roadmap_, settings_, start, goal, first).Run();
 }
 
 }  // namespace pchekov
