@@ -417,22 +417,23 @@ std::string GeomName(const mjModel* m, int g) {
   return name ? std::string(name) : "geom" + std::to_string(g);
 }
 
-}  // namespace
+// the standard normal draws of one run, in the order the run makes them
+class NormalDraws {
+ public:
+  explicit NormalDraws(std::uint64_t seed) : rng_(seed) {}
+  double operator()() { return normal_(rng_); }
 
-ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
-  const mjModel* mp = physics.get();
-  const int nv = mp->nv;
-  ExecutionRun run;
-  run.index = index;
-  run.seed = RunSeed(settings.seed, index);
-  std::mt19937_64 rng(run.seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
+ private:
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+};
 
-  // initial state: home pose, the arm at q*_0 and qd*_0 plus noise
-  // the state only (mj_resetData would clear the whole arena, megabytes, at every run); every
-  // other field is recomputed from it at each step, so runs do not depend on earlier ones
+// d at the home pose, at rest. The state only (mj_resetData would clear the whole arena,
+// megabytes, at every run); every other field is recomputed from it at each step, so runs do
+// not depend on earlier ones
+void ResetToHome(const mjModel* mp, mjData* d, const Eigen::VectorXd& home_qpos) {
   d->time = 0;
-  mju_copy(d->qpos, robot.home_qpos().data(), mp->nq);
+  mju_copy(d->qpos, home_qpos.data(), mp->nq);
   mju_zero(d->qvel, mp->nv);
   mju_zero(d->act, mp->na);
   mju_zero(d->ctrl, mp->nu);
@@ -447,229 +448,400 @@ ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
     mju_copy4(d->mocap_quat + 4 * id, mp->body_quat + 4 * b);
   }
   for (int i = 0; i < mjNWARNING; ++i) d->warning[i].number = 0;
+}
+
+// the arm at q*_0 and qd*_0 plus the initial state noise (positions drawn first)
+void DrawInitialArmState(mjData* d, const Trajectory& nominal, const NoiseModel& noise,
+                         const std::vector<int>& arm_qpos, const std::vector<int>& arm_dof,
+                         NormalDraws& normal) {
+  const int dof = static_cast<int>(arm_qpos.size());
   for (int i = 0; i < dof; ++i) {
-    d->qpos[arm_qpos[i]] = nominal.q[0][i] + noise.initial_position_std[i] * normal(rng);
+    d->qpos[arm_qpos[i]] = nominal.q[0][i] + noise.initial_position_std[i] * normal();
   }
   for (int i = 0; i < dof; ++i) {
-    d->qvel[arm_dof[i]] = nominal.qd[0][i] + noise.initial_velocity_std[i] * normal(rng);
+    d->qvel[arm_dof[i]] = nominal.qd[0][i] + noise.initial_velocity_std[i] * normal();
   }
+}
 
-  Eigen::VectorXd obs_std(m);
-  obs_std.head(3).setConstant(noise.camera_position_std);
-  obs_std.segment(3, 3).setConstant(noise.camera_orientation_std);
-  if (encoders) obs_std.tail(dof).setConstant(noise.encoder_std);
-  Eigen::VectorXd w_std(dof);
-  for (int i = 0; i < dof; ++i) w_std[i] = std::sqrt(noise.acceleration_psd[i] / h);
-
-  Eigen::VectorXd xh = Eigen::VectorXd::Zero(2 * dof);  // filter estimate of the deviation
-  Eigen::VectorXd u = Eigen::VectorXd::Zero(dof);       // feedback held over the interval
-  Eigen::VectorXd q(dof), qd(dof), zb(m);
-  Eigen::VectorXd a(nv), f(nv), Ma(nv);
-  std::vector<int> warning_count(mjNWARNING, 0);
-  bool unstable = false;
-
-  // state of the distance bound that lets contact checks be skipped: at anchor_q, arm geom k
-  // was at least env[k] from every other geom and self[k] from every arm geom
-  bool anchor_valid = false, near = false;
-  Eigen::VectorXd anchor_q(dof), dq(dof);
-  std::vector<double> anchor_other(other_qpos.size());
-  const int ng = static_cast<int>(arm_geoms.size());
-  Eigen::VectorXd env(ng), self(ng), moved(ng);
-
-  long stats_exact = 0, stats_checks = 0, stats_queries = 0, stats_steps = 0;
-  auto collect_warnings = [&]() {
+// MuJoCo's warnings over a run
+class WarningTally {
+ public:
+  // adds d's warnings and clears them; true once one of them meant instability
+  bool Collect(mjData* d) {
     for (int i = 0; i < mjNWARNING; ++i) {
       if (d->warning[i].number > 0) {
-        warning_count[i] += d->warning[i].number;
+        count_[i] += d->warning[i].number;
         d->warning[i].number = 0;
-        if (IsInstability(i)) unstable = true;
+        if (IsInstability(i)) unstable_ = true;
       }
     }
-  };
-  // margin-0 contacts of the current kinematics (d's own ones if contacts are simulated)
-  auto exact_check = [&]() {
-    ++stats_exact;
-    if (!settings.contact_forces) {
-      mj_collision(robot.model(), d);
-      const ContactScan s = ScanExact(d, arm_geom);
-      d->ncon = 0;  // the step's constraints were made without contacts; keep it so
-      return s;
-    }
-    return ScanExact(d, arm_geom);
-  };
-  auto contact_check = [&]() {
-    if (settings.contact_forces || !settings.skip_free_steps) return exact_check();
-    if (anchor_valid) {
-      bool others_moved = false;
-      for (size_t j = 0; j < other_qpos.size(); ++j) {
-        if (d->qpos[other_qpos[j]] != anchor_other[j]) others_moved = true;
-      }
-      if (!others_moved) {
-        // geom k has moved at most moved[k]; two arm geoms approach by at most the sum
-        for (int i = 0; i < dof; ++i) dq[i] = std::abs(d->qpos[arm_qpos[i]] - anchor_q[i]);
-        moved.noalias() = reach * dq;
-        const double most = moved.maxCoeff();
-        bool free = true;
-        for (int k = 0; k < ng && free; ++k) {
-          free = moved[k] < env[k] - kSkipSafety && moved[k] + most < self[k] - kSkipSafety;
-        }
-        if (free) return ContactScan{};
+    return unstable_;
+  }
+
+  std::vector<std::string> Texts() const {
+    std::vector<std::string> texts;
+    for (int i = 0; i < mjNWARNING; ++i) {
+      if (count_[i] > 0) {
+        std::string text = std::string(WarningName(i)) + " (" + std::to_string(count_[i]) + "x)";
+        if (IsInstability(i)) text += ": the simulation went unstable, the run stopped";
+        texts.push_back(text);
       }
     }
-    ++stats_checks;
-    if (near) {
-      const ContactScan s = exact_check();
+    return texts;
+  }
+
+ private:
+  std::vector<int> count_ = std::vector<int>(mjNWARNING, 0);
+  bool unstable_ = false;
+};
+
+// what a run's contact checks read from the executor
+struct ContactModel {
+  const mjModel* exact;               // margin 0 (the robot's model)
+  const mjModel* distance;            // margins = gaps = skip_distance
+  const std::vector<bool>& arm_geom;  // (ngeom)
+  const std::vector<int>& arm_index;  // (ngeom) index into the arm's collision geoms, or -1
+  const Eigen::MatrixXd& reach;       // (arm collision geoms x dof), see Executor::Impl
+  const std::vector<int>& arm_qpos;
+  const std::vector<int>& other_qpos;
+  const ExecutionSettings& settings;
+};
+
+// The arm's contacts at each step. With skip_free_steps (and no contact forces) a distance
+// bound lets checks be skipped: at anchor_q, arm geom k was at least env[k] from every other
+// geom and self[k] from every arm geom, and it has moved at most reach |q - anchor_q| since.
+class ContactMonitor {
+ public:
+  explicit ContactMonitor(const ContactModel& model)
+      : m_(model),
+        dof_(static_cast<int>(model.arm_qpos.size())),
+        ng_(static_cast<int>(model.reach.rows())),
+        anchor_q_(dof_),
+        dq_(dof_),
+        anchor_other_(model.other_qpos.size()),
+        env_(ng_),
+        self_(ng_),
+        moved_(ng_) {}
+
+  // the first arm contact at d's kinematics (none where the bound proves the arm free)
+  ContactScan Check(mjData* d) {
+    if (m_.settings.contact_forces || !m_.settings.skip_free_steps) return Exact(d);
+    if (anchor_valid_ && ProvenFree(d)) return ContactScan{};
+    if (near_) {
+      const ContactScan s = Exact(d);
       if (s.contact) {
-        anchor_valid = false;
+        anchor_valid_ = false;
         return s;
       }
     }
-    // signed distances up to skip_distance of every arm geom
-    ++stats_queries;
-    mj_collision(distance.get(), d);
-    env.setConstant(settings.skip_distance);
-    self.setConstant(settings.skip_distance);
+    QueryDistances(d);
+    const bool was_near = near_;
+    near_ = std::min(env_.minCoeff(), self_.minCoeff()) < kExactBelow;
+    if (near_) {
+      anchor_valid_ = false;
+      return was_near ? ContactScan{} : Exact(d);
+    }
+    return ContactScan{};
+  }
+
+  long exact_checks() const { return exact_checks_; }
+  long distance_queries() const { return distance_queries_; }
+
+ private:
+  // margin-0 contacts of the current kinematics (d's own ones if contacts are simulated)
+  ContactScan Exact(mjData* d) {
+    ++exact_checks_;
+    if (!m_.settings.contact_forces) {
+      mj_collision(m_.exact, d);
+      const ContactScan s = ScanExact(d, m_.arm_geom);
+      d->ncon = 0;  // the step's constraints were made without contacts; keep it so
+      return s;
+    }
+    return ScanExact(d, m_.arm_geom);
+  }
+
+  // the other joints still at the anchor, and every arm geom too far from the others to touch
+  // them: geom k has moved at most moved[k]; two arm geoms approach by at most the sum
+  bool ProvenFree(const mjData* d) {
+    bool others_moved = false;
+    for (size_t j = 0; j < m_.other_qpos.size(); ++j) {
+      if (d->qpos[m_.other_qpos[j]] != anchor_other_[j]) others_moved = true;
+    }
+    if (others_moved) return false;
+    for (int i = 0; i < dof_; ++i) dq_[i] = std::abs(d->qpos[m_.arm_qpos[i]] - anchor_q_[i]);
+    moved_.noalias() = m_.reach * dq_;
+    const double most = moved_.maxCoeff();
+    bool free = true;
+    for (int k = 0; k < ng_ && free; ++k) {
+      free = moved_[k] < env_[k] - kSkipSafety && moved_[k] + most < self_[k] - kSkipSafety;
+    }
+    return free;
+  }
+
+  // signed distances up to skip_distance of every arm geom, and the anchor they hold at
+  void QueryDistances(mjData* d) {
+    ++distance_queries_;
+    mj_collision(m_.distance, d);
+    env_.setConstant(m_.settings.skip_distance);
+    self_.setConstant(m_.settings.skip_distance);
     for (int c = 0; c < d->ncon; ++c) {
       const mjContact& con = d->contact[c];
-      const int k1 = arm_index[con.geom1], k2 = arm_index[con.geom2];
+      const int k1 = m_.arm_index[con.geom1], k2 = m_.arm_index[con.geom2];
       if (k1 >= 0 && k2 >= 0) {
-        self[k1] = std::min(self[k1], con.dist);
-        self[k2] = std::min(self[k2], con.dist);
+        self_[k1] = std::min(self_[k1], con.dist);
+        self_[k2] = std::min(self_[k2], con.dist);
       } else if (k1 >= 0) {
-        env[k1] = std::min(env[k1], con.dist);
+        env_[k1] = std::min(env_[k1], con.dist);
       } else if (k2 >= 0) {
-        env[k2] = std::min(env[k2], con.dist);
+        env_[k2] = std::min(env_[k2], con.dist);
       }
     }
     d->ncon = 0;
-    anchor_valid = true;
-    for (int i = 0; i < dof; ++i) anchor_q[i] = d->qpos[arm_qpos[i]];
-    for (size_t j = 0; j < other_qpos.size(); ++j) anchor_other[j] = d->qpos[other_qpos[j]];
-    const bool was_near = near;
-    near = std::min(env.minCoeff(), self.minCoeff()) < kExactBelow;
-    if (near) {
-      anchor_valid = false;
-      return was_near ? ContactScan{} : exact_check();
+    anchor_valid_ = true;
+    for (int i = 0; i < dof_; ++i) anchor_q_[i] = d->qpos[m_.arm_qpos[i]];
+    for (size_t j = 0; j < m_.other_qpos.size(); ++j) {
+      anchor_other_[j] = d->qpos[m_.other_qpos[j]];
     }
-    return ContactScan{};
-  };
+  }
 
+  const ContactModel m_;
+  const int dof_, ng_;
+  bool anchor_valid_ = false, near_ = false;
+  Eigen::VectorXd anchor_q_, dq_;
+  std::vector<double> anchor_other_;
+  Eigen::VectorXd env_, self_, moved_;
+  long exact_checks_ = 0, distance_queries_ = 0;
+};
+
+// LQG-MP's Kalman filter and LQR feedback over a run, on the deviation from the nominal
+class LqgController {
+ public:
+  LqgController(const LqgResult& lqg, const NoiseModel& noise, int dof)
+      : lqg_(lqg),
+        obs_std_(lqg.K[0].cols()),
+        xh_(Eigen::VectorXd::Zero(2 * dof)),
+        u_(Eigen::VectorXd::Zero(dof)) {
+    obs_std_.head(3).setConstant(noise.camera_position_std);
+    obs_std_.segment(3, 3).setConstant(noise.camera_orientation_std);
+    if (obs_std_.size() > 6) obs_std_.tail(dof).setConstant(noise.encoder_std);
+  }
+
+  // the filter's update at control step j >= 1 on the observation z of the true state, to
+  // which the observation noise is added
+  void Filter(int j, Eigen::VectorXd& z, NormalDraws& normal) {
+    for (int i = 0; i < z.size(); ++i) z[i] += obs_std_[i] * normal();
+    const Eigen::VectorXd prior = lqg_.A * xh_ + lqg_.B * u_;
+    xh_ = prior + lqg_.K[j] * (z - lqg_.H[j] * prior);
+  }
+
+  // the feedback held over control step j (none after the last)
+  void Control(int j) {
+    if (j < lqg_.control_steps() - 1) u_ = lqg_.L[j] * xh_;
+  }
+
+  const Eigen::VectorXd& estimate() const { return xh_; }
+  const Eigen::VectorXd& feedback() const { return u_; }
+
+ private:
+  const LqgResult& lqg_;
+  Eigen::VectorXd obs_std_;  // (m)
+  Eigen::VectorXd xh_;       // filter estimate of the deviation
+  Eigen::VectorXd u_;        // feedback held over the interval
+};
+
+// the arm's joint positions and velocities in d
+void ReadArm(const mjData* d, const std::vector<int>& arm_qpos, const std::vector<int>& arm_dof,
+             Eigen::VectorXd& q, Eigen::VectorXd& qd) {
+  for (int i = 0; i < q.size(); ++i) {
+    q[i] = d->qpos[arm_qpos[i]];
+    qd[i] = d->qvel[arm_dof[i]];
+  }
+}
+
+// the largest tracking errors so far and, when `trace`, the end effector's position
+void RecordTracking(const Eigen::VectorXd& q, const Eigen::Ref<const Eigen::VectorXd>& q_ref,
+                    const Eigen::Vector3d& p_WE, const Eigen::Ref<const Eigen::VectorXd>& p_ref,
+                    bool trace, ExecutionRun& run) {
+  run.max_position_error = std::max(run.max_position_error, (q - q_ref).norm());
+  run.max_end_effector_error = std::max(run.max_end_effector_error, (p_WE - p_ref).norm());
+  if (trace) run.end_effector_trace.push_back(p_WE);
+}
+
+// the observation of the true state as a deviation from a control step's nominal: the end
+// effector's position and rotation vector, then (with encoders) the joint positions' deviation
+void Observe(const mjData* d, int site, const Eigen::Vector3d& p_star,
+             const Eigen::Matrix3d& R_star, const Eigen::VectorXd& joint_deviation,
+             Eigen::VectorXd& z) {
+  const Eigen::Map<const Eigen::Vector3d> p_WE(d->site_xpos + 3 * site);
+  const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R_WE(d->site_xmat +
+                                                                            9 * site);
+  const Eigen::AngleAxisd rotation(Eigen::Matrix3d(R_WE * R_star.transpose()));
+  z.head(3) = p_WE - p_star;
+  z.segment(3, 3) = rotation.angle() * rotation.axis();
+  if (z.size() > 6) z.tail(joint_deviation.size()) = joint_deviation;
+}
+
+// a first collision (continuous, at every step; discrete, at waypoint t >= 0) into the run
+void RecordContact(const ContactScan& contact, double time, int waypoint, const mjModel* mp,
+                   ExecutionRun& run) {
+  if (contact.contact && !run.collided) {
+    run.collided = true;
+    run.first_collision_time = time;
+    run.first_collision_geoms = {GeomName(mp, contact.geom1), GeomName(mp, contact.geom2)};
+  }
+  if (waypoint >= 0 && contact.contact) {
+    if (!run.collided_discrete) run.first_collision_waypoint = waypoint;
+    run.collided_discrete = true;
+    run.colliding_waypoints.push_back(waypoint);
+  }
+}
+
+// the deviation from waypoint t's nominal state
+Eigen::VectorXd Deviation(const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                          const Trajectory& nominal, int t) {
+  Eigen::VectorXd deviation(2 * q.size());
+  deviation << q - nominal.q[t], qd - nominal.qd[t];
+  return deviation;
+}
+
+// the physics step's forces through the joint motors: computed torque and process noise
+class ArmDrive {
+ public:
+  ArmDrive(const mjModel* mp, const internal::JointDrive& drive, const std::vector<int>& arm_dof,
+           const std::vector<bool>& act_arm, const ExecutionSettings& settings,
+           const NoiseModel& noise, double h)
+      : mp_(mp),
+        drive_(drive),
+        arm_dof_(arm_dof),
+        act_arm_(act_arm),
+        settings_(settings),
+        w_std_(arm_dof.size()),
+        a_(mp->nv),
+        f_(mp->nv),
+        Ma_(mp->nv) {
+    for (int i = 0; i < w_std_.size(); ++i) w_std_[i] = std::sqrt(noise.acceleration_psd[i] / h);
+  }
+
+  // ctrl for the arm's acceleration a_ref + u (the other joints held at home by a pd law):
+  // (M + h D) a + bias - passive, through the motors; true when an arm motor saturates
+  bool ComputedTorque(mjData* d, const Eigen::MatrixXd& a_ref, int k, const Eigen::VectorXd& u) {
+    const int nv = mp_->nv;
+    a_.setZero();
+    for (int i = 0; i < static_cast<int>(arm_dof_.size()); ++i) {
+      a_[arm_dof_[i]] = a_ref(i, k) + u[i];
+    }
+    for (const internal::JointDrive::Hold& j : drive_.hold) {
+      a_[j.dof] = settings_.hold_stiffness * (j.home - d->qpos[j.qpos]) -
+                  settings_.hold_damping * d->qvel[j.dof];
+    }
+    mj_mulM(mp_, d, Ma_.data(), a_.data());
+    const Eigen::VectorXd& hd = drive_.implicit_damping;
+    for (int v = 0; v < nv; ++v) {
+      f_[v] = Ma_[v] + hd[v] * a_[v] + d->qfrc_bias[v] - d->qfrc_passive[v];
+    }
+    bool saturated = false;
+    for (int i = 0; i < mp_->nu; ++i) {
+      if (drive_.motor_dof[i] < 0) {
+        d->ctrl[i] = 0;
+        continue;
+      }
+      double c = f_[drive_.motor_dof[i]] / drive_.motor_gear[i];
+      if (mp_->actuator_ctrllimited[i]) {
+        const double lo = mp_->actuator_ctrlrange[2 * i], hi = mp_->actuator_ctrlrange[2 * i + 1];
+        if (c < lo || c > hi) {
+          c = std::clamp(c, lo, hi);
+          if (act_arm_[i]) saturated = true;
+        }
+      }
+      d->ctrl[i] = c;
+    }
+    return saturated;
+  }
+
+  // process noise: the generalized force that realizes a random arm acceleration w
+  void ProcessNoise(mjData* d, NormalDraws& normal) {
+    a_.setZero();
+    for (int i = 0; i < w_std_.size(); ++i) a_[arm_dof_[i]] = w_std_[i] * normal();
+    mj_mulM(mp_, d, Ma_.data(), a_.data());
+    const Eigen::VectorXd& hd = drive_.implicit_damping;
+    for (int v = 0; v < mp_->nv; ++v) d->qfrc_applied[v] = Ma_[v] + hd[v] * a_[v];
+  }
+
+ private:
+  const mjModel* mp_;
+  const internal::JointDrive& drive_;
+  const std::vector<int>& arm_dof_;
+  const std::vector<bool>& act_arm_;
+  const ExecutionSettings& settings_;
+  Eigen::VectorXd w_std_;       // (dof) process noise's acceleration std per physics step
+  Eigen::VectorXd a_, f_, Ma_;  // (nv)
+};
+
+}  // namespace
+
+ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
+  const mjModel* mp = physics.get();
+  ExecutionRun run;
+  run.index = index;
+  run.seed = RunSeed(settings.seed, index);
+  NormalDraws normal(run.seed);
+
+  // initial state: home pose, the arm at q*_0 and qd*_0 plus noise
+  ResetToHome(mp, d, robot.home_qpos());
+  DrawInitialArmState(d, nominal, noise, arm_qpos, arm_dof, normal);
+
+  LqgController controller(lqg, noise, dof);
+  ArmDrive arm(mp, drive, arm_dof, act_arm, settings, noise, h);
+  ContactMonitor contacts(
+      {robot.model(), distance.get(), arm_geom, arm_index, reach, arm_qpos, other_qpos, settings});
+  WarningTally warnings;
+  const int site = robot.end_effector_site();
+  Eigen::VectorXd q(dof), qd(dof), z(m);
+  long stats_steps = 0;
   run.end_time = steps * h;
   for (int k = 0;; ++k) {
     // positions, velocities, inertia, bias and passive forces (and contacts, if simulated)
     mj_step1(mp, d);
     ++stats_steps;
-    collect_warnings();
-    if (unstable) {
+    if (warnings.Collect(d)) {
       run.end_time = k * h;
       break;
     }
     const double time = k * h;
     const bool at_waypoint = k % n == 0;
     const int t = k / n;
-    const bool at_control = k % c == 0;
     const int j = k / c;  // control step
-    for (int i = 0; i < dof; ++i) {
-      q[i] = d->qpos[arm_qpos[i]];
-      qd[i] = d->qvel[arm_dof[i]];
-    }
-    const Eigen::Map<const Eigen::Vector3d> p_WE(d->site_xpos + 3 * robot.end_effector_site());
-    run.max_position_error = std::max(run.max_position_error, (q - q_ref.col(k)).norm());
-    run.max_end_effector_error = std::max(run.max_end_effector_error, (p_WE - p_ref.col(k)).norm());
-    if (k % trace_every == 0) run.end_effector_trace.push_back(p_WE);
-
+    ReadArm(d, arm_qpos, arm_dof, q, qd);
+    const Eigen::Map<const Eigen::Vector3d> p_WE(d->site_xpos + 3 * site);
+    RecordTracking(q, q_ref.col(k), p_WE, p_ref.col(k), k % trace_every == 0, run);
     // collisions: continuous at every step, discrete at waypoints
-    const ContactScan contact = contact_check();
-    if (contact.contact && !run.collided) {
-      run.collided = true;
-      run.first_collision_time = time;
-      run.first_collision_geoms = {GeomName(mp, contact.geom1), GeomName(mp, contact.geom2)};
-    }
-
-    if (at_waypoint) {
-      if (contact.contact) {
-        if (!run.collided_discrete) run.first_collision_waypoint = t;
-        run.collided_discrete = true;
-        run.colliding_waypoints.push_back(t);
-      }
-      Eigen::VectorXd deviation(2 * dof);
-      deviation << q - nominal.q[t], qd - nominal.qd[t];
-      run.waypoint_deviation.push_back(deviation);
-    }
-    if (at_control) {
-      // kalman filter on the observation of the true state
+    RecordContact(contacts.Check(d), time, at_waypoint ? t : -1, mp, run);
+    if (at_waypoint) run.waypoint_deviation.push_back(Deviation(q, qd, nominal, t));
+    if (k % c == 0) {  // control step: the kalman filter on the observation, then the feedback
       if (j >= 1) {
-        const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R_WE(
-            d->site_xmat + 9 * robot.end_effector_site());
-        const Eigen::AngleAxisd rotation(Eigen::Matrix3d(R_WE * R_star[j].transpose()));
-        zb.head(3) = p_WE - p_star[j];
-        zb.segment(3, 3) = rotation.angle() * rotation.axis();
-        if (encoders) zb.tail(dof) = q - q_ref.col(k);
-        for (int i = 0; i < m; ++i) zb[i] += obs_std[i] * normal(rng);
-        const Eigen::VectorXd prior = lqg.A * xh + lqg.B * u;
-        xh = prior + lqg.K[j] * (zb - lqg.H[j] * prior);
+        Observe(d, site, p_star[j], R_star[j], q - q_ref.col(k), z);
+        controller.Filter(j, z, normal);
       }
-      if (at_waypoint) run.waypoint_estimate.push_back(xh);
-      if (j < lqg.control_steps() - 1) u = lqg.L[j] * xh;
+      if (at_waypoint) run.waypoint_estimate.push_back(controller.estimate());
+      controller.Control(j);
     }
     if (k == steps || (run.collided && settings.stop_at_first_collision)) {
       run.end_time = time;
       break;
     }
 
-    // computed torque: (M + h D) a + bias - passive, through the motors
-    a.setZero();
-    for (int i = 0; i < dof; ++i) a[arm_dof[i]] = a_ref(i, k) + u[i];
-    for (const internal::JointDrive::Hold& j : drive.hold) {
-      a[j.dof] = settings.hold_stiffness * (j.home - d->qpos[j.qpos]) -
-                 settings.hold_damping * d->qvel[j.dof];
-    }
-    mj_mulM(mp, d, Ma.data(), a.data());
-    const Eigen::VectorXd& hd = drive.implicit_damping;
-    for (int v = 0; v < nv; ++v) f[v] = Ma[v] + hd[v] * a[v] + d->qfrc_bias[v] - d->qfrc_passive[v];
-    bool saturated = false;
-    for (int i = 0; i < mp->nu; ++i) {
-      if (drive.motor_dof[i] < 0) {
-        d->ctrl[i] = 0;
-        continue;
-      }
-      double c = f[drive.motor_dof[i]] / drive.motor_gear[i];
-      if (mp->actuator_ctrllimited[i]) {
-        const double lo = mp->actuator_ctrlrange[2 * i], hi = mp->actuator_ctrlrange[2 * i + 1];
-        if (c < lo || c > hi) {
-          c = std::clamp(c, lo, hi);
-          if (act_arm[i]) saturated = true;
-        }
-      }
-      d->ctrl[i] = c;
-    }
-    run.saturated_steps += saturated;
-
-    // process noise: the generalized force that realizes acceleration w
-    a.setZero();
-    for (int i = 0; i < dof; ++i) a[arm_dof[i]] = w_std[i] * normal(rng);
-    mj_mulM(mp, d, Ma.data(), a.data());
-    for (int v = 0; v < nv; ++v) d->qfrc_applied[v] = Ma[v] + hd[v] * a[v];
-
+    run.saturated_steps += arm.ComputedTorque(d, a_ref, k, controller.feedback());
+    arm.ProcessNoise(d, normal);
     mj_step2(mp, d);
-    collect_warnings();
-    if (unstable) {
+    if (warnings.Collect(d)) {
       run.end_time = (k + 1) * h;
       break;
     }
   }
-  (void)stats_checks;
   total_steps += stats_steps;
-  total_exact += stats_exact;
-  total_queries += stats_queries;
-  for (int i = 0; i < mjNWARNING; ++i) {
-    if (warning_count[i] > 0) {
-      std::string text =
-          std::string(WarningName(i)) + " (" + std::to_string(warning_count[i]) + "x)";
-      if (IsInstability(i)) text += ": the simulation went unstable, the run stopped";
-      run.warnings.push_back(text);
-    }
-  }
+  total_exact += contacts.exact_checks();
+  total_queries += contacts.distance_queries();
+  run.warnings = warnings.Texts();
   return run;
 }
 
