@@ -441,14 +441,10 @@ double ChiSquareQuantile(double p, double k) {
   return k * std::max(0.0, base * base * base);
 }
 
-ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory,
-                                const NoiseModel& noise, const LqgSettings& lqg_settings,
-                                const std::vector<double>& predicted_risk,
-                                const ValidationSettings& settings) {
-  const auto start = std::chrono::steady_clock::now();
-  CheckSettings(settings);
-  const LqgResult lqg = ComputeLqgMp(robot, trajectory, noise, lqg_settings);
-  const int T = trajectory.size();
+namespace {
+
+// the validation identifies the dynamics between waypoints: one control step per interval
+void CheckOneControlStepPerInterval(const LqgResult& lqg, const LqgSettings& lqg_settings) {
   if (lqg.substeps > 1) {
     throw Error("ValidateModels: the controller acts " + std::to_string(lqg.substeps) +
                 " times per waypoint interval (control_period " +
@@ -456,97 +452,101 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
                 " s); the validation identifies the dynamics between waypoints and needs one "
                 "control step per interval (control_period 0)");
   }
+}
 
+// what the report says it validated
+ValidationReport ReportHeader(const Robot& robot, const Trajectory& trajectory,
+                              const NoiseModel& noise, const LqgSettings& lqg_settings,
+                              const ValidationSettings& settings) {
   ValidationReport report;
   report.scene = robot.scene_path();
-  report.waypoints = T;
+  report.waypoints = trajectory.size();
   report.dt = trajectory.dt;
   report.runs = settings.runs;
   report.seed = settings.seed;
   report.noise = noise;
   report.lqg = lqg_settings;
   report.settings = settings;
+  return report;
+}
 
-  // executions: full length, contacts detected only, so that every waypoint is recorded
+// executions of full length with contacts detected only, so that every waypoint is recorded
+ExecutionSettings FullLengthExecutions(const ValidationSettings& settings) {
   ExecutionSettings es;
   es.runs = settings.runs;
   es.seed = settings.seed;
   es.threads = settings.threads;
   es.stop_at_first_collision = false;
   es.contact_forces = false;
-  const Executor executor(robot, trajectory, noise, lqg, es);
+  return es;
+}
 
-  // dynamics: one physics step under computed torque at each interval's first waypoint
-  {
-    DynamicsValidation& dyn = report.dynamics;
-    const mjModel* m = executor.physics_model();
-    dyn.physics_timestep = executor.physics_timestep();
-    dyn.steps_per_interval = executor.steps_per_waypoint();
-    const ComputedTorque law(robot, m, es);
-    DataPtr d = executor.MakeData();
-    for (int t = 0; t + 1 < T; ++t) {
-      const StepLinearization s = LinearizeStep(robot, m, d.get(), law, trajectory, t, lqg,
-                                                dyn.steps_per_interval, settings.fd_step);
-      dyn.max_step_error = std::max({dyn.max_step_error, s.step_a_error, s.step_b_error});
-      dyn.max_interval_error =
-          std::max({dyn.max_interval_error, s.interval_a_error, s.interval_b_error});
-      dyn.steps.push_back(s);
-    }
+// one physics step under computed torque, linearized at each interval's first waypoint
+DynamicsValidation LinearizeDynamics(const Robot& robot, const Trajectory& trajectory,
+                                     const LqgResult& lqg, const Executor& executor,
+                                     const ExecutionSettings& es,
+                                     const ValidationSettings& settings) {
+  DynamicsValidation dyn;
+  const mjModel* m = executor.physics_model();
+  dyn.physics_timestep = executor.physics_timestep();
+  dyn.steps_per_interval = executor.steps_per_waypoint();
+  const ComputedTorque law(robot, m, es);
+  DataPtr d = executor.MakeData();
+  for (int t = 0; t + 1 < trajectory.size(); ++t) {
+    const StepLinearization s = LinearizeStep(robot, m, d.get(), law, trajectory, t, lqg,
+                                              dyn.steps_per_interval, settings.fd_step);
+    dyn.max_step_error = std::max({dyn.max_step_error, s.step_a_error, s.step_b_error});
+    dyn.max_interval_error =
+        std::max({dyn.max_interval_error, s.interval_a_error, s.interval_b_error});
+    dyn.steps.push_back(s);
   }
   spdlog::info("validate: dynamics linearized at {} waypoints (h {:.4f} s, {} steps per "
                "interval), max step error {:.2e}, interval {:.2e}",
-               T - 1, report.dynamics.physics_timestep, report.dynamics.steps_per_interval,
-               report.dynamics.max_step_error, report.dynamics.max_interval_error);
+               trajectory.size() - 1, dyn.physics_timestep, dyn.steps_per_interval,
+               dyn.max_step_error, dyn.max_interval_error);
+  return dyn;
+}
 
-  report.observation = ValidateObservation(robot, trajectory, lqg, settings);
+// the waypoint deviations of the noise-free execution: what the executor tracks differs from
+// the nominal
+std::vector<Eigen::VectorXd> NoiseFreeOffsets(const Robot& robot, const Trajectory& trajectory,
+                                              const NoiseModel& noise, const LqgResult& lqg,
+                                              const ExecutionSettings& es) {
+  NoiseModel zero = noise;
+  zero.initial_position_std.setZero();
+  zero.initial_velocity_std.setZero();
+  zero.acceleration_psd.setZero();
+  zero.camera_position_std = zero.camera_orientation_std = zero.encoder_std = 0;
+  ExecutionSettings es0 = es;
+  es0.runs = 1;
+  es0.threads = 1;
+  const Executor noise_free(robot, trajectory, zero, lqg, es0);
+  DataPtr d = noise_free.MakeData();
+  return noise_free.RunOne(0, d.get()).waypoint_deviation;
+}
 
-  const ExecutionFile runs = executor.RunBatch();
-  report.continuous_collision_rate = runs.continuous_collision_rate;
-  spdlog::info("validate: {} executions in {:.1f} s, continuous collision rate {:.3f}",
-               runs.runs.size(), runs.seconds, runs.continuous_collision_rate.rate);
-
-  // the noise-free execution's deviations: what the executor tracks differs from the nominal
-  std::vector<Eigen::VectorXd> offsets;
-  {
-    NoiseModel zero = noise;
-    zero.initial_position_std.setZero();
-    zero.initial_velocity_std.setZero();
-    zero.acceleration_psd.setZero();
-    zero.camera_position_std = zero.camera_orientation_std = zero.encoder_std = 0;
-    ExecutionSettings es0 = es;
-    es0.runs = 1;
-    es0.threads = 1;
-    const Executor noise_free(robot, trajectory, zero, lqg, es0);
-    DataPtr d = noise_free.MakeData();
-    offsets = noise_free.RunOne(0, d.get()).waypoint_deviation;
-  }
+// the runs with the noise-free offsets subtracted from their waypoint deviations
+ExecutionFile SubtractOffsets(const ExecutionFile& runs,
+                              const std::vector<Eigen::VectorXd>& offsets) {
   ExecutionFile corrected = runs;
   for (ExecutionRun& run : corrected.runs) {
     for (size_t t = 0; t < run.waypoint_deviation.size() && t < offsets.size(); ++t) {
       run.waypoint_deviation[t] -= offsets[t];
     }
   }
+  return corrected;
+}
 
-  {
-    DynamicsValidation& dyn = report.dynamics;
-    dyn.identified = IdentifyDynamics(corrected, lqg);
-    const IdentifiedDynamics& id = dyn.identified;
-    // identified errors count beyond twice their sampling level
-    const double tol = settings.dynamics_tolerance;
-    dyn.ok = dyn.max_step_error <= tol && dyn.max_interval_error <= tol &&
-             id.samples > 0 && id.a_error <= tol + 2 * id.a_sampling &&
-             id.b_error <= tol + 2 * id.b_sampling && id.m_error <= tol + 2 * id.m_sampling;
-  }
-  report.distribution = ValidateDistribution(corrected, lqg, offsets, settings);
-  {
-    const CollisionChecker checker(robot);
-    report.risk = ValidateRisk(checker, trajectory, runs, predicted_risk, settings);
-  }
+// every dynamics error within tol; identified errors count beyond twice their sampling level
+bool DynamicsAgree(const DynamicsValidation& dyn, double tol) {
+  const IdentifiedDynamics& id = dyn.identified;
+  return dyn.max_step_error <= tol && dyn.max_interval_error <= tol && id.samples > 0 &&
+         id.a_error <= tol + 2 * id.a_sampling && id.b_error <= tol + 2 * id.b_sampling &&
+         id.m_error <= tol + 2 * id.m_sampling;
+}
 
-  // plain statements of what disagrees
-  std::vector<std::string>& say = report.disagreements;
-  const double tol = settings.dynamics_tolerance;
-  const DynamicsValidation& dyn = report.dynamics;
+void SayDynamicsDisagreements(const DynamicsValidation& dyn, double tol,
+                              std::vector<std::string>& say) {
   if (dyn.max_step_error > tol) {
     say.push_back("dynamics: one physics step of the full model under computed torque differs "
                   "from the double integrator by " + Percent(dyn.max_step_error) + " (bound " +
@@ -560,20 +560,24 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
   const IdentifiedDynamics& id = dyn.identified;
   if (id.samples == 0) {
     say.push_back("dynamics: too few executed intervals to identify the dynamics");
-  } else {
-    const std::pair<const char*, std::pair<double, double>> parts[] = {
-        {"A", {id.a_error, id.a_sampling}},
-        {"B", {id.b_error, id.b_sampling}},
-        {"process noise M", {id.m_error, id.m_sampling}}};
-    for (const auto& [name, e] : parts) {
-      if (e.first > tol + 2 * e.second) {
-        say.push_back(std::string("dynamics: the ") + name + " identified from the executions "
-                      "differs from LQG-MP's by " + Percent(e.first) + " (bound " +
-                      Percent(tol) + " + 2 x sampling " + Percent(e.second) + ")");
-      }
+    return;
+  }
+  const std::pair<const char*, std::pair<double, double>> parts[] = {
+      {"A", {id.a_error, id.a_sampling}},
+      {"B", {id.b_error, id.b_sampling}},
+      {"process noise M", {id.m_error, id.m_sampling}}};
+  for (const auto& [name, e] : parts) {
+    if (e.first > tol + 2 * e.second) {
+      say.push_back(std::string("dynamics: the ") + name + " identified from the executions "
+                    "differs from LQG-MP's by " + Percent(e.first) + " (bound " +
+                    Percent(tol) + " + 2 x sampling " + Percent(e.second) + ")");
     }
   }
-  const ObservationValidation& obs = report.observation;
+}
+
+void SayObservationDisagreements(const ObservationValidation& obs,
+                                 const ValidationSettings& settings,
+                                 std::vector<std::string>& say) {
   if (obs.max_jacobian_error > settings.jacobian_tolerance) {
     say.push_back("observation: H_t differs from finite differences of the end-effector pose "
                   "by " + Format(obs.max_jacobian_error) + " relative (bound " +
@@ -585,7 +589,11 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
                   Format(settings.probe_sigmas) + " sigma (bound " +
                   Percent(settings.nonlinearity_tolerance) + ")");
   }
-  const DistributionValidation& dist = report.distribution;
+}
+
+// the covariance's disagreements, the noise-free execution's offset and the mean's bias
+void SayDistributionDisagreements(const DistributionValidation& dist, int T,
+                                  std::vector<std::string>& say) {
   std::vector<int> bad;
   for (int t = 0; t < T; ++t) {
     if (!dist.waypoints[t].ok) bad.push_back(t);
@@ -620,7 +628,10 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
                   std::to_string(biased) + " of " + std::to_string(T) +
                   " waypoints (Mahalanobis norm above its 99% chi-square quantile)");
   }
-  const RiskValidation& risk = report.risk;
+}
+
+void SayRiskDisagreements(const RiskValidation& risk, const ValidationSettings& settings, int T,
+                          std::vector<std::string>& say) {
   if (!risk.available) {
     say.push_back("risk: the plan has no predicted waypoint risks; calibration not checked");
   } else {
@@ -638,9 +649,56 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
                   "at the same configurations disagree " +
                   std::to_string(risk.checker_mismatches) + " times");
   }
+}
+
+// plain statements of what disagrees
+std::vector<std::string> Disagreements(const ValidationReport& report,
+                                       const ValidationSettings& settings) {
+  std::vector<std::string> say;
+  SayDynamicsDisagreements(report.dynamics, settings.dynamics_tolerance, say);
+  SayObservationDisagreements(report.observation, settings, say);
+  SayDistributionDisagreements(report.distribution, report.waypoints, say);
+  SayRiskDisagreements(report.risk, settings, report.waypoints, say);
+  return say;
+}
+
+}  // namespace
+
+ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory,
+                                const NoiseModel& noise, const LqgSettings& lqg_settings,
+                                const std::vector<double>& predicted_risk,
+                                const ValidationSettings& settings) {
+  const auto start = std::chrono::steady_clock::now();
+  CheckSettings(settings);
+  const LqgResult lqg = ComputeLqgMp(robot, trajectory, noise, lqg_settings);
+  CheckOneControlStepPerInterval(lqg, lqg_settings);
+  ValidationReport report = ReportHeader(robot, trajectory, noise, lqg_settings, settings);
+
+  // the models against the full dynamics and kinematics
+  const ExecutionSettings es = FullLengthExecutions(settings);
+  const Executor executor(robot, trajectory, noise, lqg, es);
+  report.dynamics = LinearizeDynamics(robot, trajectory, lqg, executor, es, settings);
+  report.observation = ValidateObservation(robot, trajectory, lqg, settings);
+
+  // the models against noisy executions, less the noise-free execution's offsets
+  const ExecutionFile runs = executor.RunBatch();
+  report.continuous_collision_rate = runs.continuous_collision_rate;
+  spdlog::info("validate: {} executions in {:.1f} s, continuous collision rate {:.3f}",
+               runs.runs.size(), runs.seconds, runs.continuous_collision_rate.rate);
+  const std::vector<Eigen::VectorXd> offsets = NoiseFreeOffsets(robot, trajectory, noise, lqg, es);
+  const ExecutionFile corrected = SubtractOffsets(runs, offsets);
+  report.dynamics.identified = IdentifyDynamics(corrected, lqg);
+  report.dynamics.ok = DynamicsAgree(report.dynamics, settings.dynamics_tolerance);
+  report.distribution = ValidateDistribution(corrected, lqg, offsets, settings);
+  {
+    const CollisionChecker checker(robot);
+    report.risk = ValidateRisk(checker, trajectory, runs, predicted_risk, settings);
+  }
+
+  report.disagreements = Disagreements(report, settings);
   report.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  spdlog::info("validate: {} disagreements, {:.1f} s", say.size(), report.seconds);
+  spdlog::info("validate: {} disagreements, {:.1f} s", report.disagreements.size(), report.seconds);
   return report;
 }
 
