@@ -208,8 +208,27 @@ class Solver {
   // column of waypoint t's joint i, or -1 for the fixed start and goal
   int Column(int t, int i) const { return t >= 1 && t <= T_ - 2 ? (t - 1) * dof_ + i : -1; }
 
+  // the penalties' quadratic model about the current iterate
+  struct PenaltyModel {
+    Eigen::VectorXd gradient;                // (variables)
+    std::vector<Eigen::MatrixXd> curvature;  // (dof x dof) per waypoint, empty = zero
+  };
+
   Evaluation Evaluate(const Path& q) const;
+  // the convex subproblem about q_ at trust region trust_: its step and model merit
   bool SolveSubproblem(const Evaluation& e, Path* q_new, double* model_merit, int* qp_iterations);
+  int CountSlacks(const Evaluation& e) const;
+  PenaltyModel ModelPenalties(const Evaluation& e) const;
+  Eigen::VectorXd AwayFromPenalty(const Evaluation& e, int w, const Eigen::VectorXd& u) const;
+  void StartQp(int nq, int slacks, ipopt::QuadraticProgram* qp) const;
+  void AddPathLengthAndCurvature(const PenaltyModel& penalty, ipopt::QuadraticProgram* qp) const;
+  Eigen::VectorXd BoundWaypoints(ipopt::QuadraticProgram* qp) const;
+  void AddRows(const Evaluation& e, const Eigen::VectorXd& x0, int slacks,
+               ipopt::QuadraticProgram* qp) const;
+  double AddDistanceGradient(const State& st, const StateDistance& p, const Eigen::VectorXd& x0,
+                             int row, ipopt::QuadraticProgram* qp) const;
+  double ModelMerit(const Evaluation& e, const PenaltyModel& penalty, const Path& q_new,
+                    const Eigen::VectorXd& x, const Eigen::VectorXd& x0) const;
   std::vector<EdgeFailure> CheckEdges(const Path& q) const;
   bool AddStates(const std::vector<EdgeFailure>& failures);
   TrajOptResult Finish(TrajOptStatus status, const std::string& message, const Evaluation& e) const;
@@ -260,30 +279,51 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
                              int* qp_iterations) {
   StageTimer timer(subproblem_seconds_);
   const int nq = Variables();
+  const int slacks = CountSlacks(e);
+  const PenaltyModel penalty = ModelPenalties(e);
+  ipopt::QuadraticProgram qp;
+  StartQp(nq, slacks, &qp);
+  qp.c.head(nq) += penalty.gradient;
+  AddPathLengthAndCurvature(penalty, &qp);
+  const Eigen::VectorXd x0 = BoundWaypoints(&qp);
+  AddRows(e, x0, slacks, &qp);
+
+  // the step only needs to be good, not exact: the model merit is recomputed from x below
+  const ipopt::Result r =
+      settings_.ipopt_subproblems ? ipopt::Solve(qp, ipopt::StepOptions()) : qp::Solve(qp);
+  *qp_iterations = r.iterations;
+  qp_iterations_ += r.iterations;
+  if (!r.solved) {
+    spdlog::debug("trajopt: subproblem failed ({}, {} iterations)", r.message, r.iterations);
+    return false;
+  }
+
+  // the new waypoints (bounds restored exactly) and the model merit there
+  Eigen::VectorXd x = r.x.head(nq).cwiseMax(qp.x_lower.head(nq)).cwiseMin(qp.x_upper.head(nq));
+  *q_new = q_;
+  for (int t = 1; t <= T_ - 2; ++t) (*q_new)[t] = x.segment(Column(t, 0), dof_);
+  *model_merit = ModelMerit(e, penalty, *q_new, x, x0);
+  return true;
+}
+
+// one slack per linearized distance below its target at the current iterate
+int Solver::CountSlacks(const Evaluation& e) const {
   int slacks = 0;
   for (size_t k = 0; k < states_.size(); ++k) {
     const double target = Bound(states_[k]) + kTargetMargin;
     for (const auto& p : e.pairs[k]) slacks += p.distance < target;
   }
-  const int n = nq + slacks;
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> slack_start;
+  return slacks;
+}
 
-  ipopt::QuadraticProgram qp;
-  qp.c = Eigen::VectorXd::Zero(n);
-  qp.x_lower.resize(n);
-  qp.x_upper.resize(n);
-  qp.x_start.resize(n);
-  qp.c.tail(slacks).setConstant(mu_);
-  qp.x_lower.tail(slacks).setZero();
-  qp.x_upper.tail(slacks).setConstant(inf);
-
-  // penalties: the bump's slope, and its curvature where that is convex (along q_w - p beyond
-  // one radius: f (|u|^2 / r^2 - 1) / r^2); at the bump's peak the slope vanishes, so below 0.1
-  // radius it is taken at 0.1 radius, pointing away from p (or, at p itself, away from the
-  // nearest obstacle), so that a penalty on the current configuration still pushes it away
-  Eigen::VectorXd penalty_gradient = Eigen::VectorXd::Zero(nq);
-  std::vector<Eigen::MatrixXd> curvature(T_);  // (dof x dof) per waypoint, empty = zero
+// Penalties: the bump's slope, and its curvature where that is convex (along q_w - p beyond one
+// radius: f (|u|^2 / r^2 - 1) / r^2); at the bump's peak the slope vanishes, so below 0.1 radius
+// it is taken at 0.1 radius, pointing away from p (or, at p itself, away from the nearest
+// obstacle), so that a penalty on the current configuration still pushes it away.
+Solver::PenaltyModel Solver::ModelPenalties(const Evaluation& e) const {
+  PenaltyModel model;
+  model.gradient = Eigen::VectorXd::Zero(Variables());
+  model.curvature.resize(T_);
   const double r2 = settings_.penalty_radius * settings_.penalty_radius;
   for (const auto& p : penalties_) {
     if (Column(p.waypoint, 0) < 0) continue;
@@ -291,46 +331,68 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
     if (u.squaredNorm() > r2) {
       const double f = settings_.penalty_weight * std::exp(-u.squaredNorm() / (2 * r2));
       const Eigen::VectorXd n = u.normalized();
-      if (curvature[p.waypoint].size() == 0) {
-        curvature[p.waypoint] = Eigen::MatrixXd::Zero(dof_, dof_);
-      }
-      curvature[p.waypoint] += f * (u.squaredNorm() / r2 - 1) / r2 * n * n.transpose();
+      Eigen::MatrixXd& curvature = model.curvature[p.waypoint];
+      if (curvature.size() == 0) curvature = Eigen::MatrixXd::Zero(dof_, dof_);
+      curvature += f * (u.squaredNorm() / r2 - 1) / r2 * n * n.transpose();
     }
     const double floor = 0.1 * settings_.penalty_radius;
-    if (u.norm() < floor) {
-      Eigen::VectorXd dir = u;
-      if (u.norm() < 1e-9 * settings_.penalty_radius) {
-        dir = Eigen::VectorXd::Unit(dof_, 0);
-        for (size_t k = 0; k < states_.size(); ++k) {
-          if (states_[k].a == p.waypoint && states_[k].s == 0 && !e.pairs[k].empty() &&
-              e.pairs[k].front().gradient_a.norm() > 0) {
-            dir = e.pairs[k].front().gradient_a;
-          }
-        }
-      }
-      u = floor * dir.normalized();
-    }
-    penalty_gradient.segment(Column(p.waypoint, 0), dof_) +=
+    if (u.norm() < floor) u = floor * AwayFromPenalty(e, p.waypoint, u).normalized();
+    model.gradient.segment(Column(p.waypoint, 0), dof_) +=
         internal::PenaltyGradient(p.q + u, p.q, settings_);
   }
-  qp.c.head(nq) += penalty_gradient;
+  return model;
+}
 
-  // hessian: the path-length surrogate (2 |q_t|^2 per interior waypoint, -2 q_t . q_{t+1} per
-  // interior pair) plus the penalty curvature about the current iterate
+// the direction a penalty at waypoint w pushes in when its configuration is u from the bump's
+// centre: u itself, or at the centre away from the nearest obstacle (else along joint 0)
+Eigen::VectorXd Solver::AwayFromPenalty(const Evaluation& e, int w,
+                                        const Eigen::VectorXd& u) const {
+  if (u.norm() >= 1e-9 * settings_.penalty_radius) return u;
+  Eigen::VectorXd dir = Eigen::VectorXd::Unit(dof_, 0);
+  for (size_t k = 0; k < states_.size(); ++k) {
+    if (states_[k].a == w && states_[k].s == 0 && !e.pairs[k].empty() &&
+        e.pairs[k].front().gradient_a.norm() > 0) {
+      dir = e.pairs[k].front().gradient_a;
+    }
+  }
+  return dir;
+}
+
+// n = nq waypoint variables and the slacks, which cost mu each and are >= 0
+void Solver::StartQp(int nq, int slacks, ipopt::QuadraticProgram* qp) const {
+  const int n = nq + slacks;
+  qp->c = Eigen::VectorXd::Zero(n);
+  qp->x_lower.resize(n);
+  qp->x_upper.resize(n);
+  qp->x_start.resize(n);
+  qp->c.tail(slacks).setConstant(mu_);
+  qp->x_lower.tail(slacks).setZero();
+  qp->x_upper.tail(slacks).setConstant(std::numeric_limits<double>::infinity());
+}
+
+// hessian: the path-length surrogate (2 |q_t|^2 per interior waypoint, -2 q_t . q_{t+1} per
+// interior pair) plus the penalty curvature about the current iterate, with their linear terms
+void Solver::AddPathLengthAndCurvature(const PenaltyModel& penalty,
+                                       ipopt::QuadraticProgram* qp) const {
+  const std::vector<Eigen::MatrixXd>& curvature = penalty.curvature;
   for (int t = 1; t <= T_ - 2; ++t) {
     for (int i = 0; i < dof_; ++i) {
       for (int j = 0; j <= i; ++j) {
         const double h = (i == j ? 4.0 : 0.0) + (curvature[t].size() ? curvature[t](i, j) : 0.0);
-        if (i == j || h != 0) qp.AddHessian(Column(t, i), Column(t, j), h);
+        if (i == j || h != 0) qp->AddHessian(Column(t, i), Column(t, j), h);
       }
-      if (t + 1 <= T_ - 2) qp.AddHessian(Column(t + 1, i), Column(t, i), -2.0);
+      if (t + 1 <= T_ - 2) qp->AddHessian(Column(t + 1, i), Column(t, i), -2.0);
     }
-    if (curvature[t].size()) qp.c.segment(Column(t, 0), dof_) -= curvature[t] * q_[t];
+    if (curvature[t].size()) qp->c.segment(Column(t, 0), dof_) -= curvature[t] * q_[t];
   }
-  qp.c.segment(Column(1, 0), dof_) -= 2 * q_[0];
-  qp.c.segment(Column(T_ - 2, 0), dof_) -= 2 * q_[T_ - 1];
+  qp->c.segment(Column(1, 0), dof_) -= 2 * q_[0];
+  qp->c.segment(Column(T_ - 2, 0), dof_) -= 2 * q_[T_ - 1];
+}
 
-  // bounds: joint limits, trust region, and the velocity limit to the fixed start and goal
+// bounds: joint limits, trust region, and the velocity limit to the fixed start and goal;
+// returns the current iterate x0, the start
+Eigen::VectorXd Solver::BoundWaypoints(ipopt::QuadraticProgram* qp) const {
+  const int nq = Variables();
   Eigen::VectorXd x0(nq);
   for (int t = 1; t <= T_ - 2; ++t) x0.segment(Column(t, 0), dof_) = q_[t];
   for (int t = 1; t <= T_ - 2; ++t) {
@@ -347,40 +409,30 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
     // the current iterate is feasible; guard against round-off
     lo = lo.cwiseMin(q_[t]);
     hi = hi.cwiseMax(q_[t]);
-    qp.x_lower.segment(Column(t, 0), dof_) = lo;
-    qp.x_upper.segment(Column(t, 0), dof_) = hi;
+    qp->x_lower.segment(Column(t, 0), dof_) = lo;
+    qp->x_upper.segment(Column(t, 0), dof_) = hi;
   }
-  qp.x_start.head(nq) = x0;
+  qp->x_start.head(nq) = x0;
+  return x0;
+}
 
-  // rows: linearized distances, then velocity limits between interior waypoints; a row the
-  // current iterate violates gets a slack with the l1 penalty mu (so the subproblem is always
-  // feasible), a satisfied row stays a hard linear constraint (the iterate satisfies it)
-  std::vector<double> g_lo, g_hi;
+// Rows: linearized distances, then velocity limits between interior waypoints. A row the
+// current iterate violates gets a slack with the l1 penalty mu (so the subproblem is always
+// feasible), a satisfied row stays a hard linear constraint (the iterate satisfies it).
+void Solver::AddRows(const Evaluation& e, const Eigen::VectorXd& x0, int slacks,
+                     ipopt::QuadraticProgram* qp) const {
+  const int nq = Variables();
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> slack_start, g_lo, g_hi;
   int row = 0;
   for (size_t k = 0; k < states_.size(); ++k) {
     const State& st = states_[k];
     const double target = Bound(st) + kTargetMargin;
     for (const auto& p : e.pairs[k]) {
-      double lhs0 = 0;  // gradient . x0 over the free waypoints
-      for (int i = 0; i < dof_; ++i) {
-        const int ca = Column(st.a, i);
-        if (ca >= 0 && p.gradient_a[i] != 0) {
-          qp.AddJacobian(row, ca, p.gradient_a[i]);
-          lhs0 += p.gradient_a[i] * x0[ca];
-        }
-      }
-      if (st.s > 0) {
-        for (int i = 0; i < dof_; ++i) {
-          const int cb = Column(st.a + 1, i);
-          if (cb >= 0 && p.gradient_b[i] != 0) {
-            qp.AddJacobian(row, cb, p.gradient_b[i]);
-            lhs0 += p.gradient_b[i] * x0[cb];
-          }
-        }
-      }
+      const double lhs0 = AddDistanceGradient(st, p, x0, row, qp);
       if (p.distance < target) {
         const int slack = static_cast<int>(slack_start.size());
-        qp.AddJacobian(row, nq + slack, 1.0);
+        qp->AddJacobian(row, nq + slack, 1.0);
         slack_start.push_back(target - p.distance);
       }
       g_lo.push_back(target - p.distance + lhs0);
@@ -390,57 +442,72 @@ bool Solver::SolveSubproblem(const Evaluation& e, Path* q_new, double* model_mer
   }
   for (int t = 1; t + 1 <= T_ - 2; ++t) {
     for (int i = 0; i < dof_; ++i) {
-      qp.AddJacobian(row, Column(t + 1, i), 1.0);
-      qp.AddJacobian(row, Column(t, i), -1.0);
+      qp->AddJacobian(row, Column(t + 1, i), 1.0);
+      qp->AddJacobian(row, Column(t, i), -1.0);
       g_lo.push_back(-vlim_[i]);
       g_hi.push_back(vlim_[i]);
       ++row;
     }
   }
-  qp.x_start.tail(slacks) = Eigen::Map<Eigen::VectorXd>(slack_start.data(), slacks);
-  qp.g_lower = Eigen::Map<Eigen::VectorXd>(g_lo.data(), g_lo.size());
-  qp.g_upper = Eigen::Map<Eigen::VectorXd>(g_hi.data(), g_hi.size());
+  qp->x_start.tail(slacks) = Eigen::Map<Eigen::VectorXd>(slack_start.data(), slacks);
+  qp->g_lower = Eigen::Map<Eigen::VectorXd>(g_lo.data(), g_lo.size());
+  qp->g_upper = Eigen::Map<Eigen::VectorXd>(g_hi.data(), g_hi.size());
+}
 
-  // the step only needs to be good, not exact: the model merit is recomputed from x below
-  const ipopt::Result r =
-      settings_.ipopt_subproblems ? ipopt::Solve(qp, ipopt::StepOptions()) : qp::Solve(qp);
-  *qp_iterations = r.iterations;
-  qp_iterations_ += r.iterations;
-  if (!r.solved) {
-    spdlog::debug("trajopt: subproblem failed ({}, {} iterations)", r.message, r.iterations);
-    return false;
+// a distance's gradient over the free waypoints as row `row`; returns gradient . x0
+double Solver::AddDistanceGradient(const State& st, const StateDistance& p,
+                                   const Eigen::VectorXd& x0, int row,
+                                   ipopt::QuadraticProgram* qp) const {
+  double lhs0 = 0;
+  for (int i = 0; i < dof_; ++i) {
+    const int ca = Column(st.a, i);
+    if (ca >= 0 && p.gradient_a[i] != 0) {
+      qp->AddJacobian(row, ca, p.gradient_a[i]);
+      lhs0 += p.gradient_a[i] * x0[ca];
+    }
   }
+  if (st.s > 0) {
+    for (int i = 0; i < dof_; ++i) {
+      const int cb = Column(st.a + 1, i);
+      if (cb >= 0 && p.gradient_b[i] != 0) {
+        qp->AddJacobian(row, cb, p.gradient_b[i]);
+        lhs0 += p.gradient_b[i] * x0[cb];
+      }
+    }
+  }
+  return lhs0;
+}
 
-  // the new waypoints (bounds restored exactly) and the model merit there
-  Eigen::VectorXd x = r.x.head(nq).cwiseMax(qp.x_lower.head(nq)).cwiseMin(qp.x_upper.head(nq));
-  *q_new = q_;
-  for (int t = 1; t <= T_ - 2; ++t) (*q_new)[t] = x.segment(Column(t, 0), dof_);
+// the subproblem's model of the merit at q_new (x, from x0): path length, penalties to second
+// order, and the linearized distances' violations
+double Solver::ModelMerit(const Evaluation& e, const PenaltyModel& penalty, const Path& q_new,
+                          const Eigen::VectorXd& x, const Eigen::VectorXd& x0) const {
+  const double r2 = settings_.penalty_radius * settings_.penalty_radius;
   double model = 0;
-  for (int t = 0; t + 1 < T_; ++t) model += ((*q_new)[t + 1] - (*q_new)[t]).squaredNorm();
+  for (int t = 0; t + 1 < T_; ++t) model += (q_new[t + 1] - q_new[t]).squaredNorm();
   for (const auto& p : penalties_) {
     model += settings_.penalty_weight * std::exp(-(q_[p.waypoint] - p.q).squaredNorm() / (2 * r2));
   }
-  model += penalty_gradient.dot(x - x0);
+  model += penalty.gradient.dot(x - x0);
   for (int t = 1; t <= T_ - 2; ++t) {
-    if (!curvature[t].size()) continue;
-    const Eigen::VectorXd d = (*q_new)[t] - q_[t];
-    model += 0.5 * d.dot(curvature[t] * d);
+    if (!penalty.curvature[t].size()) continue;
+    const Eigen::VectorXd d = q_new[t] - q_[t];
+    model += 0.5 * d.dot(penalty.curvature[t] * d);
   }
   double model_violation = 0;
   for (size_t k = 0; k < states_.size(); ++k) {
     const State& st = states_[k];
     const double target = Bound(st) + kTargetMargin;
-    const Eigen::VectorXd da = (*q_new)[st.a] - q_[st.a];
+    const Eigen::VectorXd da = q_new[st.a] - q_[st.a];
     const Eigen::VectorXd db =
-        st.s > 0 ? Eigen::VectorXd((*q_new)[st.a + 1] - q_[st.a + 1]) : Eigen::VectorXd();
+        st.s > 0 ? Eigen::VectorXd(q_new[st.a + 1] - q_[st.a + 1]) : Eigen::VectorXd();
     for (const auto& p : e.pairs[k]) {
       double d = p.distance + p.gradient_a.dot(da);
       if (st.s > 0) d += p.gradient_b.dot(db);
       model_violation += std::max(0.0, target - d);
     }
   }
-  *model_merit = model + mu_ * model_violation;
-  return true;
+  return model + mu_ * model_violation;
 }
 
 std::vector<EdgeFailure> Solver::CheckEdges(const Path& q) const {
