@@ -8,8 +8,8 @@
 #include <cmath>
 #include <map>
 #include <string>
-#include <thread>
 
+#include "parallel.h"
 #include "pchekov/error.h"
 #include "pchekov/quadrature.h"
 #include "timing.h"
@@ -22,6 +22,8 @@ namespace {
 constexpr double kClearanceSafety = 1e-6;
 // largest point set (nodes or samples) one estimate may use
 constexpr long kMaxPoints = 1000000;
+// most threads settings.threads may ask for
+constexpr int kMaxThreads = 1024;
 // nominal sweep (m) between consecutive clearance centres along a segment
 constexpr double kCenterSpacing = 0.02;
 // distance query along segments (m): a query costs more the farther it looks
@@ -99,9 +101,9 @@ void ValidateSettings(const RiskSettings& s, int dof, const std::string& caller)
     throw Error(caller + ": settings.edge_resolution must be finite and > 0 m, got " +
                 Num(s.edge_resolution));
   }
-  if (s.threads < 0 || s.threads > 1024) {
-    throw Error(caller + ": settings.threads must be in 0..1024, got " +
-                std::to_string(s.threads));
+  if (s.threads < 0 || s.threads > kMaxThreads) {
+    throw Error(caller + ": settings.threads must be in 0.." + std::to_string(kMaxThreads) +
+                ", got " + std::to_string(s.threads));
   }
   if (dof > 30) throw Error(caller + ": at most 30 joints, got " + std::to_string(dof));
   if (s.estimator != RiskEstimator::kGaussHermite && s.samples == 0 &&
@@ -199,55 +201,17 @@ class PointCache {
   std::map<unsigned, PointSet> sets_;
 };
 
-int ThreadCount(const RiskSettings& s) {
-  if (s.threads > 0) return s.threads;
-  return std::max(1u, std::thread::hardware_concurrency());
-}
-
-// per-thread scratch: an mjData and configuration buffers
+// per-thread scratch of internal::ParallelFor: an mjData and configuration buffers
 struct Worker {
   DataPtr d;
   Eigen::VectorXd q, a, b;
   Eigen::VectorXd zero;  // (dof) zeros
 };
 
-// runs body(i, worker) for i in [0, count) on `threads` threads, handing out chunks in order;
-// the result must not depend on which thread runs which i
-template <typename Body>
-void ParallelFor(const CollisionChecker& checker, long count, int threads, long chunk,
-                 Body body) {
-  if (count <= 0) return;
+Worker MakeWorker(const CollisionChecker& checker) {
   const int dof = checker.robot().dof();
-  const long chunks = (count + chunk - 1) / chunk;
-  threads = static_cast<int>(std::min<long>(threads, chunks));
-  std::atomic<long> next{0};
-  auto work = [&] {
-    Worker w{checker.robot().MakeData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
-             Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof)};
-    for (long c = next++; c < chunks; c = next++) {
-      for (long i = c * chunk; i < std::min(count, (c + 1) * chunk); ++i) body(i, w);
-    }
-  };
-  if (threads <= 1) {
-    work();
-    return;
-  }
-  std::vector<std::thread> pool;
-  std::vector<std::exception_ptr> errors(threads);
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      try {
-        work();
-      } catch (...) {
-        errors[t] = std::current_exception();
-        next = chunks;
-      }
-    });
-  }
-  for (auto& th : pool) th.join();
-  for (auto& e : errors) {
-    if (e) std::rethrow_exception(e);
-  }
+  return Worker{checker.robot().MakeData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
+                Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof)};
 }
 
 // a nominal configuration, its distance query bound (m) and what the query proves around it
@@ -404,7 +368,8 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
 
   const Eigen::VectorXd& radii = checker.sweep_radii();
   const double max_query = checker.settings().max_query_distance;
-  const int threads = ThreadCount(settings);
+  const int threads = internal::ThreadCount(settings.threads, kMaxThreads);
+  auto make_worker = [&] { return MakeWorker(checker); };
   const bool shortcut = settings.shortcut;
 
   // clearance centres: every waypoint mean, and nominal states along each segment
@@ -433,7 +398,8 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
       seg.centers.push_back(seg.t + 1);
       seg.center_s.push_back(1.0);
     }
-    ParallelFor(checker, static_cast<long>(centers.size()), threads, 1, [&](long i, Worker& w) {
+    internal::ParallelFor(static_cast<long>(centers.size()), threads, 1, make_worker,
+                          [&](Worker& w, long i) {
       centers[i].region = checker.Clearance(w.d.get(), centers[i].q, centers[i].query);
     });
   }
@@ -443,7 +409,7 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
   for (int t = 0; t < T; ++t) wp_offset[t + 1] = wp_offset[t] + wp_points[t]->size();
   std::vector<char> wp_hit(wp_offset[T], 0);
   std::atomic<long> checks{0}, skipped{0}, queries{static_cast<long>(centers.size())};
-  ParallelFor(checker, wp_offset[T], threads, 16, [&](long i, Worker& w) {
+  internal::ParallelFor(wp_offset[T], threads, 16, make_worker, [&](Worker& w, long i) {
     const int t = static_cast<int>(std::upper_bound(wp_offset.begin(), wp_offset.end(), i) -
                                    wp_offset.begin()) - 1;
     const long j = i - wp_offset[t];
@@ -461,7 +427,7 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
   std::vector<long> seg_offset(segs.size() + 1, 0);
   for (size_t k = 0; k < segs.size(); ++k) seg_offset[k + 1] = seg_offset[k] + seg_points[k]->size();
   std::vector<char> seg_hit(seg_offset.back(), 0);
-  ParallelFor(checker, seg_offset.back(), threads, 4, [&](long i, Worker& w) {
+  internal::ParallelFor(seg_offset.back(), threads, 4, make_worker, [&](Worker& w, long i) {
     const int k = static_cast<int>(std::upper_bound(seg_offset.begin(), seg_offset.end(), i) -
                                    seg_offset.begin()) - 1;
     const Segment& seg = segs[k];
