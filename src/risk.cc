@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <string>
 
@@ -319,15 +320,12 @@ long SamplePoints(const RiskSettings& settings, int dof) {
 
 namespace {
 
-// the whole estimate: waypoint risks for every waypoint, segment risks when `segments`
-TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& trajectory,
-                        const std::vector<Eigen::MatrixXd>& covariances,
-                        const RiskSettings& settings, bool segments, const std::string& caller) {
-  const auto start = Clock::now();
-  const Robot& robot = checker.robot();
-  const int dof = robot.dof();
+// the trajectory and covariances an estimate needs: sizes, finite waypoints, and for segments
+// the velocities and dt of the nominal spline
+void ValidateTrajectory(const Trajectory& trajectory,
+                        const std::vector<Eigen::MatrixXd>& covariances, int dof, bool segments,
+                        const std::string& caller) {
   const int T = trajectory.size();
-  ValidateSettings(settings, dof, caller);
   if (T < 1) throw Error(caller + ": trajectory has no waypoints");
   if (static_cast<int>(covariances.size()) != T) {
     throw Error(caller + ": " + std::to_string(T) + " waypoints but " +
@@ -348,187 +346,276 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
                   " waypoints) and dt > 0 (got " + Num(trajectory.dt) + ")");
     }
   }
-  std::vector<Factor> factors;
-  for (int t = 0; t < T; ++t) {
-    factors.push_back(FactorCovariance(
-        covariances[t], dof, caller + ": covariance " + std::to_string(t)));
-  }
-  PointCache points(settings, dof, caller);
-  std::vector<const PointSet*> wp_points(T);
-  for (int t = 0; t < T; ++t) wp_points[t] = &points.Get(factors[t].mask);
-  std::vector<Segment> segs;
-  if (segments) {
-    for (int t = 0; t + 1 < T; ++t) {
-      segs.push_back(MakeSegment(checker, trajectory, t, settings.edge_resolution));
-      segs.back().mask = factors[t].mask | factors[t + 1].mask;
-    }
-  }
-  std::vector<const PointSet*> seg_points(segs.size());
-  for (size_t k = 0; k < segs.size(); ++k) seg_points[k] = &points.Get(segs[k].mask);
+}
 
-  const Eigen::VectorXd& radii = checker.sweep_radii();
-  const double max_query = checker.settings().max_query_distance;
-  const int threads = internal::ThreadCount(settings.threads, kMaxThreads);
-  auto make_worker = [&] { return MakeWorker(checker); };
-  const bool shortcut = settings.shortcut;
-
-  // clearance centres: every waypoint mean, and nominal states along each segment
-  std::vector<Center> centers;
-  if (shortcut) {
-    for (int t = 0; t < T; ++t) {
-      const PointSet& p = *wp_points[t];
-      double reach = (radii.asDiagonal() * (factors[t].L * p.y).cwiseAbs()).colwise().sum().maxCoeff();
-      centers.push_back({trajectory.q[t], std::min(max_query, reach + kClearanceSafety), {}});
+// One estimate: every waypoint's and segment's standard normal points mapped through the
+// covariance factors, the clearance centres that prove nodes free, which nodes collide, and
+// the weighted sums. Nodes are checked in parallel and written by index.
+class RiskIntegral {
+ public:
+  RiskIntegral(const CollisionChecker& checker, const Trajectory& trajectory,
+               const std::vector<Eigen::MatrixXd>& covariances, const RiskSettings& settings,
+               bool segments, const std::string& caller)
+      : checker_(checker),
+        trajectory_(trajectory),
+        settings_(settings),
+        segments_(segments),
+        T_(trajectory.size()),
+        radii_(checker.sweep_radii()),
+        threads_(internal::ThreadCount(settings.threads, kMaxThreads)),
+        worker_([&checker] { return MakeWorker(checker); }),
+        points_(settings, checker.robot().dof(), caller) {
+    const int dof = checker.robot().dof();
+    for (int t = 0; t < T_; ++t) {
+      factors_.push_back(
+          FactorCovariance(covariances[t], dof, caller + ": covariance " + std::to_string(t)));
     }
-    for (Segment& seg : segs) {
-      const int P = static_cast<int>(seg.s.size()) - 1;
-      // centres spaced at most kCenterSpacing of nominal sweep apart along the pieces
-      seg.centers = {seg.t};
-      seg.center_s = {0.0};
-      for (int k = 0; k < P; ++k) {
-        const double sweep = radii.dot((seg.n[k + 1] - seg.n[k]).cwiseAbs());
-        const int parts = std::max(1, static_cast<int>(std::ceil(sweep / kCenterSpacing)));
-        for (int i = (k == 0 ? 1 : 0); i < parts; ++i) {
-          const double u = static_cast<double>(i) / parts;
-          seg.centers.push_back(static_cast<int>(centers.size()));
-          seg.center_s.push_back(seg.s[k] + u * (seg.s[k + 1] - seg.s[k]));
-          centers.push_back({seg.n[k] + u * (seg.n[k + 1] - seg.n[k]), max_query, {}});
-        }
-      }
-      seg.centers.push_back(seg.t + 1);
-      seg.center_s.push_back(1.0);
-    }
-    internal::ParallelFor(static_cast<long>(centers.size()), threads, 1, make_worker,
-                          [&](Worker& w, long i) {
-      centers[i].region = checker.Clearance(w.d.get(), centers[i].q, centers[i].query);
-    });
-  }
-
-  // waypoint nodes
-  std::vector<long> wp_offset(T + 1, 0);
-  for (int t = 0; t < T; ++t) wp_offset[t + 1] = wp_offset[t] + wp_points[t]->size();
-  std::vector<char> wp_hit(wp_offset[T], 0);
-  std::atomic<long> checks{0}, skipped{0}, queries{static_cast<long>(centers.size())};
-  internal::ParallelFor(wp_offset[T], threads, 16, make_worker, [&](Worker& w, long i) {
-    const int t = static_cast<int>(std::upper_bound(wp_offset.begin(), wp_offset.end(), i) -
-                                   wp_offset.begin()) - 1;
-    const long j = i - wp_offset[t];
-    w.q.noalias() = factors[t].L * wp_points[t]->y.col(j);
-    if (shortcut && checker.FreeStep(centers[t].region, w.q, w.zero) > 0) {
-      ++skipped;
-      return;
-    }
-    w.q += trajectory.q[t];
-    ++checks;
-    wp_hit[i] = checker.InCollision(w.d.get(), w.q);
-  });
-
-  // segment nodes: the polyline through the pieces
-  std::vector<long> seg_offset(segs.size() + 1, 0);
-  for (size_t k = 0; k < segs.size(); ++k) seg_offset[k + 1] = seg_offset[k] + seg_points[k]->size();
-  std::vector<char> seg_hit(seg_offset.back(), 0);
-  internal::ParallelFor(seg_offset.back(), threads, 4, make_worker, [&](Worker& w, long i) {
-    const int k = static_cast<int>(std::upper_bound(seg_offset.begin(), seg_offset.end(), i) -
-                                   seg_offset.begin()) - 1;
-    const Segment& seg = segs[k];
-    const long j = i - seg_offset[k];
-    const int t = seg.t;
-    const Eigen::VectorXd y = seg_points[k]->y.col(j);
-    const Eigen::VectorXd dev0 = factors[t].L * y, dev1 = factors[t + 1].L * y;
-    const int P = static_cast<int>(seg.s.size()) - 1;
-    std::vector<Eigen::VectorXd> boundary(P + 1);
-    for (int b = 0; b <= P; ++b) boundary[b] = seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
-    if (!shortcut) {
-      // the reference: each piece checked at CheckEdge's states
-      for (int b = 0; b < P; ++b) {
-        const EdgeCheck e = checker.CheckEdge(boundary[b], boundary[b + 1], settings.edge_resolution);
-        checks += e.states_checked;
-        if (!e.valid) {
-          seg_hit[i] = 1;
-          return;
-        }
-      }
-      return;
-    }
-    // both end states are waypoint nodes, already known
-    const long i0 = wp_offset[t] + points.Project(j, seg.mask, factors[t].mask);
-    const long i1 = wp_offset[t + 1] + points.Project(j, seg.mask, factors[t + 1].mask);
-    if (wp_hit[i0] || wp_hit[i1]) {
-      seg_hit[i] = 1;
-      return;
-    }
-    // conservative advancement along each piece: CollisionChecker::FreeStep proves a stretch
-    // free from the clearance at its start; where that stretch is shorter than the edge
-    // resolution, states are checked at the resolution's spacing, as CheckEdge does
-    long edge_states = 0, evaluated = 0;
-    // the node's last clearance query: its proof may reach past the end of a piece into the next
-    CollisionChecker::FreeRegion last;
-    Eigen::VectorXd last_q;
-    for (int b = 0; b < P; ++b) {
-      const Eigen::VectorXd u = boundary[b + 1] - boundary[b];
-      const double sweep = radii.dot(u.cwiseAbs());
-      edge_states += checker.EdgeStates(boundary[b], boundary[b + 1], settings.edge_resolution) - 1;
-      const double spacing = sweep > 0 ? settings.edge_resolution / sweep : 1.0;
-      // the state at s = 0 is waypoint node t (b = 0) or the previous piece's end, checked
-      // here; the last piece ends at waypoint node t + 1, already known free
-      for (double s = 0; s < 1;) {
-        w.q = boundary[b] + s * u;
-        double step = 0;  // fraction of the piece proven free from s on
-        if (last_q.size()) {
-          w.a = w.q - last_q;
-          step = checker.FreeStep(last, w.a, u);
-        }
-        // the centres nearest to this state's position along the segment, nearest first
-        const double at = seg.s[b] + s * (seg.s[b + 1] - seg.s[b]);
-        const int above = static_cast<int>(
-            std::upper_bound(seg.center_s.begin(), seg.center_s.end(), at) - seg.center_s.begin());
-        const int count = static_cast<int>(seg.centers.size());
-        for (int r = 0; r < 2 * kCenterWindow && step < spacing; ++r) {
-          const int c = r % 2 == 0 ? above - 1 - r / 2 : above + r / 2;
-          if (c < 0 || c >= count) continue;
-          w.a = w.q - centers[seg.centers[c]].q;
-          step = std::max(step, checker.FreeStep(centers[seg.centers[c]].region, w.a, u));
-        }
-        if (step < spacing) {
-          ++evaluated;
-          ++queries;
-          last = checker.Clearance(w.d.get(), w.q, kNodeQuery);
-          last_q = w.q;
-          step = std::max(step, checker.FreeStep(last, w.zero, u));
-          if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
-            ++checks;
-            if (checker.InCollision(w.d.get(), w.q)) {
-              seg_hit[i] = 1;
-              return;
-            }
-          }
-        }
-        s += std::max(step, spacing);
+    wp_points_.resize(T_);
+    for (int t = 0; t < T_; ++t) wp_points_[t] = &points_.Get(factors_[t].mask);
+    if (segments) {
+      for (int t = 0; t + 1 < T_; ++t) {
+        segs_.push_back(MakeSegment(checker, trajectory, t, settings.edge_resolution));
+        segs_.back().mask = factors_[t].mask | factors_[t + 1].mask;
       }
     }
-    skipped += std::max(0L, edge_states - 1 - evaluated);
-  });
+    seg_points_.resize(segs_.size());
+    for (size_t k = 0; k < segs_.size(); ++k) seg_points_[k] = &points_.Get(segs_[k].mask);
+  }
 
-  // sums in a fixed order
+  void PlaceClearanceCenters();
+  void CheckWaypointNodes();
+  void CheckSegmentNodes();
+  TrajectoryRisk Sums() const;
+
+ private:
+  void PlaceSegmentCenters(Segment& seg, double max_query);
+  bool WaypointNodeCollides(long i, Worker& w);
+  bool SegmentNodeCollides(long i, Worker& w);
+  bool PiecesCollide(const std::vector<Eigen::VectorXd>& boundary);
+  bool WalkCollides(const Segment& seg, const std::vector<Eigen::VectorXd>& boundary, Worker& w);
+  double CentersStep(const Segment& seg, int b, double s, const Eigen::VectorXd& u, double spacing,
+                     double step, Worker& w) const;
+
+  const CollisionChecker& checker_;
+  const Trajectory& trajectory_;
+  const RiskSettings& settings_;
+  const bool segments_;
+  const int T_;
+  const Eigen::VectorXd& radii_;
+  const int threads_;
+  const std::function<Worker()> worker_;  // a thread's scratch
+  std::vector<Factor> factors_;  // (T)
+  PointCache points_;
+  std::vector<const PointSet*> wp_points_;   // (T)
+  std::vector<Segment> segs_;                // (T - 1) with segments_, else none
+  std::vector<const PointSet*> seg_points_;  // per segment
+  std::vector<Center> centers_;  // every waypoint mean, then nominal states along the segments
+  std::vector<long> wp_offset_, seg_offset_;  // first node of each waypoint and segment
+  std::vector<char> wp_hit_, seg_hit_;        // per node
+  std::atomic<long> checks_{0}, skipped_{0}, queries_{0};
+};
+
+// clearance centres: every waypoint mean, and nominal states along each segment, each with
+// its distance query
+void RiskIntegral::PlaceClearanceCenters() {
+  const double max_query = checker_.settings().max_query_distance;
+  for (int t = 0; t < T_; ++t) {
+    const PointSet& p = *wp_points_[t];
+    const double reach =
+        (radii_.asDiagonal() * (factors_[t].L * p.y).cwiseAbs()).colwise().sum().maxCoeff();
+    centers_.push_back({trajectory_.q[t], std::min(max_query, reach + kClearanceSafety), {}});
+  }
+  for (Segment& seg : segs_) PlaceSegmentCenters(seg, max_query);
+  auto query = [&](Worker& w, long i) {
+    centers_[i].region = checker_.Clearance(w.d.get(), centers_[i].q, centers_[i].query);
+  };
+  internal::ParallelFor(static_cast<long>(centers_.size()), threads_, 1, worker_, query);
+  queries_ += static_cast<long>(centers_.size());
+}
+
+// centres spaced at most kCenterSpacing of nominal sweep apart along the pieces, between the
+// centres of the segment's two waypoints
+void RiskIntegral::PlaceSegmentCenters(Segment& seg, double max_query) {
+  const int P = static_cast<int>(seg.s.size()) - 1;
+  seg.centers = {seg.t};
+  seg.center_s = {0.0};
+  for (int k = 0; k < P; ++k) {
+    const double sweep = radii_.dot((seg.n[k + 1] - seg.n[k]).cwiseAbs());
+    const int parts = std::max(1, static_cast<int>(std::ceil(sweep / kCenterSpacing)));
+    for (int i = (k == 0 ? 1 : 0); i < parts; ++i) {
+      const double u = static_cast<double>(i) / parts;
+      seg.centers.push_back(static_cast<int>(centers_.size()));
+      seg.center_s.push_back(seg.s[k] + u * (seg.s[k + 1] - seg.s[k]));
+      centers_.push_back({seg.n[k] + u * (seg.n[k + 1] - seg.n[k]), max_query, {}});
+    }
+  }
+  seg.centers.push_back(seg.t + 1);
+  seg.center_s.push_back(1.0);
+}
+
+// waypoint nodes: c(q) at mean + L y
+void RiskIntegral::CheckWaypointNodes() {
+  wp_offset_.assign(T_ + 1, 0);
+  for (int t = 0; t < T_; ++t) wp_offset_[t + 1] = wp_offset_[t] + wp_points_[t]->size();
+  wp_hit_.assign(wp_offset_[T_], 0);
+  internal::ParallelFor(wp_offset_[T_], threads_, 16, worker_,
+                        [&](Worker& w, long i) { wp_hit_[i] = WaypointNodeCollides(i, w); });
+}
+
+// node i of its waypoint, unless the waypoint's centre proves it free
+bool RiskIntegral::WaypointNodeCollides(long i, Worker& w) {
+  const int t = static_cast<int>(std::upper_bound(wp_offset_.begin(), wp_offset_.end(), i) -
+                                 wp_offset_.begin()) - 1;
+  const long j = i - wp_offset_[t];
+  w.q.noalias() = factors_[t].L * wp_points_[t]->y.col(j);
+  if (settings_.shortcut && checker_.FreeStep(centers_[t].region, w.q, w.zero) > 0) {
+    ++skipped_;
+    return false;
+  }
+  w.q += trajectory_.q[t];
+  ++checks_;
+  return checker_.InCollision(w.d.get(), w.q);
+}
+
+// segment nodes: the polyline through the pieces
+void RiskIntegral::CheckSegmentNodes() {
+  seg_offset_.assign(segs_.size() + 1, 0);
+  for (size_t k = 0; k < segs_.size(); ++k) {
+    seg_offset_[k + 1] = seg_offset_[k] + seg_points_[k]->size();
+  }
+  seg_hit_.assign(seg_offset_.back(), 0);
+  internal::ParallelFor(seg_offset_.back(), threads_, 4, worker_,
+                        [&](Worker& w, long i) { seg_hit_[i] = SegmentNodeCollides(i, w); });
+}
+
+// node i's polyline n(s) + (1 - s) L_t y + s L_{t+1} y through the segment's pieces
+bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
+  const int k = static_cast<int>(std::upper_bound(seg_offset_.begin(), seg_offset_.end(), i) -
+                                 seg_offset_.begin()) - 1;
+  const Segment& seg = segs_[k];
+  const long j = i - seg_offset_[k];
+  const int t = seg.t;
+  const Eigen::VectorXd y = seg_points_[k]->y.col(j);
+  const Eigen::VectorXd dev0 = factors_[t].L * y, dev1 = factors_[t + 1].L * y;
+  const int P = static_cast<int>(seg.s.size()) - 1;
+  std::vector<Eigen::VectorXd> boundary(P + 1);
+  for (int b = 0; b <= P; ++b) boundary[b] = seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
+  if (!settings_.shortcut) return PiecesCollide(boundary);
+  // both end states are waypoint nodes, already known
+  const long i0 = wp_offset_[t] + points_.Project(j, seg.mask, factors_[t].mask);
+  const long i1 = wp_offset_[t + 1] + points_.Project(j, seg.mask, factors_[t + 1].mask);
+  if (wp_hit_[i0] || wp_hit_[i1]) return true;
+  return WalkCollides(seg, boundary, w);
+}
+
+// the reference: each piece checked at CheckEdge's states
+bool RiskIntegral::PiecesCollide(const std::vector<Eigen::VectorXd>& boundary) {
+  for (size_t b = 0; b + 1 < boundary.size(); ++b) {
+    const EdgeCheck e = checker_.CheckEdge(boundary[b], boundary[b + 1], settings_.edge_resolution);
+    checks_ += e.states_checked;
+    if (!e.valid) return true;
+  }
+  return false;
+}
+
+// Conservative advancement along each piece: CollisionChecker::FreeStep proves a stretch free
+// from the clearance at its start; where that stretch is shorter than the edge resolution,
+// states are checked at the resolution's spacing, as CheckEdge does.
+bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::VectorXd>& boundary,
+                                Worker& w) {
+  const int P = static_cast<int>(seg.s.size()) - 1;
+  const double resolution = settings_.edge_resolution;
+  long edge_states = 0, evaluated = 0;
+  // the node's last clearance query: its proof may reach past the end of a piece into the next
+  CollisionChecker::FreeRegion last;
+  Eigen::VectorXd last_q;
+  for (int b = 0; b < P; ++b) {
+    const Eigen::VectorXd u = boundary[b + 1] - boundary[b];
+    const double sweep = radii_.dot(u.cwiseAbs());
+    edge_states += checker_.EdgeStates(boundary[b], boundary[b + 1], resolution) - 1;
+    const double spacing = sweep > 0 ? resolution / sweep : 1.0;
+    // the state at s = 0 is waypoint node t (b = 0) or the previous piece's end, checked
+    // here; the last piece ends at waypoint node t + 1, already known free
+    for (double s = 0; s < 1;) {
+      w.q = boundary[b] + s * u;
+      double step = 0;  // fraction of the piece proven free from s on
+      if (last_q.size()) {
+        w.a = w.q - last_q;
+        step = checker_.FreeStep(last, w.a, u);
+      }
+      step = CentersStep(seg, b, s, u, spacing, step, w);
+      if (step < spacing) {
+        ++evaluated;
+        ++queries_;
+        last = checker_.Clearance(w.d.get(), w.q, kNodeQuery);
+        last_q = w.q;
+        step = std::max(step, checker_.FreeStep(last, w.zero, u));
+        if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
+          ++checks_;
+          if (checker_.InCollision(w.d.get(), w.q)) return true;
+        }
+      }
+      s += std::max(step, spacing);
+    }
+  }
+  skipped_ += std::max(0L, edge_states - 1 - evaluated);
+  return false;
+}
+
+// `step` raised by the clearance centres nearest to w.q's position along the segment, nearest
+// first, until it reaches `spacing`
+double RiskIntegral::CentersStep(const Segment& seg, int b, double s, const Eigen::VectorXd& u,
+                                 double spacing, double step, Worker& w) const {
+  const double at = seg.s[b] + s * (seg.s[b + 1] - seg.s[b]);
+  const int above = static_cast<int>(
+      std::upper_bound(seg.center_s.begin(), seg.center_s.end(), at) - seg.center_s.begin());
+  const int count = static_cast<int>(seg.centers.size());
+  for (int r = 0; r < 2 * kCenterWindow && step < spacing; ++r) {
+    const int c = r % 2 == 0 ? above - 1 - r / 2 : above + r / 2;
+    if (c < 0 || c >= count) continue;
+    w.a = w.q - centers_[seg.centers[c]].q;
+    step = std::max(step, checker_.FreeStep(centers_[seg.centers[c]].region, w.a, u));
+  }
+  return step;
+}
+
+// the weighted sums of the colliding nodes, in a fixed order
+TrajectoryRisk RiskIntegral::Sums() const {
   TrajectoryRisk risk;
-  risk.waypoint.assign(T, 0.0);
-  for (int t = 0; t < T; ++t) {
-    const PointSet& p = *wp_points[t];
+  risk.waypoint.assign(T_, 0.0);
+  for (int t = 0; t < T_; ++t) {
+    const PointSet& p = *wp_points_[t];
     double sum = 0;
-    for (long j = 0; j < p.size(); ++j) sum += wp_hit[wp_offset[t] + j] ? p.w[j] : 0.0;
+    for (long j = 0; j < p.size(); ++j) sum += wp_hit_[wp_offset_[t] + j] ? p.w[j] : 0.0;
     risk.waypoint[t] = sum;
   }
-  for (size_t k = 0; k < segs.size(); ++k) {
-    const PointSet& p = *seg_points[k];
+  for (size_t k = 0; k < segs_.size(); ++k) {
+    const PointSet& p = *seg_points_[k];
     double sum = 0;
-    for (long j = 0; j < p.size(); ++j) sum += seg_hit[seg_offset[k] + j] ? p.w[j] : 0.0;
+    for (long j = 0; j < p.size(); ++j) sum += seg_hit_[seg_offset_[k] + j] ? p.w[j] : 0.0;
     risk.segment.push_back(sum);
   }
-  const std::vector<double>& terms = segments && T >= 2 ? risk.segment : risk.waypoint;
+  const std::vector<double>& terms = segments_ && T_ >= 2 ? risk.segment : risk.waypoint;
   for (double r : terms) risk.total += r;
-  risk.collision_checks = checks;
-  risk.skipped_checks = skipped;
-  risk.distance_queries = queries;
+  risk.collision_checks = checks_;
+  risk.skipped_checks = skipped_;
+  risk.distance_queries = queries_;
+  return risk;
+}
+
+// the whole estimate: waypoint risks for every waypoint, segment risks when `segments`
+TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& trajectory,
+                        const std::vector<Eigen::MatrixXd>& covariances,
+                        const RiskSettings& settings, bool segments, const std::string& caller) {
+  const auto start = Clock::now();
+  const int dof = checker.robot().dof();
+  ValidateSettings(settings, dof, caller);
+  ValidateTrajectory(trajectory, covariances, dof, segments, caller);
+  RiskIntegral integral(checker, trajectory, covariances, settings, segments, caller);
+  if (settings.shortcut) integral.PlaceClearanceCenters();
+  integral.CheckWaypointNodes();
+  integral.CheckSegmentNodes();
+  TrajectoryRisk risk = integral.Sums();
   risk.seconds = Since(start);
   return risk;
 }
