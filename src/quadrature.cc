@@ -1,6 +1,7 @@
 #include "pchekov/quadrature.h"
 
 #include <Eigen/Eigenvalues>
+#include <boost/math/distributions/normal.hpp>
 #include <boost/random/sobol.hpp>
 #include <cmath>
 #include <limits>
@@ -36,59 +37,15 @@ Orthonormal Evaluate(int n, double x) {
   return r;
 }
 
-// horner evaluation of c[0] + c[1] r + ... + c[7] r^7
-double Poly(const double (&c)[8], double r) {
-  double s = c[7];
-  for (int i = 6; i >= 0; --i) s = s * r + c[i];
-  return s;
-}
-
-// Wichura's AS241 (PPND16)
-double Ppnd16(double p) {
-  static const double a[8] = {3.3871328727963666080e0, 1.3314166789178437745e+2,
-                              1.9715909503065514427e+3, 1.3731693765509461125e+4,
-                              4.5921953931549871457e+4, 6.7265770927008700853e+4,
-                              3.3430575583588128105e+4, 2.5090809287301226727e+3};
-  static const double b[8] = {1.0,
-                              4.2313330701600911252e+1, 6.8718700749205790830e+2,
-                              5.3941960214247511077e+3, 2.1213794301586595867e+4,
-                              3.9307895800092710610e+4, 2.8729085735721942674e+4,
-                              5.2264952788528545610e+3};
-  static const double c[8] = {1.42343711074968357734e0, 4.63033784615654529590e0,
-                              5.76949722146069140550e0, 3.64784832476320460504e0,
-                              1.27045825245236838258e0, 2.41780725177450611770e-1,
-                              2.27238449892691845833e-2, 7.74545014278341407640e-4};
-  static const double d[8] = {1.0,
-                              2.05319162663775882187e0, 1.67638483018380384940e0,
-                              6.89767334985100004550e-1, 1.48103976427480074590e-1,
-                              1.51986665636164571966e-2, 5.47593808499534494600e-4,
-                              1.05075007164441684324e-9};
-  static const double e[8] = {6.65790464350110377720e0, 5.46378491116411436990e0,
-                              1.78482653991729133580e0, 2.96560571828504891230e-1,
-                              2.65321895265761230930e-2, 1.24266094738807843860e-3,
-                              2.71155556874348757815e-5, 2.01033439929228813265e-7};
-  static const double f[8] = {1.0,
-                              5.99832206555887937690e-1, 1.36929880922735805310e-1,
-                              1.48753612908506148525e-2, 7.86869131145613259100e-4,
-                              1.84631831751005468180e-5, 1.42151175831644588870e-7,
-                              2.04426310338993978564e-15};
-  const double q = p - 0.5;
-  if (std::abs(q) <= 0.425) {
-    const double r = 0.180625 - q * q;
-    return q * Poly(a, r) / Poly(b, r);
-  }
-  double r = q < 0 ? p : 1 - p;
-  r = std::sqrt(-std::log(r));
-  double x;
-  if (r <= 5) {
-    r -= 1.6;
-    x = Poly(c, r) / Poly(d, r);
-  } else {
-    r -= 5;
-    x = Poly(e, r) / Poly(f, r);
-  }
-  return q < 0 ? -x : x;
-}
+// Boost.Math reports bad arguments, poles, overflows and failed iterations through errno and
+// the value it returns instead of throwing: callers check the arguments before and the result
+// after, and report with pchekov::Error
+namespace policies = boost::math::policies;
+using NoThrow = policies::policy<policies::domain_error<policies::errno_on_error>,
+                                 policies::pole_error<policies::errno_on_error>,
+                                 policies::overflow_error<policies::errno_on_error>,
+                                 policies::evaluation_error<policies::errno_on_error>,
+                                 policies::rounding_error<policies::errno_on_error>>;
 
 std::uint32_t NextWord(std::mt19937_64& rng) { return static_cast<std::uint32_t>(rng() >> 32); }
 
@@ -148,12 +105,9 @@ double InverseNormalCdf(double p) {
   }
   if (p == 0) return -std::numeric_limits<double>::infinity();
   if (p == 1) return std::numeric_limits<double>::infinity();
-  double x = Ppnd16(p);
-  // one newton step on the tail beyond x, where erfc is accurate: residual = Phi(x) - p
-  const double density = std::exp(-0.5 * x * x) / std::sqrt(2 * M_PI);
-  if (density > 0) {
-    const double residual = x < 0 ? NormalCdf(x) - p : (1 - p) - NormalCdf(-x);
-    x -= residual / density;
+  const double x = boost::math::quantile(boost::math::normal_distribution<double, NoThrow>(), p);
+  if (!std::isfinite(x)) {
+    throw Error("InverseNormalCdf: no finite quantile for p = " + std::to_string(p));
   }
   return x;
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "pchekov/error.h"
@@ -111,12 +112,19 @@ TEST(QuadratureTest, GaussHermiteRejectsBadNodeCounts) {
 }
 
 TEST(QuadratureTest, InverseNormalCdfInvertsErfc) {
-  // known quantiles
+  // known quantiles (checked with mpmath at 50 digits: sqrt(2) erfinv(2p - 1), and the root of
+  // log ncdf(x) = log p in the far tails)
   EXPECT_DOUBLE_EQ(InverseNormalCdf(0.5), 0);
-  EXPECT_NEAR(InverseNormalCdf(0.975), 1.959963984540054, 1e-15);
+  EXPECT_NEAR(InverseNormalCdf(0.975), 1.9599639845400542, 1e-15);
+  EXPECT_NEAR(InverseNormalCdf(0.025), -1.9599639845400542, 1e-15);
   EXPECT_NEAR(InverseNormalCdf(0.995), 2.5758293035489008, 1e-15);
   EXPECT_NEAR(InverseNormalCdf(0.8413447460685429), 1.0, 1e-14);
-  EXPECT_NEAR(InverseNormalCdf(1e-10), -6.361340902404056, 1e-13);
+  EXPECT_NEAR(InverseNormalCdf(1e-10), -6.3613409024040562, 1e-14);
+  EXPECT_NEAR(InverseNormalCdf(1e-300), -37.047096299361199, 1e-13);
+  EXPECT_NEAR(InverseNormalCdf(1 - 0x1p-53), 8.2095361516013869, 1e-13);
+  // the smallest subnormal still has a finite quantile
+  EXPECT_NEAR(InverseNormalCdf(std::numeric_limits<double>::denorm_min()), -38.467405617144346,
+              1e-13);
   EXPECT_EQ(InverseNormalCdf(0), -INFINITY);
   EXPECT_EQ(InverseNormalCdf(1), INFINITY);
   // round trips through the erfc-based cdf over the lower tail (p exact to rounding) and the

@@ -25,9 +25,9 @@ GaussHermiteRule GaussHermite(int n);
 // The standard normal CDF Phi(x) = P(X <= x), accurate in both tails (via erfc).
 double NormalCdf(double x);
 
-// Phi^-1(p) for p in [0, 1]: -inf at 0, +inf at 1. Wichura's AS241 (PPND16, about 1e-16
-// relative) followed by one Newton step on NormalCdf. Throws pchekov::Error for p outside
-// [0, 1] or NaN.
+// Phi^-1(p) for p in [0, 1]: -inf at 0, +inf at 1. Boost.Math's normal quantile
+// (-sqrt(2) erfc^-1(2p), within a few units in the last place). Throws pchekov::Error for p
+// outside [0, 1] or NaN.
 double InverseNormalCdf(double p);
 
 // The first `count` points (after the origin) of the `dim`-dimensional Sobol sequence
