@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <boost/math/distributions/chi_squared.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,7 +17,6 @@
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
-#include "pchekov/quadrature.h"
 
 namespace pchekov {
 namespace {
@@ -435,10 +435,20 @@ double ChiSquareQuantile(double p, double k) {
     throw Error("ChiSquareQuantile: degrees of freedom k = " + Format(k, 6) + " must be > 0");
   }
   if (!(p > 0 && p < 1)) throw Error("ChiSquareQuantile: p = " + Format(p, 6) + " not in (0, 1)");
-  const double z = InverseNormalCdf(p);
-  const double c = 2.0 / (9.0 * k);
-  const double base = 1 - c + z * std::sqrt(c);
-  return k * std::max(0.0, base * base * base);
+  // Boost.Math reports through errno and the value it returns instead of throwing
+  namespace policies = boost::math::policies;
+  using NoThrow = policies::policy<policies::domain_error<policies::errno_on_error>,
+                                   policies::pole_error<policies::errno_on_error>,
+                                   policies::overflow_error<policies::errno_on_error>,
+                                   policies::evaluation_error<policies::errno_on_error>,
+                                   policies::rounding_error<policies::errno_on_error>>;
+  const double x =
+      boost::math::quantile(boost::math::chi_squared_distribution<double, NoThrow>(k), p);
+  if (!std::isfinite(x)) {
+    throw Error("ChiSquareQuantile: no finite quantile p = " + Format(p, 6) + " for k = " +
+                Format(k, 6));
+  }
+  return x;
 }
 
 namespace {

@@ -253,18 +253,36 @@ TEST(Validation, ReportAsJsonAndText) {
 }
 
 TEST(Validation, ChiSquareQuantileMatchesTables) {
-  // table values (Abramowitz and Stegun 26.8)
-  EXPECT_NEAR(ChiSquareQuantile(0.95, 10), 18.307, 0.02);
-  EXPECT_NEAR(ChiSquareQuantile(0.99, 14), 29.141, 0.03);
-  EXPECT_NEAR(ChiSquareQuantile(0.025, 14), 5.629, 0.03);
-  EXPECT_NEAR(ChiSquareQuantile(0.975, 30), 46.979, 0.02);
-  // large k: the cornish-fisher expansion k + z sqrt(2k) + 2/3 (z^2 - 1)
-  const double k = 14000, z = 1.959964;
-  const double skew = 2.0 / 3.0 * (z * z - 1);
-  EXPECT_NEAR(ChiSquareQuantile(0.975, k), k + z * std::sqrt(2 * k) + skew, 0.05);
-  EXPECT_NEAR(ChiSquareQuantile(0.025, k), k - z * std::sqrt(2 * k) + skew, 0.05);
+  // quantiles checked with mpmath at 50 digits (the root of the regularized lower incomplete
+  // gamma function P(k / 2, x / 2) = p); they round to the tables' (Abramowitz and Stegun 26.8)
+  const struct {
+    double p, k, quantile;
+  } known[] = {{0.95, 1, 3.8414588206941260},      {0.95, 6, 12.591587243743979},
+               {0.99, 12, 26.216967305535850},     {0.05, 14, 6.5706313837893436},
+               {0.95, 10, 18.307038053275147},     {0.99, 14, 29.141237740672797},
+               {0.025, 14, 5.6287261030397322},    {0.975, 30, 46.979242243671157},
+               {0.025, 14000, 13673.933693117301}, {0.975, 14000, 14329.854879727609},
+               {0.5, 2, 1.3862943611198906}};  // 2 ln 2
+  for (const auto& c : known) {
+    EXPECT_NEAR(ChiSquareQuantile(c.p, c.k), c.quantile, 1e-13 * c.quantile)
+        << "p " << c.p << ", k " << c.k;
+  }
   EXPECT_THROW(ChiSquareQuantile(0.5, 0), Error);
+  EXPECT_THROW(ChiSquareQuantile(0.5, -1), Error);
+  EXPECT_THROW(ChiSquareQuantile(0.5, NAN), Error);
+  EXPECT_THROW(ChiSquareQuantile(0.5, INFINITY), Error);
   EXPECT_THROW(ChiSquareQuantile(1.0, 5), Error);
+  EXPECT_THROW(ChiSquareQuantile(0.0, 5), Error);
+  EXPECT_THROW(ChiSquareQuantile(NAN, 5), Error);
+  // extreme arguments give a quantile or a pchekov::Error, never an exception from Boost
+  for (double k : {1e-300, 1e-3, 1e300}) {
+    for (double p : {1e-300, 0.5, 1 - 1e-16}) {
+      try {
+        EXPECT_GE(ChiSquareQuantile(p, k), 0) << "p " << p << ", k " << k;
+      } catch (const Error&) {
+      }
+    }
+  }
 }
 
 TEST(Validation, SettingsErrorsNameTheField) {

@@ -179,9 +179,9 @@ std::string ValidationToJson(const ValidationReport& report);
 // The report as a readable table (one line per waypoint per section, then the verdicts).
 std::string ValidationToText(const ValidationReport& report);
 
-// Quantile of the chi-square distribution with k degrees of freedom (Wilson-Hilferty; relative
-// error below 0.5% for k >= 10 at p in [0.01, 0.99], and below 1e-5 for k >= 1000). Throws
-// pchekov::Error unless k > 0 and p in (0, 1).
+// Quantile of the chi-square distribution with k degrees of freedom (Boost.Math's, within a few
+// units in the last place). Throws pchekov::Error unless k > 0 and p in (0, 1), and where the
+// quantile is not a finite double.
 double ChiSquareQuantile(double p, double k);
 
 }  // namespace pchekov
