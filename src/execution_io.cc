@@ -4,6 +4,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "json_reader.h"
 #include "pchekov/error.h"
 
 namespace pchekov {
@@ -11,7 +12,7 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-Json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+Json ToJson(const Eigen::VectorXd& v) { return internal::ToStdVector(v); }
 
 Json ToJson(const CollisionRate& r) {
   return {{"collisions", r.collisions},
@@ -48,102 +49,29 @@ Json ToJson(const ExecutionRun& r) {
   return out;
 }
 
-// typed field access that names the file and the field in every error
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
 
-  [[noreturn]] void Fail(const std::string& where, const std::string& what) const {
-    throw Error(source_ + ": field '" + where + "' " + what);
+// a rate with its interval, checked for consistency
+CollisionRate RateFromJson(const internal::JsonReader& r, const internal::Json& object,
+                           const std::string& name, const std::string& where) {
+  const internal::Json& v = r.Field(object, name, where);
+  const std::string w = where + name + ".";
+  CollisionRate rate;
+  rate.collisions = r.Integer(v, "collisions", w);
+  rate.runs = r.Integer(v, "runs", w);
+  rate.rate = r.Number(v, "rate", w);
+  rate.lower = r.Number(v, "lower", w);
+  rate.upper = r.Number(v, "upper", w);
+  if (rate.runs < 1 || rate.collisions < 0 || rate.collisions > rate.runs) {
+    r.Fail(where + name, "needs 0 <= collisions <= runs and runs >= 1");
   }
-  const Json& Field(const Json& object, const std::string& name, const std::string& where) const {
-    if (!object.is_object() || !object.contains(name)) {
-      throw Error(source_ + ": missing field '" + where + name + "'");
-    }
-    return object.at(name);
+  if (!(0 <= rate.lower && rate.lower <= rate.rate && rate.rate <= rate.upper && rate.upper <= 1)) {
+    r.Fail(where + name, "needs 0 <= lower <= rate <= upper <= 1");
   }
-  double Number(const Json& object, const std::string& name, const std::string& where = "") const {
-    const Json& v = Field(object, name, where);
-    if (!v.is_number()) Fail(where + name, "is not a number");
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) Fail(where + name, "is not finite");
-    return x;
-  }
-  int Integer(const Json& object, const std::string& name, const std::string& where = "") const {
-    const double x = Number(object, name, where);
-    if (x != std::floor(x) || std::abs(x) > 2e9) Fail(where + name, "is not an integer");
-    return static_cast<int>(x);
-  }
-  std::uint64_t Unsigned(const Json& object, const std::string& name,
-                         const std::string& where = "") const {
-    const Json& v = Field(object, name, where);
-    if (v.is_number_unsigned()) return v.get<std::uint64_t>();
-    if (v.is_number_integer() && v.get<std::int64_t>() >= 0) return v.get<std::uint64_t>();
-    Fail(where + name, "is not a non-negative integer");
-  }
-  bool Bool(const Json& object, const std::string& name, const std::string& where = "") const {
-    const Json& v = Field(object, name, where);
-    if (!v.is_boolean()) Fail(where + name, "is not a boolean");
-    return v.get<bool>();
-  }
-  std::string String(const Json& object, const std::string& name,
-                     const std::string& where = "") const {
-    const Json& v = Field(object, name, where);
-    if (!v.is_string()) Fail(where + name, "is not a string");
-    return v.get<std::string>();
-  }
-  const Json& Array(const Json& object, const std::string& name, const std::string& where) const {
-    const Json& v = Field(object, name, where);
-    if (!v.is_array()) Fail(where + name, "is not an array");
-    return v;
-  }
-  std::vector<std::string> Strings(const Json& object, const std::string& name,
-                                   const std::string& where) const {
-    std::vector<std::string> out;
-    for (const Json& s : Array(object, name, where)) {
-      if (!s.is_string()) Fail(where + name, "must hold strings");
-      out.push_back(s.get<std::string>());
-    }
-    return out;
-  }
-  // an array of numbers; size < 0: any size
-  Eigen::VectorXd Vector(const Json& v, int size, const std::string& where) const {
-    if (!v.is_array() || (size >= 0 && static_cast<int>(v.size()) != size)) {
-      Fail(where,
-           "must be an array of " + (size >= 0 ? std::to_string(size) + " " : "") + "numbers");
-    }
-    Eigen::VectorXd out(v.size());
-    for (int i = 0; i < static_cast<int>(v.size()); ++i) {
-      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
-        Fail(where + "[" + std::to_string(i) + "]", "is not a finite number");
-      }
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  }
-  CollisionRate Rate(const Json& object, const std::string& name, const std::string& where) const {
-    const Json& v = Field(object, name, where);
-    const std::string w = where + name + ".";
-    CollisionRate r;
-    r.collisions = Integer(v, "collisions", w);
-    r.runs = Integer(v, "runs", w);
-    r.rate = Number(v, "rate", w);
-    r.lower = Number(v, "lower", w);
-    r.upper = Number(v, "upper", w);
-    if (r.runs < 1 || r.collisions < 0 || r.collisions > r.runs) {
-      Fail(where + name, "needs 0 <= collisions <= runs and runs >= 1");
-    }
-    if (!(0 <= r.lower && r.lower <= r.rate && r.rate <= r.upper && r.upper <= 1)) {
-      Fail(where + name, "needs 0 <= lower <= rate <= upper <= 1");
-    }
-    return r;
-  }
+  return rate;
+}
 
- private:
-  std::string source_;
-};
-
-ExecutionRun RunFromJson(const Reader& r, const Json& in, const std::string& where) {
+ExecutionRun RunFromJson(const internal::JsonReader& r, const internal::Json& in,
+                         const std::string& where) {
   ExecutionRun run;
   run.index = r.Integer(in, "index", where);
   run.seed = r.Unsigned(in, "seed", where);
@@ -157,7 +85,7 @@ ExecutionRun RunFromJson(const Reader& r, const Json& in, const std::string& whe
   }
   run.collided_discrete = r.Bool(in, "collided_discrete", where);
   run.first_collision_waypoint = r.Integer(in, "first_collision_waypoint", where);
-  for (const Json& t : r.Array(in, "colliding_waypoints", where)) {
+  for (const internal::Json& t : r.Array(in, "colliding_waypoints", where)) {
     // read as int64 first: a huge index would wrap in int (one above int64's range reads < 0)
     if (!t.is_number_integer() || t.get<std::int64_t>() < 0 ||
         t.get<std::int64_t>() > std::numeric_limits<int>::max()) {
@@ -177,24 +105,24 @@ ExecutionRun RunFromJson(const Reader& r, const Json& in, const std::string& whe
   run.saturated_steps = r.Integer(in, "saturated_steps", where);
   run.end_time = r.Number(in, "end_time", where);
   run.warnings = r.Strings(in, "warnings", where);
-  const Json& trace = r.Array(in, "end_effector_trace", where);
+  const internal::Json& trace = r.Array(in, "end_effector_trace", where);
   for (size_t i = 0; i < trace.size(); ++i) {
     run.end_effector_trace.push_back(
-        r.Vector(trace[i], 3, where + "end_effector_trace[" + std::to_string(i) + "]"));
+        r.VectorValue(trace[i], 3, where + "end_effector_trace[" + std::to_string(i) + "]"));
   }
-  const Json& deviation = r.Array(in, "waypoint_deviation", where);
-  const Json& estimate = r.Array(in, "waypoint_estimate", where);
+  const internal::Json& deviation = r.Array(in, "waypoint_deviation", where);
+  const internal::Json& estimate = r.Array(in, "waypoint_estimate", where);
   if (deviation.size() != estimate.size()) {
     r.Fail(where + "waypoint_estimate", "must have as many entries as waypoint_deviation");
   }
   for (size_t t = 0; t < deviation.size(); ++t) {
     const std::string i = "[" + std::to_string(t) + "]";
-    run.waypoint_deviation.push_back(r.Vector(deviation[t], -1, where + "waypoint_deviation" + i));
+    run.waypoint_deviation.push_back(r.VectorValue(deviation[t], -1, where + "waypoint_deviation" + i));
     const int n = static_cast<int>(run.waypoint_deviation.back().size());
     if (n == 0 || n % 2 != 0 || (t > 0 && n != run.waypoint_deviation.front().size())) {
       r.Fail(where + "waypoint_deviation" + i, "must hold 2 dof numbers at every waypoint");
     }
-    run.waypoint_estimate.push_back(r.Vector(estimate[t], n, where + "waypoint_estimate" + i));
+    run.waypoint_estimate.push_back(r.VectorValue(estimate[t], n, where + "waypoint_estimate" + i));
   }
   return run;
 }
@@ -238,18 +166,13 @@ std::string ExecutionToJson(const ExecutionFile& e) {
 }
 
 ExecutionFile ExecutionFromJson(const std::string& text, const std::string& source) {
-  Json in;
-  try {
-    in = Json::parse(text);
-  } catch (const Json::exception& e) {
-    throw Error(source + ": not valid JSON (" + e.what() + ")");
-  }
+  const internal::Json in = internal::ParseJson(text, source);
   if (!in.is_object()) throw Error(source + ": expected a JSON object (an execution)");
-  const Reader r(source);
+  const internal::JsonReader r(source);
   ExecutionFile e;
   const double version = r.Number(in, "version");
   if (version != 1) {
-    throw Error(source + ": unsupported execution version " + in["version"].dump() +
+    throw Error(source + ": unsupported execution version " + in.at("version").dump() +
                 " (this build reads 1)");
   }
   e.scene = r.String(in, "scene");
@@ -269,13 +192,13 @@ ExecutionFile ExecutionFromJson(const std::string& text, const std::string& sour
   e.contact_forces = r.Bool(in, "contact_forces");
   e.gains = r.String(in, "gains");
   e.seconds = r.Number(in, "seconds");
-  const Json& summary = r.Field(in, "summary", "");
+  const internal::Json& summary = r.Field(in, "summary", "");
   const int runs = r.Integer(summary, "runs", "summary.");
-  e.continuous_collision_rate = r.Rate(summary, "continuous_collision_rate", "summary.");
-  e.discrete_collision_rate = r.Rate(summary, "discrete_collision_rate", "summary.");
+  e.continuous_collision_rate = RateFromJson(r, summary, "continuous_collision_rate", "summary.");
+  e.discrete_collision_rate = RateFromJson(r, summary, "discrete_collision_rate", "summary.");
   e.satisfies_continuous = r.Bool(summary, "satisfies_continuous", "summary.");
   e.satisfies_discrete = r.Bool(summary, "satisfies_discrete", "summary.");
-  const Json& list = r.Array(in, "runs", "");
+  const internal::Json& list = r.Array(in, "runs", "");
   if (static_cast<int>(list.size()) != runs || e.continuous_collision_rate.runs != runs ||
       e.discrete_collision_rate.runs != runs) {
     throw Error(source + ": 'runs' holds " + std::to_string(list.size()) +

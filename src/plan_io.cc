@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "json_reader.h"
 #include "pchekov/error.h"
 
 namespace pchekov {
@@ -12,7 +13,7 @@ namespace {
 
 using nlohmann::json;
 
-json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+json ToJson(const Eigen::VectorXd& v) { return internal::ToStdVector(v); }
 
 // a matrix as an array of rows
 json ToJson(const Eigen::MatrixXd& m) {
@@ -37,113 +38,6 @@ json ToJson(const PChekovIteration& it) {
           {"planning_seconds", it.planning_seconds},
           {"risk_seconds", it.risk_seconds}};
 }
-
-// typed field access that names the file and the field in every error
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  const json& Field(const json& object, const std::string& name, const std::string& where) const {
-    if (!object.is_object() || !object.contains(name)) {
-      throw Error(source_ + ": missing field '" + where + name + "'");
-    }
-    return object.at(name);
-  }
-  double Number(const json& object, const std::string& name, const std::string& where = "") const {
-    const json& v = Field(object, name, where);
-    if (!v.is_number()) throw Error(source_ + ": field '" + where + name + "' is not a number");
-    const double x = v.get<double>();
-    if (!std::isfinite(x)) throw Error(source_ + ": field '" + where + name + "' is not finite");
-    return x;
-  }
-  std::string String(const json& object, const std::string& name, const std::string& where = "") const {
-    const json& v = Field(object, name, where);
-    if (!v.is_string()) throw Error(source_ + ": field '" + where + name + "' is not a string");
-    return v.get<std::string>();
-  }
-  bool Bool(const json& object, const std::string& name, const std::string& where = "") const {
-    const json& v = Field(object, name, where);
-    if (!v.is_boolean()) throw Error(source_ + ": field '" + where + name + "' is not a boolean");
-    return v.get<bool>();
-  }
-  int Integer(const json& object, const std::string& name, const std::string& where = "") const {
-    const double x = Number(object, name, where);
-    if (x != std::floor(x) || std::abs(x) > 1e9) {
-      throw Error(source_ + ": field '" + where + name + "' is not an integer");
-    }
-    return static_cast<int>(x);
-  }
-  std::uint64_t Unsigned(const json& object, const std::string& name,
-                         const std::string& where = "") const {
-    const json& v = Field(object, name, where);
-    if (v.is_number_unsigned()) return v.get<std::uint64_t>();
-    if (v.is_number_integer() && v.get<std::int64_t>() >= 0) return v.get<std::uint64_t>();
-    throw Error(source_ + ": field '" + where + name + "' is not a non-negative integer");
-  }
-  // one of the names `parse` accepts (`names` lists them; parse throws for others)
-  template <typename Parse>
-  auto Choice(const json& object, const std::string& name, const std::string& where, Parse parse,
-              const std::string& names) const {
-    const std::string value = String(object, name, where);
-    try {
-      return parse(value);
-    } catch (const Error&) {  // its message has no source and may quote a line break
-      throw Error(source_ + ": field '" + where + name + "' is " + json(value).dump() +
-                  ", not " + names);
-    }
-  }
-  // size < 0: any size
-  Eigen::VectorXd Vector(const json& object, const std::string& name, int size,
-                         const std::string& where = "") const {
-    const json& v = Field(object, name, where);
-    if (!v.is_array() || (size >= 0 && static_cast<int>(v.size()) != size)) {
-      throw Error(source_ + ": field '" + where + name + "' must be an array of " +
-                  (size >= 0 ? std::to_string(size) + " " : "") + "numbers");
-    }
-    Eigen::VectorXd out(v.size());
-    for (int i = 0; i < static_cast<int>(v.size()); ++i) {
-      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
-        throw Error(source_ + ": field '" + where + name + "[" + std::to_string(i) +
-                    "]' is not a finite number");
-      }
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  }
-  std::vector<double> Numbers(const json& object, const std::string& name,
-                              const std::string& where = "") const {
-    const Eigen::VectorXd v = Vector(object, name, -1, where);
-    return std::vector<double>(v.data(), v.data() + v.size());
-  }
-  Eigen::MatrixXd Matrix(const json& v, int rows, int cols, const std::string& where) const {
-    if (!v.is_array() || static_cast<int>(v.size()) != rows) {
-      throw Error(source_ + ": field '" + where + "' must be a " + std::to_string(rows) + " x " +
-                  std::to_string(cols) + " matrix (an array of rows)");
-    }
-    Eigen::MatrixXd out(rows, cols);
-    for (int i = 0; i < rows; ++i) {
-      const json row = json{{"row", v[i]}};
-      out.row(i) = Vector(row, "row", cols, where + "[" + std::to_string(i) + "].").transpose();
-    }
-    return out;
-  }
-  std::vector<Eigen::MatrixXd> Matrices(const json& object, const std::string& name, int count,
-                                        int rows, int cols) const {
-    const json& v = Field(object, name, "");
-    if (!v.is_array() || static_cast<int>(v.size()) != count) {
-      throw Error(source_ + ": field '" + name + "' must hold " + std::to_string(count) +
-                  " matrices");
-    }
-    std::vector<Eigen::MatrixXd> out;
-    for (int k = 0; k < count; ++k) {
-      out.push_back(Matrix(v[k], rows, cols, name + "[" + std::to_string(k) + "]"));
-    }
-    return out;
-  }
-
- private:
-  std::string source_;
-};
 
 }  // namespace
 
@@ -266,18 +160,13 @@ std::string PlanToJson(const PlanFile& plan) {
 }
 
 PlanFile PlanFromJson(const std::string& text, const std::string& source) {
-  json in;
-  try {
-    in = json::parse(text);
-  } catch (const json::exception& e) {
-    throw Error(source + ": not valid JSON (" + e.what() + ")");
-  }
+  const json in = internal::ParseJson(text, source);
   if (!in.is_object()) throw Error(source + ": expected a JSON object (a plan)");
-  const Reader r(source);
+  const internal::JsonReader r(source);
   PlanFile plan;
   const double version = r.Number(in, "version");
   if (version != 2) {
-    throw Error(source + ": unsupported plan version " + in["version"].dump() + " (this build reads 2)");
+    throw Error(source + ": unsupported plan version " + in.at("version").dump() + " (this build reads 2)");
   }
   plan.scene = r.String(in, "scene");
   plan.model_hash = r.String(in, "model_hash");
@@ -383,7 +272,7 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   plan.kalman_gains = r.Matrices(in, "kalman_gains", T == 0 ? 0 : J, 2 * dof, m);
   for (int t = 0; t < T; ++t) {
     const std::string where = "waypoints[" + std::to_string(t) + "].";
-    plan.covariance.push_back(r.Matrix(r.Field(waypoints[t], "covariance", where), dof, dof,
+    plan.covariance.push_back(r.MatrixValue(r.Field(waypoints[t], "covariance", where), dof, dof,
                                        where + "covariance"));
     plan.risk.push_back(r.Number(waypoints[t], "risk", where));
     if (waypoints[t].contains("bound")) plan.bound.push_back(r.Number(waypoints[t], "bound", where));

@@ -3,10 +3,10 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <random>
 
 #include "custom_entries.h"
+#include "json_reader.h"
 #include "pchekov/error.h"
 #include "pchekov/ik.h"
 
@@ -110,19 +110,6 @@ class Sampler {
   DataPtr data_;
 };
 
-Eigen::VectorXd JsonVector(const nlohmann::json& entry, const char* field, const std::string& where) {
-  if (!entry.contains(field)) throw Error(where + ": missing field '" + field + "'");
-  const auto& a = entry.at(field);
-  if (!a.is_array()) throw Error(where + ": field '" + field + "' is not an array");
-  Eigen::VectorXd v(a.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (!a[i].is_number()) throw Error(where + ": " + field + "[" + std::to_string(i) + "] is not a number");
-    v[i] = a[i].get<double>();
-  }
-  return v;
-}
-
-std::vector<double> ToStd(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
 
 std::string Entry(const char* field) { return std::string("pchekov:queries:") + field; }
@@ -243,13 +230,14 @@ std::vector<Query> SampleQueries(const CollisionChecker& checker, int count, uns
 }
 
 std::string QueriesToJson(const std::vector<Query>& queries) {
-  nlohmann::json out = nlohmann::json::array();
+  internal::Json out = internal::Json::array();
   for (const Query& q : queries) {
-    nlohmann::json entry = {{"start", ToStd(q.start)}, {"goal", ToStd(q.goal)}};
+    internal::Json entry = {{"start", internal::ToStdVector(q.start)},
+                            {"goal", internal::ToStdVector(q.goal)}};
     // end-effector positions are optional on input (NaN when absent): written only when known,
     // so that the file reads back
-    if (q.start_ee.allFinite()) entry["start_ee"] = ToStd(q.start_ee);
-    if (q.goal_ee.allFinite()) entry["goal_ee"] = ToStd(q.goal_ee);
+    if (q.start_ee.allFinite()) entry["start_ee"] = internal::ToStdVector(q.start_ee);
+    if (q.goal_ee.allFinite()) entry["goal_ee"] = internal::ToStdVector(q.goal_ee);
     entry["near_limit"] = q.near_limit;
     out.push_back(std::move(entry));
   }
@@ -258,36 +246,23 @@ std::string QueriesToJson(const std::vector<Query>& queries) {
 
 std::vector<Query> QueriesFromJson(const std::string& text, const Robot& robot,
                                    const std::string& source) {
-  nlohmann::json in;
-  try {
-    in = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(source + ": not valid JSON (" + e.what() + ")");
-  }
+  const internal::Json in = internal::ParseJson(text, source);
   if (!in.is_array()) throw Error(source + ": expected a JSON array of queries");
   std::vector<Query> queries;
   for (size_t k = 0; k < in.size(); ++k) {
     const std::string where = source + ": query " + std::to_string(k);
     if (!in[k].is_object()) throw Error(where + " is not an object");
+    const internal::JsonReader r(where);
     Query q;
-    q.start = JsonVector(in[k], "start", where);
-    q.goal = JsonVector(in[k], "goal", where);
+    q.start = r.Vector(in[k], "start");
+    q.goal = r.Vector(in[k], "goal");
     robot.CheckConfiguration(q.start, where + " start");
     robot.CheckConfiguration(q.goal, where + " goal");
     q.start_ee.setConstant(NAN);
     q.goal_ee.setConstant(NAN);
-    for (const char* field : {"start_ee", "goal_ee"}) {
-      if (!in[k].contains(field)) continue;
-      const Eigen::VectorXd p = JsonVector(in[k], field, where);
-      if (p.size() != 3) throw Error(where + ": field '" + field + "' needs 3 values");
-      (std::string(field) == "start_ee" ? q.start_ee : q.goal_ee) = p;
-    }
-    if (in[k].contains("near_limit")) {
-      if (!in[k]["near_limit"].is_boolean()) {
-        throw Error(where + ": field 'near_limit' is not a boolean");
-      }
-      q.near_limit = in[k]["near_limit"].get<bool>();
-    }
+    if (in[k].contains("start_ee")) q.start_ee = r.Vector(in[k], "start_ee", 3);
+    if (in[k].contains("goal_ee")) q.goal_ee = r.Vector(in[k], "goal_ee", 3);
+    if (in[k].contains("near_limit")) q.near_limit = r.Bool(in[k], "near_limit");
     queries.push_back(std::move(q));
   }
   return queries;

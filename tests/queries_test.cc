@@ -158,7 +158,7 @@ TEST(Queries, JsonRoundTripAndErrors) {
   EXPECT_EQ(message(R"([{"start": [0,0,0,0,0,0,0]}])"), "q.json: query 0: missing field 'goal'");
   EXPECT_NE(message(R"([{"start": [0,0,0], "goal": [0,0,0,0,0,0,0]}])").find("expected 7 joint values, got 3"),
             std::string::npos);
-  EXPECT_NE(message(R"([{"start": [0,"a",0,0,0,0,0], "goal": [0,0,0,0,0,0,0]}])").find("start[1] is not a number"),
+  EXPECT_NE(message(R"([{"start": [0,"a",0,0,0,0,0], "goal": [0,0,0,0,0,0,0]}])").find("field 'start[1]' is not a finite number"),
             std::string::npos);
   EXPECT_NE(message(R"([{"start": [0,9,0,0,0,0,0], "goal": [0,0,0,0,0,0,0]}])").find("outside its limits"),
             std::string::npos);

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hash.h"
+#include "json_reader.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
@@ -26,7 +27,7 @@ double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-json ToJson(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+json ToJson(const Eigen::VectorXd& v) { return internal::ToStdVector(v); }
 
 // 64-bit FNV-1a, as hex: identifies a queries file's content in config.json
 
@@ -58,70 +59,41 @@ json OutcomeJson(const PlannerOutcome& o) {
           {"execution_seconds", o.execution_seconds}};
 }
 
-// typed access naming the source and the field in every error
-class Reader {
- public:
-  Reader(const json& j, std::string where) : j_(j), where_(std::move(where)) {}
-  const json& At(const char* key) const {
-    if (!j_.is_object() || !j_.contains(key)) throw Error(where_ + ": missing field '" + key + "'");
-    return j_.at(key);
-  }
-  template <typename T>
-  T Get(const char* key) const {
-    try {
-      return At(key).get<T>();
-    } catch (const json::exception&) {
-      throw Error(where_ + ": field '" + key + "' has the wrong type");
-    }
-  }
-  double Number(const char* key) const {
-    const json& v = At(key);
-    if (!v.is_number()) throw Error(where_ + ": field '" + key + "' is not a number");
-    return v.get<double>();
-  }
-  Reader Sub(const char* key) const { return Reader(At(key), where_ + "." + key); }
-  Eigen::VectorXd Vector(const char* key) const {
-    const std::vector<double> v = Get<std::vector<double>>(key);
-    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-  }
-
- private:
-  const json& j_;
-  std::string where_;
-};
-
-CollisionRate RateFromJson(const Reader& r) {
+CollisionRate RateFromJson(const internal::JsonReader& r, const json& j, const std::string& where) {
   CollisionRate c;
-  c.collisions = r.Get<int>("collisions");
-  c.runs = r.Get<int>("runs");
-  c.rate = r.Number("rate");
-  c.lower = r.Number("lower");
-  c.upper = r.Number("upper");
+  c.collisions = r.Integer(j, "collisions", where);
+  c.runs = r.Integer(j, "runs", where);
+  c.rate = r.Number(j, "rate", where);
+  c.lower = r.Number(j, "lower", where);
+  c.upper = r.Number(j, "upper", where);
   return c;
 }
 
-PlannerOutcome OutcomeFromJson(const Reader& r) {
+PlannerOutcome OutcomeFromJson(const internal::JsonReader& r, const json& record,
+                               const std::string& name) {
+  const json& j = r.Field(record, name);
+  const std::string w = name + ".";
   PlannerOutcome o;
-  o.ran = r.Get<bool>("ran");
-  o.status = r.Get<std::string>("status");
-  o.pchekov_status = r.Get<std::string>("pchekov_status");
-  o.message = r.Get<std::string>("message");
-  o.planning_seconds = r.Number("planning_seconds");
-  o.risk_seconds = r.Number("risk_seconds");
-  o.iterations = r.Get<int>("iterations");
-  o.waypoints = r.Get<int>("waypoints");
-  o.path_length = r.Number("path_length");
-  o.min_clearance = r.Number("min_clearance");
-  o.estimated_risk = r.Number("estimated_risk");
-  o.chance_constraint_met = r.Get<bool>("chance_constraint_met");
-  o.executed = r.Get<bool>("executed");
-  o.execution_seed = r.Get<std::uint64_t>("execution_seed");
-  o.continuous = RateFromJson(r.Sub("continuous"));
-  o.discrete = RateFromJson(r.Sub("discrete"));
-  o.edge_only_runs = r.Get<int>("edge_only_runs");
-  o.satisfies_continuous = r.Get<bool>("satisfies_continuous");
-  o.satisfies_discrete = r.Get<bool>("satisfies_discrete");
-  o.execution_seconds = r.Number("execution_seconds");
+  o.ran = r.Bool(j, "ran", w);
+  o.status = r.String(j, "status", w);
+  o.pchekov_status = r.String(j, "pchekov_status", w);
+  o.message = r.String(j, "message", w);
+  o.planning_seconds = r.Number(j, "planning_seconds", w);
+  o.risk_seconds = r.Number(j, "risk_seconds", w);
+  o.iterations = r.Integer(j, "iterations", w);
+  o.waypoints = r.Integer(j, "waypoints", w);
+  o.path_length = r.Number(j, "path_length", w);
+  o.min_clearance = r.Number(j, "min_clearance", w);
+  o.estimated_risk = r.Number(j, "estimated_risk", w);
+  o.chance_constraint_met = r.Bool(j, "chance_constraint_met", w);
+  o.executed = r.Bool(j, "executed", w);
+  o.execution_seed = r.Unsigned(j, "execution_seed", w);
+  o.continuous = RateFromJson(r, r.Field(j, "continuous", w), w + "continuous.");
+  o.discrete = RateFromJson(r, r.Field(j, "discrete", w), w + "discrete.");
+  o.edge_only_runs = r.Integer(j, "edge_only_runs", w);
+  o.satisfies_continuous = r.Bool(j, "satisfies_continuous", w);
+  o.satisfies_discrete = r.Bool(j, "satisfies_discrete", w);
+  o.execution_seconds = r.Number(j, "execution_seconds", w);
   return o;
 }
 
@@ -164,29 +136,24 @@ std::string CaseRecordToJson(const CaseRecord& r) {
 }
 
 CaseRecord CaseRecordFromJson(const std::string& line, const std::string& source) {
-  json j;
-  try {
-    j = json::parse(line);
-  } catch (const json::exception& e) {
-    throw Error(source + ": not a JSON record (" + e.what() + ")");
-  }
-  const Reader r(j, source);
+  const json j = internal::ParseJson(line, source);
+  const internal::JsonReader r(source);
   CaseRecord c;
-  c.index = r.Get<int>("case");
-  const std::string status = r.Get<std::string>("status");
+  c.index = r.Integer(j, "case");
+  const std::string status = r.String(j, "status");
   if (status == "done") c.status = CaseStatus::kDone;
   else if (status == "filtered") c.status = CaseStatus::kFiltered;
   else if (status == "error") c.status = CaseStatus::kError;
   else throw Error(source + ": unknown case status '" + status + "'");
-  c.message = r.Get<std::string>("message");
-  c.start = r.Vector("start");
-  c.goal = r.Vector("goal");
-  c.near_limit = r.Get<bool>("near_limit");
-  c.start_risk = r.Number("start_risk");
-  c.goal_risk = r.Number("goal_risk");
-  c.chekov = OutcomeFromJson(r.Sub("chekov"));
-  c.pchekov = OutcomeFromJson(r.Sub("pchekov"));
-  c.seconds = r.Number("seconds");
+  c.message = r.String(j, "message");
+  c.start = r.Vector(j, "start");
+  c.goal = r.Vector(j, "goal");
+  c.near_limit = r.Bool(j, "near_limit");
+  c.start_risk = r.Number(j, "start_risk");
+  c.goal_risk = r.Number(j, "goal_risk");
+  c.chekov = OutcomeFromJson(r, j, "chekov");
+  c.pchekov = OutcomeFromJson(r, j, "pchekov");
+  c.seconds = r.Number(j, "seconds");
   return c;
 }
 

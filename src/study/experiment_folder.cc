@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "json_reader.h"
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "pchekov/io.h"
@@ -49,12 +50,7 @@ std::string Short(const json& v) {
 int CheckConfig(const std::string& dir, const std::string& found_text,
                 const std::string& wanted_text) {
   const std::string path = dir + "/" + kConfig;
-  json found;
-  try {
-    found = json::parse(found_text);
-  } catch (const json::exception& e) {
-    throw Error(path + ": not valid JSON (" + e.what() + ")");
-  }
+  const json found = internal::ParseJson(found_text, path);
   if (!found.is_object() || !found.contains("cases") || !found.at("cases").is_number_integer()) {
     throw Error(path + ": has no integer \"cases\"; not a results folder of this program");
   }
