@@ -68,25 +68,6 @@ bool IsInstability(int i) {
   return i == mjWARN_BADQPOS || i == mjWARN_BADQVEL || i == mjWARN_BADQACC;
 }
 
-void CheckStd(const Eigen::VectorXd& v, const std::string& field, int dof) {
-  if (v.size() != dof) {
-    throw Error("Execute: noise field " + field + " has " + std::to_string(v.size()) +
-                " values, expected " + std::to_string(dof));
-  }
-  for (int i = 0; i < dof; ++i) {
-    if (!std::isfinite(v[i]) || v[i] < 0) {
-      throw Error("Execute: noise field " + field + "[" + std::to_string(i) +
-                  "] = " + Format(v[i]) + " must be finite and >= 0");
-    }
-  }
-}
-
-void CheckScalar(double v, const std::string& field) {
-  if (!std::isfinite(v) || v < 0) {
-    throw Error("Execute: noise field " + field + " = " + Format(v) + " must be finite and >= 0");
-  }
-}
-
 void CheckShape(const Eigen::MatrixXd& x, int rows, int cols, const std::string& what) {
   if (x.rows() != rows || x.cols() != cols || !x.allFinite()) {
     throw Error("Execute: lqg field " + what + " is " + std::to_string(x.rows()) + " x " +
@@ -201,33 +182,9 @@ void Executor::Impl::Validate() const {
       !std::isfinite(settings.hold_stiffness) || !std::isfinite(settings.hold_damping)) {
     throw Error("Execute: hold_stiffness and hold_damping must be finite and >= 0");
   }
+  CheckTrajectory(nominal, dof, "Execute");
   const int T = nominal.size();
-  if (T < 2)
-    throw Error("Execute: nominal trajectory has " + std::to_string(T) +
-                " waypoints, needs at least 2");
-  if (!(nominal.dt > 0) || !std::isfinite(nominal.dt)) {
-    throw Error("Execute: nominal trajectory dt = " + Format(nominal.dt) +
-                " s must be finite and > 0");
-  }
-  if (static_cast<int>(nominal.qd.size()) != T || static_cast<int>(nominal.qdd.size()) != T) {
-    throw Error("Execute: nominal trajectory has " + std::to_string(T) + " positions but " +
-                std::to_string(nominal.qd.size()) + " velocities and " +
-                std::to_string(nominal.qdd.size()) + " accelerations");
-  }
-  for (int t = 0; t < T; ++t) {
-    if (nominal.q[t].size() != dof || nominal.qd[t].size() != dof || !nominal.q[t].allFinite() ||
-        !nominal.qd[t].allFinite()) {
-      throw Error("Execute: nominal waypoint " + std::to_string(t) + " has " +
-                  std::to_string(nominal.q[t].size()) + " positions, expected " +
-                  std::to_string(dof) + " finite values");
-    }
-  }
-  CheckStd(noise.initial_position_std, "initial_position_std", dof);
-  CheckStd(noise.initial_velocity_std, "initial_velocity_std", dof);
-  CheckStd(noise.acceleration_psd, "acceleration_psd", dof);
-  CheckScalar(noise.camera_position_std, "camera_position_std");
-  CheckScalar(noise.camera_orientation_std, "camera_orientation_std");
-  CheckScalar(noise.encoder_std, "encoder_std");
+  noise.Validate(dof, "Execute", /*allow_zero_camera=*/true);
 
   if (lqg.substeps < 1) {
     throw Error("Execute: lqg has " + std::to_string(lqg.substeps) +

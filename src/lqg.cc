@@ -27,30 +27,6 @@ void CheckWeight(double w, const std::string& field, bool positive) {
   }
 }
 
-void CheckTrajectory(const Trajectory& trajectory, int dof) {
-  const int T = trajectory.size();
-  if (T < 2) {
-    throw Error("ComputeLqgMp: trajectory has " + std::to_string(T) +
-                " waypoints, needs at least 2");
-  }
-  if (!(trajectory.dt > 0) || !std::isfinite(trajectory.dt)) {
-    throw Error("ComputeLqgMp: trajectory dt = " + FormatValue(trajectory.dt) +
-                " s must be finite and > 0");
-  }
-  if (static_cast<int>(trajectory.qd.size()) != T || static_cast<int>(trajectory.qdd.size()) != T) {
-    throw Error("ComputeLqgMp: trajectory has " + std::to_string(T) + " positions but " +
-                std::to_string(trajectory.qd.size()) + " velocities and " +
-                std::to_string(trajectory.qdd.size()) + " accelerations");
-  }
-  for (int t = 0; t < T; ++t) {
-    if (trajectory.q[t].size() != dof || !trajectory.q[t].allFinite()) {
-      throw Error("ComputeLqgMp: trajectory waypoint " + std::to_string(t) + " has " +
-                  std::to_string(trajectory.q[t].size()) +
-                  " positions (expected " + std::to_string(dof) + " finite values)");
-    }
-  }
-}
-
 Eigen::MatrixXd Symmetrized(const Eigen::MatrixXd& X) { return 0.5 * (X + X.transpose()); }
 
 }  // namespace
@@ -108,13 +84,13 @@ std::vector<Eigen::MatrixXd> LqgResult::PositionCovariances() const {
 LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const NoiseModel& noise,
                        const LqgSettings& settings) {
   const int dof = robot.dof();
-  noise.Validate(dof);
+  noise.Validate(dof, "ComputeLqgMp");
   CheckWeight(settings.position_weight, "position_weight", false);
   CheckWeight(settings.velocity_weight, "velocity_weight", false);
   CheckWeight(settings.control_weight, "control_weight", true);
   CheckWeight(settings.final_weight, "final_weight", false);
   CheckWeight(settings.control_period, "control_period", false);
-  CheckTrajectory(trajectory, dof);
+  CheckTrajectory(trajectory, dof, "ComputeLqgMp");
 
   const int n = 2 * dof;
   const int m = noise.observation_size(dof);

@@ -13,14 +13,15 @@ namespace {
 std::string FormatValue(double v) { return fmt::format("{:g}", v); }
 
 // throws unless `v` has `dof` finite entries >= 0
-void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof) {
+void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof,
+                    const std::string& caller) {
   if (v.size() != dof) {
-    throw Error("NoiseModel::Validate: field " + field + " has " + std::to_string(v.size()) +
+    throw Error(caller + ": noise field " + field + " has " + std::to_string(v.size()) +
                 " values, expected " + std::to_string(dof));
   }
   for (int i = 0; i < dof; ++i) {
     if (!std::isfinite(v[i]) || v[i] < 0) {
-      throw Error("NoiseModel::Validate: field " + field + "[" + std::to_string(i) + "] = " +
+      throw Error(caller + ": noise field " + field + "[" + std::to_string(i) + "] = " +
                   FormatValue(v[i]) + " must be finite and >= 0");
     }
   }
@@ -58,21 +59,25 @@ NoiseModel NoiseModel::Scaled(double factor) const {
   return scaled;
 }
 
-void NoiseModel::Validate(int dof) const {
-  if (dof <= 0) throw Error("NoiseModel::Validate: dof = " + std::to_string(dof) + " must be > 0");
-  CheckStdVector(initial_position_std, "initial_position_std", dof);
-  CheckStdVector(initial_velocity_std, "initial_velocity_std", dof);
-  CheckStdVector(acceleration_psd, "acceleration_psd", dof);
-  if (!std::isfinite(camera_position_std) || !(camera_position_std > 0)) {
-    throw Error("NoiseModel::Validate: field camera_position_std = " +
-                FormatValue(camera_position_std) + " m must be finite and > 0");
+void NoiseModel::Validate(int dof, const std::string& caller, bool allow_zero_camera) const {
+  if (dof <= 0) throw Error(caller + ": dof = " + std::to_string(dof) + " must be > 0");
+  CheckStdVector(initial_position_std, "initial_position_std", dof, caller);
+  CheckStdVector(initial_velocity_std, "initial_velocity_std", dof, caller);
+  CheckStdVector(acceleration_psd, "acceleration_psd", dof, caller);
+  const char* camera_rule = allow_zero_camera ? " must be finite and >= 0" : " must be finite and > 0";
+  const auto camera_ok = [&](double v) {
+    return std::isfinite(v) && (allow_zero_camera ? v >= 0 : v > 0);
+  };
+  if (!camera_ok(camera_position_std)) {
+    throw Error(caller + ": noise field camera_position_std = " +
+                FormatValue(camera_position_std) + " m" + camera_rule);
   }
-  if (!std::isfinite(camera_orientation_std) || !(camera_orientation_std > 0)) {
-    throw Error("NoiseModel::Validate: field camera_orientation_std = " +
-                FormatValue(camera_orientation_std) + " rad must be finite and > 0");
+  if (!camera_ok(camera_orientation_std)) {
+    throw Error(caller + ": noise field camera_orientation_std = " +
+                FormatValue(camera_orientation_std) + " rad" + camera_rule);
   }
   if (!std::isfinite(encoder_std) || encoder_std < 0) {
-    throw Error("NoiseModel::Validate: field encoder_std = " + FormatValue(encoder_std) +
+    throw Error(caller + ": noise field encoder_std = " + FormatValue(encoder_std) +
                 " rad must be finite and >= 0");
   }
 }

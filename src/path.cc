@@ -1,5 +1,7 @@
 #include "pchekov/path.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -43,6 +45,31 @@ Hermite BasisD1(double u) {
 Hermite BasisD2(double u) { return {12 * u - 6, 6 * u - 4, -12 * u + 6, 6 * u - 2}; }
 
 }  // namespace
+
+void CheckTrajectory(const Trajectory& trajectory, int dof, const std::string& caller) {
+  const int T = trajectory.size();
+  if (T < 2) {
+    throw Error(caller + ": trajectory has " + std::to_string(T) + " waypoints, needs at least 2");
+  }
+  if (!(trajectory.dt > 0) || !std::isfinite(trajectory.dt)) {
+    throw Error(fmt::format("{}: trajectory dt = {:g} s must be finite and > 0", caller,
+                            trajectory.dt));
+  }
+  if (static_cast<int>(trajectory.qd.size()) != T || static_cast<int>(trajectory.qdd.size()) != T) {
+    throw Error(caller + ": trajectory has " + std::to_string(T) + " positions but " +
+                std::to_string(trajectory.qd.size()) + " velocities and " +
+                std::to_string(trajectory.qdd.size()) + " accelerations");
+  }
+  for (int t = 0; t < T; ++t) {
+    const Eigen::VectorXd& q = trajectory.q[t];
+    const Eigen::VectorXd& qd = trajectory.qd[t];
+    if (q.size() != dof || qd.size() != dof || !q.allFinite() || !qd.allFinite()) {
+      throw Error(caller + ": trajectory waypoint " + std::to_string(t) + " has " +
+                  std::to_string(q.size()) + " positions and " + std::to_string(qd.size()) +
+                  " velocities, expected " + std::to_string(dof) + " finite values each");
+    }
+  }
+}
 
 double PathLength(const Path& path) {
   double length = 0;

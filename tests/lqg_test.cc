@@ -489,6 +489,14 @@ TEST(LqgValidate, ErrorsNameTheFieldAndValue) {
     ExpectErrorNaming([&] { n.Validate(7); }, {"camera_orientation_std", "-0.5"});
   }
   {
+    // an executor may simulate a noise-free camera, never a negative std; errors name the caller
+    NoiseModel n = ok;
+    n.camera_position_std = 0;
+    EXPECT_NO_THROW(n.Validate(7, "Execute", true));
+    n.camera_position_std = -1e-3;
+    ExpectErrorNaming([&] { n.Validate(7, "Execute", true); }, {"Execute:", "camera_position_std"});
+  }
+  {
     NoiseModel n = ok;
     n.encoder_std = -1e-3;
     ExpectErrorNaming([&] { n.Validate(7); }, {"encoder_std", "-0.001"});

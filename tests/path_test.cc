@@ -138,6 +138,32 @@ TEST(Path, EvenlySpacedStraightPathHasExpectedVelocities) {
   EXPECT_LT((two.qdd[0] - 6 * v / dt).norm(), 1e-9);
 }
 
+TEST(Path, CheckTrajectoryNamesTheCallerAndWhatIsWrong) {
+  const Trajectory good = TimeParameterize({Eigen::VectorXd::Zero(3), Eigen::VectorXd::Ones(3)}, 0.1);
+  EXPECT_NO_THROW(CheckTrajectory(good, 3, "Plan"));
+  auto message = [](const Trajectory& t, int dof) {
+    try {
+      CheckTrajectory(t, dof, "Plan");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(message(good, 4).rfind("Plan: trajectory waypoint 0 has 3 positions", 0), 0u);
+  Trajectory one = good;
+  one.q.resize(1);
+  EXPECT_EQ(message(one, 3), "Plan: trajectory has 1 waypoints, needs at least 2");
+  Trajectory bad_dt = good;
+  bad_dt.dt = 0;
+  EXPECT_EQ(message(bad_dt, 3), "Plan: trajectory dt = 0 s must be finite and > 0");
+  Trajectory no_qdd = good;
+  no_qdd.qdd.clear();
+  EXPECT_EQ(message(no_qdd, 3), "Plan: trajectory has 2 positions but 2 velocities and 0 accelerations");
+  Trajectory nan_qd = good;
+  nan_qd.qd[1][2] = NAN;
+  EXPECT_NE(message(nan_qd, 3).find("waypoint 1"), std::string::npos);
+}
+
 TEST(Path, BadInputThrows) {
   EXPECT_THROW(Resample({Vec({0, 0})}, 5), Error);
   EXPECT_THROW(Resample({}, 5), Error);

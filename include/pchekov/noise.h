@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <string>
 
 namespace pchekov {
 
@@ -39,9 +40,11 @@ struct NoiseModel {
   NoiseModel Scaled(double factor) const;
   // Number of observation components: 6, plus dof with encoders.
   int observation_size(int dof) const { return encoder_std > 0 ? 6 + dof : 6; }
-  // Throws pchekov::Error naming the field when a size is not `dof`, a value is negative or
-  // non-finite, or a camera std is zero (the observation covariance must be positive definite).
-  void Validate(int dof) const;
+  // Throws pchekov::Error naming `caller` and the field when a size is not `dof`, a value is
+  // negative or non-finite, or a camera std is zero (LQG-MP's observation covariance must be
+  // positive definite; `allow_zero_camera` lets an executor simulate a noise-free camera).
+  void Validate(int dof, const std::string& caller = "NoiseModel::Validate",
+                bool allow_zero_camera = false) const;
 };
 
 }  // namespace pchekov

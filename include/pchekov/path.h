@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 namespace pchekov {
@@ -26,6 +27,11 @@ struct Trajectory {
   int size() const { return static_cast<int>(q.size()); }
   double duration() const { return dt * (size() - 1); }
 };
+
+// Throws pchekov::Error naming `caller` unless `trajectory` has at least 2 waypoints, a finite
+// dt > 0, as many velocities and accelerations as positions, and finite positions and
+// velocities of `dof` joints at every waypoint.
+void CheckTrajectory(const Trajectory& trajectory, int dof, const std::string& caller);
 
 // Time parameterization: the clamped cubic spline through waypoints `q` spaced `dt` apart that
 // starts and ends at rest; qd and qdd are its derivatives at the waypoints.
