@@ -10,12 +10,12 @@
 #include <cmath>
 #include <limits>
 #include <random>
-#include <sstream>
 
 #include "joint_drive.h"
 #include "parallel.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
+#include "text.h"
 
 namespace pchekov {
 namespace {
@@ -26,13 +26,6 @@ std::uint64_t SplitMix64(std::uint64_t z) {
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
   return z ^ (z >> 31);
-}
-
-std::string Format(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
 }
 
 // the distance below which the exact margin-0 check decides (m); margin queries on the pair
@@ -172,10 +165,10 @@ void Executor::Impl::Validate() const {
     throw Error("Execute: threads = " + std::to_string(settings.threads) + " must be >= 0");
   }
   if (!(settings.trace_dt >= 0) || !std::isfinite(settings.trace_dt)) {
-    throw Error("Execute: trace_dt = " + Format(settings.trace_dt) + " s must be finite and >= 0");
+    throw Error("Execute: trace_dt = " + internal::Num(settings.trace_dt) + " s must be finite and >= 0");
   }
   if (!(settings.skip_distance > 0) || !std::isfinite(settings.skip_distance)) {
-    throw Error("Execute: skip_distance = " + Format(settings.skip_distance) +
+    throw Error("Execute: skip_distance = " + internal::Num(settings.skip_distance) +
                 " m must be finite and > 0");
   }
   if (!(settings.hold_stiffness >= 0 && settings.hold_damping >= 0) ||
@@ -200,8 +193,8 @@ void Executor::Impl::Validate() const {
                 " control steps per interval (expected J = " + std::to_string(J) + ", J, J - 1)");
   }
   if (std::abs(lqg.dt - nominal.dt) > 1e-9 * nominal.dt) {
-    throw Error("Execute: lqg dt = " + Format(lqg.dt) +
-                " s differs from the trajectory's dt = " + Format(nominal.dt) + " s");
+    throw Error("Execute: lqg dt = " + internal::Num(lqg.dt) +
+                " s differs from the trajectory's dt = " + internal::Num(nominal.dt) + " s");
   }
   const int m = static_cast<int>(lqg.K[0].cols());
   if (m != 6 && m != 6 + dof) {

@@ -6,23 +6,16 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 
 #include "pchekov/error.h"
+#include "text.h"
 
 namespace pchekov {
 namespace {
 
-std::string FormatValue(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
-}
-
 void CheckWeight(double w, const std::string& field, bool positive) {
   if (!std::isfinite(w) || w < 0 || (positive && w == 0)) {
-    throw Error("ComputeLqgMp: field LqgSettings::" + field + " = " + FormatValue(w) +
+    throw Error("ComputeLqgMp: field LqgSettings::" + field + " = " + internal::Num(w) +
                 (positive ? " must be finite and > 0" : " must be finite and >= 0"));
   }
 }

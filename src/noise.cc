@@ -6,11 +6,10 @@
 #include <string>
 
 #include "pchekov/error.h"
+#include "text.h"
 
 namespace pchekov {
 namespace {
-
-std::string FormatValue(double v) { return fmt::format("{:g}", v); }
 
 // throws unless `v` has `dof` finite entries >= 0
 void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof,
@@ -22,7 +21,7 @@ void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof,
   for (int i = 0; i < dof; ++i) {
     if (!std::isfinite(v[i]) || v[i] < 0) {
       throw Error(caller + ": noise field " + field + "[" + std::to_string(i) + "] = " +
-                  FormatValue(v[i]) + " must be finite and >= 0");
+                  internal::Num(v[i]) + " must be finite and >= 0");
     }
   }
 }
@@ -70,14 +69,14 @@ void NoiseModel::Validate(int dof, const std::string& caller, bool allow_zero_ca
   };
   if (!camera_ok(camera_position_std)) {
     throw Error(caller + ": noise field camera_position_std = " +
-                FormatValue(camera_position_std) + " m" + camera_rule);
+                internal::Num(camera_position_std) + " m" + camera_rule);
   }
   if (!camera_ok(camera_orientation_std)) {
     throw Error(caller + ": noise field camera_orientation_std = " +
-                FormatValue(camera_orientation_std) + " rad" + camera_rule);
+                internal::Num(camera_orientation_std) + " rad" + camera_rule);
   }
   if (!std::isfinite(encoder_std) || encoder_std < 0) {
-    throw Error(caller + ": noise field encoder_std = " + FormatValue(encoder_std) +
+    throw Error(caller + ": noise field encoder_std = " + internal::Num(encoder_std) +
                 " rad must be finite and >= 0");
   }
 }

@@ -24,15 +24,7 @@ const std::vector<double>& TestedRisks(const TrajectoryRisk& risk, const PChekov
 
 double Sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
 
-// settings.noise, or the robot's declared noise model when its vectors are empty
-NoiseModel ResolvedNoise(const PChekovSettings& s, const Robot& robot) {
-  const NoiseModel& n = s.noise;
-  const bool empty = n.initial_position_std.size() == 0 && n.initial_velocity_std.size() == 0 &&
-                     n.acceleration_psd.size() == 0;
-  return empty ? robot.noise() : n;
-}
-
-void CheckSettings(const PChekovSettings& s, const Robot& robot) {
+void CheckSettings(const PChekovSettings& s) {
   auto fail = [](const std::string& what, double v) {
     throw Error("PChekov: " + what + " " + std::to_string(v));
   };
@@ -49,7 +41,6 @@ void CheckSettings(const PChekovSettings& s, const Robot& robot) {
   if (!(s.screen_factor >= 1) || !std::isfinite(s.screen_factor)) {
     fail("screen_factor must be finite and >= 1, got", s.screen_factor);
   }
-  ResolvedNoise(s, robot).Validate(robot.dof());
 }
 
 struct Assessment {
@@ -138,10 +129,10 @@ std::vector<double> ReallocateRisk(const std::vector<double>& bounds,
 PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
                                const PChekovSettings& settings) {
   const auto t0 = Clock::now();
-  CheckSettings(settings, checker.robot());
+  CheckSettings(settings);
   PChekovResult result;
   result.plan = plan;
-  result.noise = ResolvedNoise(settings, checker.robot());
+  result.noise = checker.robot().noise();
   if (plan.status != PlanStatus::kSuccess) {
     result.status = PChekovStatus::kPlanningFailure;
     result.message = "deterministic Chekov: " + ToString(plan.status) + " (" + plan.message + ")";
@@ -171,7 +162,7 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
 }
 
 void ValidatePChekovSettings(const CollisionChecker& checker, const PChekovSettings& settings) {
-  CheckSettings(settings, checker.robot());
+  CheckSettings(settings);
   const double max_hit_in = MaxHitIn(checker, settings);
   if (settings.initial_hit_in > max_hit_in + 1e-9) {
     throw Error(
@@ -249,7 +240,7 @@ class PlanLoop {
         t0_(Clock::now() -
             std::chrono::duration_cast<Clock::duration>(
                 std::chrono::duration<double>(first ? first->plan.timings.total : 0.0))),
-        noise_(ResolvedNoise(s, checker.robot())),
+        noise_(checker.robot().noise()),
         screen_(ScreenSettings(s, checker.robot().dof())),
         T_(s.chekov.trajopt.waypoints),
         n_(Discrete(s) ? T_ : T_ - 1),

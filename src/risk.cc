@@ -13,6 +13,7 @@
 #include "parallel.h"
 #include "pchekov/error.h"
 #include "pchekov/quadrature.h"
+#include "text.h"
 #include "timing.h"
 
 namespace pchekov {
@@ -31,12 +32,6 @@ constexpr double kCenterSpacing = 0.02;
 constexpr double kNodeQuery = 0.06;
 // most straight pieces a segment's spline is split into
 constexpr int kMaxPieces = 16;
-
-std::string Num(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", x);
-  return buffer;
-}
 
 // sigma = L L^T with L lower triangular; columns of zero-variance directions are zero
 struct Factor {
@@ -57,8 +52,8 @@ Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::s
   const double largest = covariance.cwiseAbs().maxCoeff();
   const double asymmetry = (covariance - covariance.transpose()).cwiseAbs().maxCoeff();
   if (asymmetry > 1e-9 * largest) {
-    throw Error(what + " is not symmetric: largest |S - S^T| entry " + Num(asymmetry) +
-                " against largest |S| entry " + Num(largest));
+    throw Error(what + " is not symmetric: largest |S - S^T| entry " + internal::Num(asymmetry) +
+                " against largest |S| entry " + internal::Num(largest));
   }
   const Eigen::MatrixXd s = 0.5 * (covariance + covariance.transpose());
   Factor f;
@@ -69,8 +64,8 @@ Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::s
   const double lowest = eigen.eigenvalues()[0];
   const double highest = eigen.eigenvalues()[dof - 1];
   if (!(scale > 0) || lowest < -1e-9 * highest) {
-    throw Error(what + " is not positive semi-definite: smallest eigenvalue " + Num(lowest) +
-                ", largest " + Num(highest));
+    throw Error(what + " is not positive semi-definite: smallest eigenvalue " + internal::Num(lowest) +
+                ", largest " + internal::Num(highest));
   }
   // semi-definite cholesky: a pivot at rounding level makes a zero column
   for (int k = 0; k < dof; ++k) {
@@ -85,7 +80,7 @@ Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::s
   const double residual = (f.L * f.L.transpose() - s).cwiseAbs().maxCoeff();
   if (residual > 1e-6 * scale) {
     throw Error(what + " is not positive semi-definite: its cholesky factor misses it by " +
-                Num(residual) + " (largest variance " + Num(scale) + ")");
+                internal::Num(residual) + " (largest variance " + internal::Num(scale) + ")");
   }
   return f;
 }
@@ -100,7 +95,7 @@ void ValidateSettings(const RiskSettings& s, int dof, const std::string& caller)
   }
   if (!(s.edge_resolution > 0) || !std::isfinite(s.edge_resolution)) {
     throw Error(caller + ": settings.edge_resolution must be finite and > 0 m, got " +
-                Num(s.edge_resolution));
+                internal::Num(s.edge_resolution));
   }
   if (s.threads < 0 || s.threads > kMaxThreads) {
     throw Error(caller + ": settings.threads must be in 0.." + std::to_string(kMaxThreads) +
@@ -306,15 +301,9 @@ RiskMode RiskModeFromString(const std::string& name) {
   throw Error("RiskModeFromString: unknown mode '" + name + "' (discrete or continuous)");
 }
 
-RiskSettings QmcRiskSettings(int samples) {
-  RiskSettings s;
-  s.estimator = RiskEstimator::kQuasiMonteCarlo;
-  s.samples = samples;
-  return s;
-}
-
 long SamplePoints(const RiskSettings& settings, int dof) {
-  if (settings.samples > 0) return settings.samples;
+  const bool sampled = settings.estimator != RiskEstimator::kGaussHermite;
+  if (sampled && settings.samples > 0) return settings.samples;
   return std::lround(std::pow(static_cast<double>(settings.nodes), dof));
 }
 
@@ -343,7 +332,7 @@ void ValidateTrajectory(const Trajectory& trajectory,
         !std::isfinite(trajectory.dt)) {
       throw Error(caller + ": continuous mode needs the trajectory's velocities (" +
                   std::to_string(trajectory.qd.size()) + " for " + std::to_string(T) +
-                  " waypoints) and dt > 0 (got " + Num(trajectory.dt) + ")");
+                  " waypoints) and dt > 0 (got " + internal::Num(trajectory.dt) + ")");
     }
   }
 }

@@ -15,11 +15,10 @@
 #include "hash.h"
 #include "pchekov/error.h"
 #include "pchekov/mujoco_log.h"
+#include "text.h"
 
 namespace pchekov {
 namespace {
-
-std::string FormatValue(double v) { return fmt::format("{:g}", v); }
 
 // the compiled model in MuJoCo's binary format: covers included files and defaults
 std::string HashModel(const mjModel* m) {
@@ -122,7 +121,7 @@ std::optional<Eigen::VectorXd> NonNegativeEntry(const mjModel* m, const std::str
   for (int i = 0; i < size; ++i) {
     const double x = (*data)[n == 1 ? 0 : i];
     if (!std::isfinite(x) || x < 0) {
-      throw Error(where + ", " + entry + ": value " + FormatValue(x) + " must be finite and >= 0");
+      throw Error(where + ", " + entry + ": value " + internal::Num(x) + " must be finite and >= 0");
     }
     v[i] = x;
   }
@@ -240,7 +239,7 @@ void Robot::ReadJoints(const std::string& where) {
   for (int i = 0; i < n; ++i) {
     if (!(vmax_[i] > 0) || !std::isfinite(vmax_[i])) {
       throw Error(where + ", " + vname + ": the limit of joint '" + joint_names_[i] + "' is " +
-                  FormatValue(vmax_[i]) + "; velocity limits must be positive and finite (rad/s)");
+                  internal::Num(vmax_[i]) + "; velocity limits must be positive and finite (rad/s)");
     }
   }
   ReadTorqueLimits();
@@ -339,13 +338,13 @@ void Robot::CheckConfiguration(const Eigen::VectorXd& q, const std::string& what
   }
   for (int i = 0; i < dof(); ++i) {
     if (!std::isfinite(q[i])) {
-      throw Error(what + ": joint " + joint_names_[i] + " is not finite (" + FormatValue(q[i]) +
+      throw Error(what + ": joint " + joint_names_[i] + " is not finite (" + internal::Num(q[i]) +
                   ")");
     }
     if (q[i] < lower_[i] - tolerance || q[i] > upper_[i] + tolerance) {
-      throw Error(what + ": joint " + joint_names_[i] + " = " + FormatValue(q[i]) +
-                  " rad is outside its limits [" + FormatValue(lower_[i]) + ", " +
-                  FormatValue(upper_[i]) + "]");
+      throw Error(what + ": joint " + joint_names_[i] + " = " + internal::Num(q[i]) +
+                  " rad is outside its limits [" + internal::Num(lower_[i]) + ", " +
+                  internal::Num(upper_[i]) + "]");
     }
   }
 }
@@ -376,6 +375,11 @@ Matrix6Xd Robot::EndEffectorJacobian(mjData* d, const Eigen::VectorXd& q) const 
     }
   }
   return J;
+}
+
+void Robot::set_noise(NoiseModel noise) {
+  noise.Validate(dof(), "Robot::set_noise");
+  noise_ = std::move(noise);
 }
 
 }  // namespace pchekov

@@ -5,12 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "ipopt_solver.h"
 #include "pchekov/error.h"
 #include "pchekov/time_scaling.h"
 #include "qp_solver.h"
+#include "text.h"
 #include "timing.h"
 
 namespace pchekov {
@@ -147,13 +147,6 @@ struct EdgeFailure {
   int edge = 0;
   double s = 0;
 };
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
-}
 
 class WholeNlp;
 
@@ -579,10 +572,10 @@ std::string Solver::ViolationMessage(const Evaluation& e) const {
   std::string message = "converged with constraints violated";
   if (worst_state < 0) return message + ": an edge between waypoints collides";
   const State& st = states_[worst_state];
-  return message + ": distance " + Num(e.min_distance[worst_state]) + " m < bound " +
-         Num(Bound(st)) + " m at " +
+  return message + ": distance " + internal::Num(e.min_distance[worst_state]) + " m < bound " +
+         internal::Num(Bound(st)) + " m at " +
          (st.s == 0 ? "waypoint " + std::to_string(st.a)
-                    : "s = " + Num(st.s) + " between waypoints " + std::to_string(st.a) + " and " +
+                    : "s = " + internal::Num(st.s) + " between waypoints " + std::to_string(st.a) + " and " +
                           std::to_string(st.a + 1));
 }
 
@@ -608,7 +601,7 @@ TrajOptResult Solver::RunSco() {
         const TrajOptStatus limit =
             out_of_time ? TrajOptStatus::kTimeLimit : TrajOptStatus::kIterationLimit;
         const std::string what =
-            out_of_time ? "time limit " + Num(settings_.time_limit) + " s"
+            out_of_time ? "time limit " + internal::Num(settings_.time_limit) + " s"
                         : "iteration limit " + std::to_string(settings_.max_iterations);
         if (e.waypoints_ok && CheckEdges(q_).empty()) {
           return Finish(TrajOptStatus::kSuccess, "constraints hold; stopped at the " + what, e);
@@ -656,7 +649,7 @@ TrajOptResult Solver::RunSco() {
         }
         trust_ = kTrustShrink * std::min(trust_, step);
         if (trust_ < kMinTrust) {
-          stop = "trust region below " + Num(kMinTrust) + " rad";
+          stop = "trust region below " + internal::Num(kMinTrust) + " rad";
           converged = true;
         }
       }
@@ -950,9 +943,9 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
       if (!std::isfinite(q[i])) return what + "[" + std::to_string(i) + "] is not finite";
       if (limits &&
           (q[i] < robot.lower_limits()[i] - 1e-9 || q[i] > robot.upper_limits()[i] + 1e-9)) {
-        return what + "[" + std::to_string(i) + "] = " + Num(q[i]) + " rad is outside the " +
-               robot.joint_names()[i] + " limits [" + Num(robot.lower_limits()[i]) + ", " +
-               Num(robot.upper_limits()[i]) + "]";
+        return what + "[" + std::to_string(i) + "] = " + internal::Num(q[i]) + " rad is outside the " +
+               robot.joint_names()[i] + " limits [" + internal::Num(robot.lower_limits()[i]) + ", " +
+               internal::Num(robot.upper_limits()[i]) + "]";
       }
     }
     return "";
@@ -962,49 +955,49 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
   auto positive = [](double v) { return v > 0 && std::isfinite(v); };
   auto nonnegative = [](double v) { return v >= 0 && std::isfinite(v); };
   if (!nonnegative(s.safety_distance)) {
-    return "settings.safety_distance = " + Num(s.safety_distance) + " m is not >= 0";
+    return "settings.safety_distance = " + internal::Num(s.safety_distance) + " m is not >= 0";
   }
   if (!positive(s.velocity_fraction)) {
-    return "settings.velocity_fraction = " + Num(s.velocity_fraction) + " is not > 0";
+    return "settings.velocity_fraction = " + internal::Num(s.velocity_fraction) + " is not > 0";
   }
   if (!nonnegative(s.joint_limit_margin)) {
-    return "settings.joint_limit_margin = " + Num(s.joint_limit_margin) + " rad is not >= 0";
+    return "settings.joint_limit_margin = " + internal::Num(s.joint_limit_margin) + " rad is not >= 0";
   }
   if (!(s.torque_fraction > 0 && s.torque_fraction <= 1)) {
-    return "settings.torque_fraction = " + Num(s.torque_fraction) + " is not in (0, 1]";
+    return "settings.torque_fraction = " + internal::Num(s.torque_fraction) + " is not in (0, 1]";
   }
-  if (!positive(s.min_dt)) return "settings.min_dt = " + Num(s.min_dt) + " s is not > 0";
+  if (!positive(s.min_dt)) return "settings.min_dt = " + internal::Num(s.min_dt) + " s is not > 0";
   if (!nonnegative(s.penalty_weight)) {
-    return "settings.penalty_weight = " + Num(s.penalty_weight) + " is not >= 0";
+    return "settings.penalty_weight = " + internal::Num(s.penalty_weight) + " is not >= 0";
   }
   if (!positive(s.penalty_radius)) {
-    return "settings.penalty_radius = " + Num(s.penalty_radius) + " rad is not > 0";
+    return "settings.penalty_radius = " + internal::Num(s.penalty_radius) + " rad is not > 0";
   }
   if (!positive(s.edge_resolution)) {
-    return "settings.edge_resolution = " + Num(s.edge_resolution) + " m is not > 0";
+    return "settings.edge_resolution = " + internal::Num(s.edge_resolution) + " m is not > 0";
   }
   if (s.max_iterations < 0) {
     return "settings.max_iterations = " + std::to_string(s.max_iterations) + " is negative";
   }
   if (!positive(s.time_limit)) {
-    return "settings.time_limit = " + Num(s.time_limit) + " s is not > 0";
+    return "settings.time_limit = " + internal::Num(s.time_limit) + " s is not > 0";
   }
   if (!nonnegative(s.query_margin)) {
-    return "settings.query_margin = " + Num(s.query_margin) + " m is not >= 0";
+    return "settings.query_margin = " + internal::Num(s.query_margin) + " m is not >= 0";
   }
   if (!positive(s.trust_region)) {
-    return "settings.trust_region = " + Num(s.trust_region) + " rad is not > 0";
+    return "settings.trust_region = " + internal::Num(s.trust_region) + " rad is not > 0";
   }
   if (!nonnegative(s.cost_tolerance)) {
-    return "settings.cost_tolerance = " + Num(s.cost_tolerance) + " is not >= 0";
+    return "settings.cost_tolerance = " + internal::Num(s.cost_tolerance) + " is not >= 0";
   }
   if (!positive(s.initial_penalty)) {
-    return "settings.initial_penalty = " + Num(s.initial_penalty) + " is not > 0";
+    return "settings.initial_penalty = " + internal::Num(s.initial_penalty) + " is not > 0";
   }
   for (int i = 0; i < dof; ++i) {
     if (!positive(robot.velocity_limits()[i])) {
       return "robot velocity limit of " + robot.joint_names()[i] + " = " +
-             Num(robot.velocity_limits()[i]) + " rad/s is not > 0";
+             internal::Num(robot.velocity_limits()[i]) + " rad/s is not > 0";
     }
   }
   // problem
@@ -1027,17 +1020,17 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
   for (size_t t = 0; t < problem.hit_in.size(); ++t) {
     const double h = problem.hit_in[t];
     if (!nonnegative(h)) {
-      return "hit_in[" + std::to_string(t) + "] = " + Num(h) + " m is not >= 0";
+      return "hit_in[" + std::to_string(t) + "] = " + internal::Num(h) + " m is not >= 0";
     }
     if (s.safety_distance + h + kTargetMargin >= max_query) {
-      return "hit_in[" + std::to_string(t) + "] = " + Num(h) + " m plus safety_distance " +
-             Num(s.safety_distance) + " m reaches the checker's max_query_distance " +
-             Num(max_query) + " m";
+      return "hit_in[" + std::to_string(t) + "] = " + internal::Num(h) + " m plus safety_distance " +
+             internal::Num(s.safety_distance) + " m reaches the checker's max_query_distance " +
+             internal::Num(max_query) + " m";
     }
   }
   if (s.safety_distance + kTargetMargin >= max_query) {
-    return "settings.safety_distance = " + Num(s.safety_distance) +
-           " m reaches the checker's max_query_distance " + Num(max_query) + " m";
+    return "settings.safety_distance = " + internal::Num(s.safety_distance) +
+           " m reaches the checker's max_query_distance " + internal::Num(max_query) + " m";
   }
   for (size_t k = 0; k < problem.penalties.size(); ++k) {
     const auto& p = problem.penalties[k];

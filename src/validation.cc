@@ -17,19 +17,14 @@
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
+#include "text.h"
 
 namespace pchekov {
 namespace {
 
 using Json = nlohmann::ordered_json;
 
-std::string Format(double v, int precision = 3) {
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.*g", precision, v);
-  return text;
-}
-
-std::string Percent(double v) { return Format(100 * v, 3) + "%"; }
+std::string Percent(double v) { return internal::Num(100 * v, 3) + "%"; }
 
 double RelativeError(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected,
                      double scale) {
@@ -60,7 +55,7 @@ void CheckSettings(const ValidationSettings& s) {
       {"risk_tolerance", s.risk_tolerance}};
   for (const auto& [name, value] : positive) {
     if (!(value > 0) || !std::isfinite(value)) {
-      throw Error(std::string("ValidateModels: field ") + name + " = " + Format(value, 6) +
+      throw Error(std::string("ValidateModels: field ") + name + " = " + internal::Num(value) +
                   " must be finite and > 0");
     }
   }
@@ -432,9 +427,9 @@ Json Number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 double ChiSquareQuantile(double p, double k) {
   if (!(k > 0) || !std::isfinite(k)) {
-    throw Error("ChiSquareQuantile: degrees of freedom k = " + Format(k, 6) + " must be > 0");
+    throw Error("ChiSquareQuantile: degrees of freedom k = " + internal::Num(k) + " must be > 0");
   }
-  if (!(p > 0 && p < 1)) throw Error("ChiSquareQuantile: p = " + Format(p, 6) + " not in (0, 1)");
+  if (!(p > 0 && p < 1)) throw Error("ChiSquareQuantile: p = " + internal::Num(p) + " not in (0, 1)");
   // Boost.Math reports through errno and the value it returns instead of throwing
   namespace policies = boost::math::policies;
   using NoThrow = policies::policy<policies::domain_error<policies::errno_on_error>,
@@ -445,8 +440,8 @@ double ChiSquareQuantile(double p, double k) {
   const double x =
       boost::math::quantile(boost::math::chi_squared_distribution<double, NoThrow>(k), p);
   if (!std::isfinite(x)) {
-    throw Error("ChiSquareQuantile: no finite quantile p = " + Format(p, 6) + " for k = " +
-                Format(k, 6));
+    throw Error("ChiSquareQuantile: no finite quantile p = " + internal::Num(p) + " for k = " +
+                internal::Num(k));
   }
   return x;
 }
@@ -590,13 +585,13 @@ void SayObservationDisagreements(const ObservationValidation& obs,
                                  std::vector<std::string>& say) {
   if (obs.max_jacobian_error > settings.jacobian_tolerance) {
     say.push_back("observation: H_t differs from finite differences of the end-effector pose "
-                  "by " + Format(obs.max_jacobian_error) + " relative (bound " +
-                  Format(settings.jacobian_tolerance) + ")");
+                  "by " + internal::Num(obs.max_jacobian_error, 3) + " relative (bound " +
+                  internal::Num(settings.jacobian_tolerance, 3) + ")");
   }
   if (obs.max_nonlinearity > settings.nonlinearity_tolerance) {
     say.push_back("observation: the pose is not linear over the predicted spread: first-order "
                   "error " + Percent(obs.max_nonlinearity) + " of the spread at " +
-                  Format(settings.probe_sigmas) + " sigma (bound " +
+                  internal::Num(settings.probe_sigmas, 3) + " sigma (bound " +
                   Percent(settings.nonlinearity_tolerance) + ")");
   }
 }
@@ -624,9 +619,9 @@ void SayDistributionDisagreements(const DistributionValidation& dist, int T,
   if (dist.waypoints[worst_offset].offset_mahalanobis > 1) {
     const DistributionWaypoint& w = dist.waypoints[worst_offset];
     say.push_back("executor: a noise-free execution deviates from the nominal by up to " +
-                  Format(w.offset_velocity) + " rad/s in velocity and " +
-                  Format(w.offset_position) + " rad in position at waypoint " +
-                  std::to_string(worst_offset) + " (" + Format(std::sqrt(w.offset_mahalanobis)) +
+                  internal::Num(w.offset_velocity, 3) + " rad/s in velocity and " +
+                  internal::Num(w.offset_position, 3) + " rad in position at waypoint " +
+                  std::to_string(worst_offset) + " (" + internal::Num(std::sqrt(w.offset_mahalanobis), 3) +
                   " predicted std): waypoint_deviation is measured against the spline's qd* while "
                   "the executor tracks backward-difference velocities; the checks above subtract "
                   "this offset");
@@ -649,9 +644,9 @@ void SayRiskDisagreements(const RiskValidation& risk, const ValidationSettings& 
     for (const RiskWaypoint& w : risk.waypoints) outside += !w.ok;
     if (outside > 0) {
       say.push_back("risk: the predicted waypoint risk is outside the executions' 95% interval "
-                    "(+- " + Format(settings.risk_tolerance) + ") at " + std::to_string(outside) +
+                    "(+- " + internal::Num(settings.risk_tolerance, 3) + ") at " + std::to_string(outside) +
                     " of " + std::to_string(T) + " waypoints; predicted sum " +
-                    Format(risk.predicted_sum) + ", empirical sum " + Format(risk.empirical_sum));
+                    internal::Num(risk.predicted_sum, 3) + ", empirical sum " + internal::Num(risk.empirical_sum, 3));
     }
   }
   if (risk.checker_mismatches > 0) {
@@ -826,7 +821,7 @@ std::string ValidationToText(const ValidationReport& r) {
   std::ostringstream out;
   char line[256];
   const ValidationSettings& s = r.settings;
-  out << "model validation: " << r.waypoints << " waypoints, dt " << Format(r.dt) << " s, "
+  out << "model validation: " << r.waypoints << " waypoints, dt " << internal::Num(r.dt, 3) << " s, "
       << r.runs << " runs, seed " << r.seed << "\n\n";
 
   const DynamicsValidation& dyn = r.dynamics;
@@ -850,8 +845,8 @@ std::string ValidationToText(const ValidationReport& r) {
   out << line;
 
   const ObservationValidation& obs = r.observation;
-  out << "observation (H_t vs finite differences, bound " << Format(s.jacobian_tolerance)
-      << "; first-order error at " << Format(s.probe_sigmas) << " sigma, bound "
+  out << "observation (H_t vs finite differences, bound " << internal::Num(s.jacobian_tolerance, 3)
+      << "; first-order error at " << internal::Num(s.probe_sigmas, 3) << " sigma, bound "
       << Percent(s.nonlinearity_tolerance) << "): " << (obs.ok ? "ok" : "DISAGREES") << "\n";
   out << "     t   J pos    J rot    nonlin pos  nonlin rot\n";
   for (size_t t = 0; t < obs.waypoints.size(); ++t) {
@@ -884,7 +879,7 @@ std::string ValidationToText(const ValidationReport& r) {
 
   const RiskValidation& risk = r.risk;
   out << "risk (predicted waypoint risk vs fraction of runs in contact, Clopper-Pearson 95% +- "
-      << Format(s.risk_tolerance) << "): "
+      << internal::Num(s.risk_tolerance, 3) << "): "
       << (!risk.available ? "not available" : risk.ok ? "ok" : "DISAGREES") << "\n";
   out << "     t  predicted  empirical  [95% interval]\n";
   for (size_t t = 0; t < risk.waypoints.size(); ++t) {

@@ -71,10 +71,6 @@ TEST(PChekov, RejectsBadSettings) {
           << e.what();
     }
   }
-  PChekovSettings s;
-  s.noise = NoiseModel::Default(7);
-  s.noise.acceleration_psd[2] = -1;
-  EXPECT_THROW(PChekov(scene.checker, scene.roadmap, s), Error);
 }
 
 // the paper's loop (the first plan is deterministic Chekov's) on a grid that keeps the tests
@@ -280,7 +276,7 @@ TEST(PChekov, TheScreenRejectsClearlyRiskyPlansAndNeverDecidesTheResult) {
 
 TEST(ScreenSettings, QmcWithTheScreenBudgetOnlyWhereItIsCheaper) {
   PChekovSettings s;
-  s.risk = RiskSettings{};  // Gauss-Hermite n = 3: 2187 points
+  s.risk.estimator = RiskEstimator::kGaussHermite;  // n = 3: 2187 points
   s.screen_samples = 128;
   s.risk.seed = 9;
   const std::optional<RiskSettings> screen = ScreenSettings(s, 7);

@@ -153,6 +153,7 @@ TEST_F(RiskCoaxialTest, RankOneCovarianceIsAOneDimensionalRule) {
   Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(7, 7);
   covariance(2, 2) = sigma * sigma;
   RiskSettings s;
+  s.estimator = RiskEstimator::kGaussHermite;
   for (int n : {2, 3, 7, 12, 20}) {
     s.nodes = n;
     const GaussHermiteRule rule = GaussHermite(n);
@@ -203,6 +204,7 @@ TEST_F(RiskProbeTest, MonteCarloAndQuasiMonteCarloMatchALargeReference) {
   ASSERT_GT(ref.p, 0.02);
   ASSERT_LT(ref.p, 0.4);
   RiskSettings s;
+  s.samples = 0;  // as many as the Gauss-Hermite grid: 3^7
   for (auto estimator : {RiskEstimator::kMonteCarlo, RiskEstimator::kQuasiMonteCarlo}) {
     s.estimator = estimator;
     const double p = WaypointRisk(checker_, mean_, covariance, s);
@@ -219,12 +221,16 @@ TEST_F(RiskProbeTest, MonteCarloAndQuasiMonteCarloMatchALargeReference) {
 
 TEST(SamplePoints, SamplesOrAsManyAsTheGaussHermiteGrid) {
   RiskSettings s;
-  s.estimator = RiskEstimator::kQuasiMonteCarlo;
+  EXPECT_EQ(s.estimator, RiskEstimator::kQuasiMonteCarlo);  // the default, as p-Chekov's
+  EXPECT_EQ(SamplePoints(s, 7), 512);
+  s.samples = 0;
   EXPECT_EQ(SamplePoints(s, 7), 2187);  // samples 0: 3^7
   s.nodes = 2;
   EXPECT_EQ(SamplePoints(s, 3), 8);
   s.samples = 512;
   EXPECT_EQ(SamplePoints(s, 7), 512);
+  s.estimator = RiskEstimator::kGaussHermite;  // the grid, whatever samples says
+  EXPECT_EQ(SamplePoints(s, 7), 128);
 }
 
 // every field but the timing
@@ -380,6 +386,7 @@ TEST_F(RiskProbeTest, BadInputThrows) {
   EXPECT_NO_THROW(WaypointRisk(checker_, mean_, rounding, s));
   for (int nodes : {0, 21}) {
     RiskSettings bad;
+    bad.estimator = RiskEstimator::kGaussHermite;
     bad.nodes = nodes;
     expect_error(mean_, covariance, bad, "nodes");
   }
@@ -388,6 +395,7 @@ TEST_F(RiskProbeTest, BadInputThrows) {
   expect_error(mean_, covariance, bad, "samples");
   bad = {};
   bad.estimator = RiskEstimator::kMonteCarlo;
+  bad.samples = 0;
   bad.nodes = 8;  // 8^7 samples
   expect_error(mean_, covariance, bad, "samples");
   bad = {};

@@ -144,6 +144,25 @@ TEST(Robot, DeclaredNoiseModelAndApproachAxis) {
   EXPECT_EQ(baxter.noise().encoder_std, expected.encoder_std);
 }
 
+TEST(Robot, SetNoiseReplacesTheModelOrRefusesItUnchanged) {
+  Robot robot = Robot::Load(test::SourcePath("scenes/tabletop_pole.xml"));
+  const NoiseModel declared = robot.noise();
+  robot.set_noise(declared.Scaled(2));
+  EXPECT_EQ(robot.noise().initial_position_std, 2 * declared.initial_position_std);
+  EXPECT_EQ(robot.noise().acceleration_psd, 4 * declared.acceleration_psd);
+  NoiseModel bad = declared;
+  bad.acceleration_psd[2] = -1;
+  try {
+    robot.set_noise(bad);
+    FAIL() << "accepted a negative acceleration_psd";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("Robot::set_noise: noise field acceleration_psd[2]"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(robot.noise().acceleration_psd, 4 * declared.acceleration_psd);  // unchanged
+}
+
 TEST(Robot, FindsJointsLimitsAndHome) {
   TempFile file(ProbeArmXml("type='sphere' size='0.05'", ""));
   const Robot robot = Robot::Load(file.path());

@@ -36,8 +36,9 @@ struct ExperimentSettings {
   double tolerance = 1.5;        // the paper's 150%: a plan satisfies the chance constraint
                                  // when its collision rate <= tolerance * chance, and a case
                                  // whose start or goal risk > tolerance * chance is filtered
-  PChekovSettings pchekov;       // chance, risk settings, iterations, time limit, noise, LQG;
+  PChekovSettings pchekov;       // chance, risk settings, iterations, time limit, LQG;
                                  // pchekov.chekov is the deterministic planner of both
+  double noise_scale = 1;        // the scene's noise model with every std times this (> 0)
   RoadmapSettings roadmap;
   std::string cache_dir;         // roadmap cache folder
   int threads = 0;               // risk and execution threads; 0 = all cores (never in results)

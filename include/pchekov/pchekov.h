@@ -15,11 +15,8 @@ namespace pchekov {
 
 struct PChekovSettings {
   ChekovSettings chekov;       // the deterministic planner called at every iteration
-  NoiseModel noise;            // all vectors empty: the robot's declared noise model
   LqgSettings lqg;
-  // quasi-Monte Carlo with 512 samples per waypoint: on the experiments as accurate as the
-  // paper's Gauss-Hermite n = 3 grid (2187 nodes), for a quarter of the collision checks
-  RiskSettings risk = QmcRiskSettings(512);
+  RiskSettings risk;           // the default estimator: quasi-Monte Carlo, 512 samples
   double chance = 0.1;         // Delta: bound on the total collision risk, in (0, 1)
   double alpha = 0.7;          // Algorithm 1: inactive bounds shrink to alpha d + (1 - alpha) r
   double eta = 1e-3;           // Algorithm 1: a bound is inactive when d - r > eta
@@ -79,7 +76,7 @@ struct PChekovResult {
   std::string message;
   PlanResult plan;             // the chosen deterministic plan (trajectory, timings, ...): the
                                // last one, or on failure the lowest-risk one
-  NoiseModel noise;            // the noise model used (settings.noise, or the robot's)
+  NoiseModel noise;            // the noise model assumed: the robot's (Robot::noise())
   LqgResult lqg;               // LQG-MP along plan.trajectory
   TrajectoryRisk risk;         // its risks
   std::vector<double> bound;   // the final allocation (same indexing as iterations' risk)

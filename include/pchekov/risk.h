@@ -27,10 +27,13 @@ enum class RiskMode {
 std::string ToString(RiskMode mode);  // "discrete", "continuous"
 RiskMode RiskModeFromString(const std::string& name);  // throws pchekov::Error
 
+// The defaults are p-Chekov's everywhere: quasi-Monte Carlo with 512 samples per waypoint, on
+// the experiments as accurate as the paper's Gauss-Hermite n = 3 grid (2187 nodes for 7
+// joints) for a quarter of the collision checks.
 struct RiskSettings {
-  RiskEstimator estimator = RiskEstimator::kGaussHermite;
+  RiskEstimator estimator = RiskEstimator::kQuasiMonteCarlo;
   int nodes = 3;              // Gauss-Hermite nodes per dimension, 1..20
-  int samples = 0;            // MC/QMC collision checks per waypoint; 0 = nodes^dof
+  int samples = 512;          // MC/QMC collision checks per waypoint; 0 = nodes^dof
   std::uint64_t seed = 1;     // MC/QMC seed
   RiskMode mode = RiskMode::kContinuous;
   double edge_resolution = 0.01;  // segment risk: CheckEdge resolution (m)
@@ -39,11 +42,8 @@ struct RiskSettings {
                               // and advance along segments by clearance (see below)
 };
 
-// RiskSettings{} with the quasi-Monte Carlo estimator and `samples` points per waypoint.
-RiskSettings QmcRiskSettings(int samples);
-
-// MC/QMC sample points per waypoint that `settings` asks for: `samples`, or nodes^dof when it
-// is 0 (as many as the Gauss-Hermite grid).
+// Points per waypoint that `settings` integrates over: nodes^dof for Gauss-Hermite; for MC/QMC
+// `samples`, or nodes^dof when it is 0 (as many as the Gauss-Hermite grid).
 long SamplePoints(const RiskSettings& settings, int dof);
 
 // Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of

@@ -58,9 +58,14 @@ class Robot {
   int end_effector_site() const { return ee_site_; }
   // Unit vector in the end-effector site's frame that points out of the tool.
   const Eigen::Vector3d& approach_axis() const { return approach_axis_; }
-  // The robot's declared noise model (`pchekov:noise:*`), sized for the planning arm; the
-  // entries it does not declare take NoiseModel::Default's values.
+  // The noise model of the robot's executions: the declared one (`pchekov:noise:*`, sized for
+  // the planning arm; entries it does not declare take NoiseModel::Default's values) unless
+  // set_noise() replaced it.
   const NoiseModel& noise() const { return noise_; }
+  // Replaces the noise model the planner, LQG-MP and the executor assume for this robot (e.g.
+  // the declared one, scaled). Throws pchekov::Error for a model that NoiseModel::Validate
+  // refuses, leaving the robot unchanged.
+  void set_noise(NoiseModel noise);
 
   // True when body `body` is a link of the planning arm (moves with one of its joints).
   bool IsArmBody(int body) const { return arm_body_[body]; }

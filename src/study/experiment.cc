@@ -105,6 +105,9 @@ void CheckSettings(const ExperimentSettings& s) {
     fail("tolerance = " + std::to_string(s.tolerance) + " must be a number >= 1");
   }
   if (s.threads < 0) fail("threads = " + std::to_string(s.threads) + " must be >= 0");
+  if (!(s.noise_scale > 0) || !std::isfinite(s.noise_scale)) {
+    fail("noise_scale = " + std::to_string(s.noise_scale) + " must be finite and > 0");
+  }
   if (s.scene.empty()) fail("no scene");
   if (s.cache_dir.empty()) fail("no roadmap cache folder");
 }
@@ -171,9 +174,16 @@ Roadmap ValidatedRoadmap(const CollisionChecker& checker, const ExperimentSettin
 
 }  // namespace
 
+// the scene's robot with its noise model scaled by the settings' noise_scale
+Robot LoadRobot(const ExperimentSettings& s) {
+  Robot robot = Robot::Load(s.scene, s.arm);
+  if (s.noise_scale != 1) robot.set_noise(robot.noise().Scaled(s.noise_scale));
+  return robot;
+}
+
 struct Experiment::Impl {
   explicit Impl(const ExperimentSettings& s)
-      : robot(Robot::Load(s.scene, s.arm)), checker(robot), roadmap(ValidatedRoadmap(checker, s)) {}
+      : robot(LoadRobot(s)), checker(robot), roadmap(ValidatedRoadmap(checker, s)) {}
   Robot robot;
   CollisionChecker checker;
   Roadmap roadmap;
@@ -184,9 +194,6 @@ Experiment::Experiment(ExperimentSettings settings) : settings_(std::move(settin
   CheckSettings(settings_);
   settings_.pchekov.risk.threads = settings_.threads;
   impl_ = std::make_unique<Impl>(settings_);
-  if (settings_.pchekov.noise.acceleration_psd.size() == 0) {
-    settings_.pchekov.noise = impl_->robot.noise();
-  }
   impl_->scenario = PaperScenarioOf(impl_->robot);
 }
 
@@ -212,6 +219,7 @@ std::string Experiment::ConfigJson() const {
   const ExperimentSettings& s = settings_;
   const PChekovSettings& p = s.pchekov;
   const TrajOptSettings& t = p.chekov.trajopt;
+  const NoiseModel& noise = impl_->robot.noise();
   json cases = s.queries_file.empty()
                    ? json{{"source", "sampled"}, {"seed", s.seed}}
                    : json{{"source", s.queries_file}, {"hash", internal::Hex16(internal::Fnv1a(ReadFile(s.queries_file)))}};
@@ -250,12 +258,12 @@ std::string Experiment::ConfigJson() const {
         {"edge_resolution", p.risk.edge_resolution},
         {"shortcut", p.risk.shortcut}}},
       {"noise",
-       {{"initial_position_std", ToJson(p.noise.initial_position_std)},
-        {"initial_velocity_std", ToJson(p.noise.initial_velocity_std)},
-        {"acceleration_psd", ToJson(p.noise.acceleration_psd)},
-        {"camera_position_std", p.noise.camera_position_std},
-        {"camera_orientation_std", p.noise.camera_orientation_std},
-        {"encoder_std", p.noise.encoder_std}}},
+       {{"initial_position_std", ToJson(noise.initial_position_std)},
+        {"initial_velocity_std", ToJson(noise.initial_velocity_std)},
+        {"acceleration_psd", ToJson(noise.acceleration_psd)},
+        {"camera_position_std", noise.camera_position_std},
+        {"camera_orientation_std", noise.camera_orientation_std},
+        {"encoder_std", noise.encoder_std}}},
       {"lqg",
        {{"position_weight", p.lqg.position_weight},
         {"velocity_weight", p.lqg.velocity_weight},

@@ -16,6 +16,7 @@
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "subprocess.h"
+#include "text.h"
 
 namespace pchekov {
 namespace {
@@ -80,12 +81,6 @@ void RunGnuplot(const std::string& folder, const std::string& script) {
   throw Error("WritePlots: gnuplot " + failure + (last.empty() ? "" : ": " + last));
 }
 
-std::string Num(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", v);
-  return text;
-}
-
 }  // namespace
 
 std::vector<std::string> WritePlots(const std::string& dir, const std::vector<CaseRecord>& records,
@@ -119,7 +114,7 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
       std::sort(v.begin(), v.end());
       std::string data;
       for (size_t i = 0; i < v.size(); ++i) {
-        data += Num(v[i]) + " " + Num(static_cast<double>(i + 1) / v.size()) + "\n";
+        data += internal::Num(v[i]) + " " + internal::Num(static_cast<double>(i + 1) / v.size()) + "\n";
       }
       const std::string file = "planning_" + std::to_string(k) + ".dat";
       Write(t + "/" + file, data);
@@ -150,8 +145,8 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     }
     std::string data;
     for (int b = 0; b < bins; ++b) {
-      data += Num((b + 0.5) / bins);
-      for (int k = 0; k < 2; ++k) data += " " + Num(n[k] ? double(counts[k][b]) / n[k] : 0.0);
+      data += internal::Num((b + 0.5) / bins);
+      for (int k = 0; k < 2; ++k) data += " " + internal::Num(n[k] ? double(counts[k][b]) / n[k] : 0.0);
       data += "\n";
     }
     Write(t + "/rates.dat", data);
@@ -160,14 +155,14 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     gp << "set xlabel 'continuous-time collision rate of the case (" << summary.runs
        << " runs)'\nset ylabel 'fraction of cases'\nset xrange [0:1]\nset yrange [0:*]\n"
        << "set style fill solid 0.6 border -1\nset key top right\n"
-       << "set arrow from " << Num(summary.tolerance * summary.chance) << ", graph 0 to "
-       << Num(summary.tolerance * summary.chance) << ", graph 1 nohead dt 2 lw 2 lc 'black'\n"
-       << "set label " << Quote(Num(100 * summary.tolerance) + "% of chance") << " at "
-       << Num(summary.tolerance * summary.chance + 0.01) << ", graph 0.95\n"
+       << "set arrow from " << internal::Num(summary.tolerance * summary.chance) << ", graph 0 to "
+       << internal::Num(summary.tolerance * summary.chance) << ", graph 1 nohead dt 2 lw 2 lc 'black'\n"
+       << "set label " << Quote(internal::Num(100 * summary.tolerance) + "% of chance") << " at "
+       << internal::Num(summary.tolerance * summary.chance + 0.01) << ", graph 0.95\n"
        << "set title " << Quote("Collision rates per case, " + summary.scene_name) << "\n"
-       << "plot 'rates.dat' using ($1-" << Num(w / 4) << "):2:(" << Num(w / 2)
+       << "plot 'rates.dat' using ($1-" << internal::Num(w / 4) << "):2:(" << internal::Num(w / 2)
        << ") with boxes lc rgb '" << kColors[0] << "' title " << Quote(kPlanners[0])
-       << ", 'rates.dat' using ($1+" << Num(w / 4) << "):3:(" << Num(w / 2)
+       << ", 'rates.dat' using ($1+" << internal::Num(w / 4) << "):3:(" << internal::Num(w / 2)
        << ") with boxes lc rgb '" << kColors[1] << "' title " << Quote(kPlanners[1]) << "\n";
   }
 
@@ -181,7 +176,7 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
         const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
         if (!o.executed) continue;
         const double measured = pc == "discrete" ? o.discrete.rate : o.continuous.rate;
-        data += Num(o.estimated_risk) + " " + Num(measured) + "\n";
+        data += internal::Num(o.estimated_risk) + " " + internal::Num(measured) + "\n";
         right = std::max(right, o.estimated_risk);
         top = std::max(top, measured);
       }
@@ -196,8 +191,8 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     top = std::min(1.05 * top, 1.0);
     begin_plot("calibration.png");
     gp << "set xlabel 'estimated " << pc << " risk (planner)'\nset ylabel 'measured " << pc
-       << " collision rate (" << summary.runs << " runs)'\nset xrange [0:" << Num(right)
-       << "]\nset yrange [0:" << Num(top) << "]\nset key top left\n"
+       << " collision rate (" << summary.runs << " runs)'\nset xrange [0:" << internal::Num(right)
+       << "]\nset yrange [0:" << internal::Num(top) << "]\nset key top left\n"
        << "set title " << Quote("Predicted vs measured risk, " + summary.scene_name) << "\n"
        << "plot x with lines dt 2 lc 'black' title 'measured = estimated'"
        << (series.empty() ? "" : ", " + series) << "\n";
@@ -212,8 +207,8 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     const bool paper = std::isfinite(summary.paper_breakdown[0]);
     std::string data;
     for (int b = 0; b < 4; ++b) {
-      data += Quote(labels[b]) + " " + Num(100 * ours[b]);
-      if (paper) data += " " + Num(100 * summary.paper_breakdown[b]);
+      data += Quote(labels[b]) + " " + internal::Num(100 * ours[b]);
+      if (paper) data += " " + internal::Num(100 * summary.paper_breakdown[b]);
       data += "\n";
     }
     Write(t + "/breakdown.dat", data);

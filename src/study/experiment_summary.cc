@@ -278,7 +278,9 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
         "Averages of collision rate, path length and risk reduction are over cases with an "
         "executed plan.\n\n";
   md += "## Breakdown (p-Chekov, continuous time)\n\n";
-  md += "| | this run | paper (container) |\n|---|---:|---:|\n";
+  // the paper gives its breakdown for the container scene only
+  md += std::isfinite(s.paper_breakdown[0]) ? "| | this run | paper (container) |\n|---|---:|---:|\n"
+                                            : "| | this run | paper (none for this scene) |\n|---|---:|---:|\n";
   const char* labels[4] = {"satisfied by the deterministic solution", "satisfied after iterations",
                            "failed with edge collisions", "failed otherwise"};
   const double ours[4] = {s.satisfied_deterministic, s.satisfied_iterations, s.failed_edge,

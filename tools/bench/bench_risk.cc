@@ -206,6 +206,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
   for (const TestWaypoint& w : tests) {
     Trajectory trajectory = TimeParameterize({w.approach, w.q}, 0.3);
     RiskSettings s;
+    s.estimator = RiskEstimator::kGaussHermite;  // n = 3, as the comment above says
     s.threads = o.threads;
     const TrajectoryRisk c =
         EstimateTrajectoryRisk(checker, trajectory, {w.approach_covariance, w.covariance}, s);

@@ -62,10 +62,8 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   s.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   s.pchekov.risk.mode = RiskModeFromString(o.mode);
   ApplyTimeLimit(o.no_time_limit, s.pchekov);  // config.json records 1e9 as time_limit
-  // the default noise model, scaled (as pchekov plan --noise-scale)
   s.arm = o.arm;
-  const Robot robot = Robot::Load(s.scene, s.arm);
-  s.pchekov.noise = robot.noise().Scaled(o.noise_scale);
+  s.noise_scale = o.noise_scale;  // the scene's noise model, scaled (as pchekov plan --noise-scale)
   return s;
 }
 

@@ -44,13 +44,13 @@ int RunPlan(PlanOptions o) {
   o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
   o.pchekov.risk.mode = RiskModeFromString(o.mode);
   ApplyTimeLimit(o.no_time_limit, o.pchekov);
-  const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
+  Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
+  robot.set_noise(robot.noise().Scaled(o.noise_scale));
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
   const Eigen::VectorXd goal = ParseVector(o.goal, "--goal");
   robot.CheckConfiguration(start, "--start");
   robot.CheckConfiguration(goal, "--goal");
   const CollisionChecker checker(robot);
-  o.pchekov.noise = robot.noise().Scaled(o.noise_scale);
   ValidatePChekovSettings(checker, o.pchekov);
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
