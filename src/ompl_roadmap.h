@@ -63,11 +63,4 @@ RrtConnectRun RunRrtConnect(const CollisionChecker& checker, const Eigen::Vector
 
 }  // namespace internal
 
-// Makes Roadmap objects from grown graphs (for the planner comparison).
-class RoadmapAccess {
- public:
-  static Roadmap FromGraph(const CollisionChecker& checker, const RoadmapSettings& settings,
-                           const internal::RoadmapGraph& graph);
-};
-
 }  // namespace pchekov

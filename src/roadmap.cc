@@ -110,9 +110,24 @@ Roadmap::Roadmap(const CollisionChecker& checker, const RoadmapSettings& setting
   }
 }
 
-Roadmap RoadmapAccess::FromGraph(const CollisionChecker& checker, const RoadmapSettings& settings,
-                                 const internal::RoadmapGraph& graph) {
-  return Roadmap(checker, settings, graph.milestones, graph.edges);
+Roadmap Roadmap::FromGraph(const CollisionChecker& checker, const RoadmapSettings& settings,
+                           std::vector<Eigen::VectorXd> milestones,
+                           std::vector<std::pair<int, int>> edges) {
+  const int n = static_cast<int>(milestones.size());
+  for (int i = 0; i < n; ++i) {
+    if (milestones[i].size() != checker.robot().dof()) {
+      throw Error("Roadmap::FromGraph: milestone " + std::to_string(i) + " has " +
+                  std::to_string(milestones[i].size()) + " joints, not " +
+                  std::to_string(checker.robot().dof()));
+    }
+  }
+  for (const auto& [a, b] : edges) {
+    if (a < 0 || b < 0 || a >= n || b >= n || a == b) {
+      throw Error("Roadmap::FromGraph: edge (" + std::to_string(a) + ", " + std::to_string(b) +
+                  ") is not a pair of distinct milestones of " + std::to_string(n));
+    }
+  }
+  return Roadmap(checker, settings, std::move(milestones), std::move(edges));
 }
 
 Roadmap Roadmap::Build(const CollisionChecker& checker, const RoadmapSettings& settings) {

@@ -217,10 +217,22 @@ TEST(RoadmapTest, PrmAndLazyPrmGiveTheSameGraph) {
   const internal::RoadmapGraph prm = internal::GrowRoadmap(checker, settings, RoadmapPlanner::kPrm);
   const internal::RoadmapGraph lazy =
       internal::GrowRoadmap(checker, settings, RoadmapPlanner::kLazyPrm, 3);
-  const Roadmap a = RoadmapAccess::FromGraph(checker, settings, prm);
-  const Roadmap b = RoadmapAccess::FromGraph(checker, settings, lazy);
+  const Roadmap a = Roadmap::FromGraph(checker, settings, prm.milestones, prm.edges);
+  const Roadmap b = Roadmap::FromGraph(checker, settings, lazy.milestones, lazy.edges);
   ExpectSameRoadmap(a, b);
   EXPECT_GT(a.edge_count(), 0);
+}
+
+TEST(RoadmapTest, FromGraphKeepsTheGivenGraphAndRefusesBadIndices) {
+  const CollisionChecker& checker = BlockScene().checker;
+  const Roadmap& built = BlockRoadmap();
+  const Roadmap copy =
+      Roadmap::FromGraph(checker, TestSettings(), built.milestones(), built.edges());
+  ExpectSameRoadmap(built, copy);
+  const std::vector<Eigen::VectorXd> two = {built.milestones()[0], built.milestones()[1]};
+  EXPECT_THROW(Roadmap::FromGraph(checker, TestSettings(), two, {{0, 2}}), Error);
+  EXPECT_THROW(Roadmap::FromGraph(checker, TestSettings(), two, {{1, 1}}), Error);
+  EXPECT_THROW(Roadmap::FromGraph(checker, TestSettings(), {Eigen::VectorXd::Zero(3)}, {}), Error);
 }
 
 // --- files ---------------------------------------------------------------------------------

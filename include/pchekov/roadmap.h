@@ -32,6 +32,14 @@ class Roadmap {
   // settings.nodes free configurations cannot be found.
   static Roadmap Build(const CollisionChecker& checker, const RoadmapSettings& settings);
 
+  // A roadmap of given milestones (each dof x 1, rad) and edges (pairs of milestone indices),
+  // e.g. grown by another planner to compare with Build(). The edges are taken as valid (not
+  // checked with CheckEdge). Throws pchekov::Error for a milestone of the wrong size or an edge
+  // whose indices are out of range or equal.
+  static Roadmap FromGraph(const CollisionChecker& checker, const RoadmapSettings& settings,
+                           std::vector<Eigen::VectorXd> milestones,
+                           std::vector<std::pair<int, int>> edges);
+
   // Reads a roadmap saved by Save(). Throws pchekov::Error naming the file when it is missing,
   // corrupt, of another format version, or was built for another scene file (by content hash),
   // arm or settings.
@@ -76,8 +84,6 @@ class Roadmap {
   const std::vector<std::pair<int, int>>& edges() const;
 
  private:
-  friend class RoadmapAccess;  // src/ompl_roadmap.h: builds with other OMPL planners to compare
-
   struct Neighbor {
     int node;     // milestone index
     double cost;  // joint-space Euclidean length of the edge (rad)

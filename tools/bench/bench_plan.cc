@@ -29,10 +29,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
 struct BenchPlanOptions {
   std::string scene = "pole";
   std::string arm;  // empty: the scene's planning arm

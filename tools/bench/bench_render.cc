@@ -26,10 +26,6 @@ struct RenderBenchOptions {
   bool json = false;
 };
 
-double Seconds(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
 // a plan from home that swings s0 and e1 by 0.5 rad over 20 waypoints 0.2 s apart, with
 // position std 0.03 rad on every joint and risks rising towards the end
 PlanFile MadeUpPlan(const Robot& robot) {
@@ -80,7 +76,7 @@ double FrameRate(RiskRenderer& renderer, int frames) {
         static_cast<long>(k) * (renderer.frame_count() - 1) / std::max(1, frames - 1)));
     if (image.rgb.empty()) return 0;
   }
-  return frames / Seconds(start);
+  return frames / SecondsSince(start);
 }
 
 int RunRenderBench(const RenderBenchOptions& o) {
@@ -110,7 +106,7 @@ int RunRenderBench(const RenderBenchOptions& o) {
     without.ghost_axes = 0;
     const auto start = std::chrono::steady_clock::now();
     RiskRenderer ghosts(checker, {panel}, with);
-    row.setup = Seconds(start);
+    row.setup = SecondsSince(start);
     RiskRenderer plain(checker, {panel}, without);
     row.ghost_arms = 2 * 2 * with.ghost_axes;  // two cross-faded waypoints at most
     ghosts.Frame(0);  // warm-up: shader compilation

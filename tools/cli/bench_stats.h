@@ -1,10 +1,15 @@
-// Order statistics and JSON helpers shared by the benchmarks (tools/bench/) and `roadmap --compare`.
+// Order statistics, timing and JSON helpers shared by the benchmarks (tools/bench/) and the
+// roadmap command.
 #pragma once
 
 #include <algorithm>
+#include <chrono>
+#include <numeric>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <vector>
+
+#include "pchekov/roadmap.h"
 
 namespace pchekov::cli {
 
@@ -27,6 +32,30 @@ inline double P90(std::vector<double> v) {
 // x as a JSON number, or null when it is NaN (an empty statistic)
 inline nlohmann::json Number(double x) {
   return std::isnan(x) ? nlohmann::json() : nlohmann::json(x);
+}
+
+// wall-clock seconds since `start`
+inline double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// connected components of the roadmap's graph
+inline int RoadmapComponents(const Roadmap& roadmap) {
+  std::vector<int> parent(roadmap.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  int components = roadmap.size();
+  for (const auto& [a, b] : roadmap.edges()) {
+    const int ra = find(a), rb = find(b);
+    if (ra != rb) {
+      parent[ra] = rb;
+      --components;
+    }
+  }
+  return components;
 }
 
 }  // namespace pchekov::cli

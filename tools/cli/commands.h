@@ -6,10 +6,13 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace pchekov {
 class Robot;
 struct PlanFile;
+class CollisionChecker;
+struct RoadmapSettings;
 struct RiskPanel;
 struct ExecutionResult;
 struct PChekovSettings;
@@ -49,6 +52,16 @@ Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::s
 
 // What the renderer shows of a saved plan, with its executions when given (null: none).
 RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution);
+
+// `roadmap --compare`: OMPL's planners (prm, lazyprm, spars) grow the scene's roadmap and answer
+// the same `queries` random collision-free pairs; prints a table (tools/bench/bench_roadmap.cc).
+struct RoadmapComparison {
+  int queries = 0;
+  std::vector<std::string> planners = {"prm", "lazyprm", "spars"};
+  double spars_time_limit = 300;  // (s)
+};
+int RunRoadmapComparison(const CollisionChecker& checker, const RoadmapSettings& settings,
+                         const RoadmapComparison& comparison);
 
 // The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
 std::string DefaultCacheDir();
