@@ -24,6 +24,7 @@
 #include "pchekov/error.h"
 #include "pchekov/io.h"
 #include "subprocess.h"
+#include "text.h"
 
 extern char** environ;
 
@@ -170,7 +171,7 @@ class FfmpegWriter {
     const std::vector<std::string> args = {
         "ffmpeg", "-nostdin", "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo",
         "-pix_fmt", "rgb24", "-s", fmt::format("{}x{}", width, height), "-r",
-        fmt::format("{:.6g}", fps), "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
+        internal::Num(fps), "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
         "veryfast", "-crf", "20", "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4",
         path};
     try {
@@ -261,11 +262,6 @@ void AddSphere(mjvScene* scn, const Eigen::Vector3d& p, double radius, const flo
   }
 }
 
-std::string Format(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), format, v);
-  return buf;
-}
 
 }  // namespace
 
@@ -549,17 +545,17 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     throw Error("RiskRenderer: " + std::to_string(panels.size()) + " plans given; 1 or 2 supported");
   }
   CheckSize("RiskRenderer", s.width, s.height);
-  if (!(s.fps >= 1 && s.fps <= 240)) throw Error("RiskRenderer: fps " + Format("%g", s.fps) + " is outside [1, 240]");
+  if (!(s.fps >= 1 && s.fps <= 240)) throw Error("RiskRenderer: fps " + internal::Num(s.fps) + " is outside [1, 240]");
   if (!(s.hold_seconds >= 0 && s.hold_seconds <= 60)) {
-    throw Error("RiskRenderer: hold_seconds " + Format("%g", s.hold_seconds) + " is outside [0, 60]");
+    throw Error("RiskRenderer: hold_seconds " + internal::Num(s.hold_seconds) + " is outside [0, 60]");
   }
   if (!(s.ghost_sigma >= 0 && s.ghost_sigma <= 10) || s.ghost_axes < 0 ||
       s.summary_waypoints < 0 || s.trace_segments < 1 || !(s.risk_floor > 0 && s.risk_floor < 1)) {
     throw Error("RiskRenderer: bad ghost, trace or figure settings (sigma " +
-                Format("%g", s.ghost_sigma) + ", axes " + std::to_string(s.ghost_axes) +
+                internal::Num(s.ghost_sigma) + ", axes " + std::to_string(s.ghost_axes) +
                 ", summary waypoints " +
                 std::to_string(s.summary_waypoints) + ", trace segments " +
-                std::to_string(s.trace_segments) + ", risk floor " + Format("%g", s.risk_floor) + ")");
+                std::to_string(s.trace_segments) + ", risk floor " + internal::Num(s.risk_floor) + ")");
   }
   const CameraSpec camera = ParseCamera(s.camera, m);  // throws for an unknown camera
   (void)camera;
@@ -580,7 +576,7 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     const int n = traj.size();
     if (n < 2 || !(traj.dt > 0)) {
       throw Error(where + "needs at least 2 waypoints and dt > 0 (has " + std::to_string(n) +
-                  ", dt " + Format("%g", traj.dt) + ")");
+                  ", dt " + internal::Num(traj.dt) + ")");
     }
     for (int t = 0; t < n; ++t) {
       if (traj.q[t].size() != robot.dof()) {
@@ -625,7 +621,7 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     // decimated execution traces
     if (const ExecutionResult* e = panel->execution) {
       if (!e->runs.empty() && !(e->trace_dt > 0)) {
-        throw Error(where + "execution trace_dt " + Format("%g", e->trace_dt) + " is not positive");
+        throw Error(where + "execution trace_dt " + internal::Num(e->trace_dt) + " is not positive");
       }
       for (const ExecutionRun& run : e->runs) {
         const int points = static_cast<int>(run.end_effector_trace.size());
@@ -891,33 +887,33 @@ void RiskRenderer::Draw(double time, bool summary) {
     std::string labels = "planner\n", values = plan.planner.empty() ? "?\n" : plan.planner + "\n";
     if (summary) {
       labels += "duration\nwaypoints\n";
-      values += Format("%.2f s\n", panel.duration) + std::to_string(n) + "\n";
+      values += fmt::format("{:.2f} s\n", panel.duration) + std::to_string(n) + "\n";
       labels += "riskiest waypoint\n";
       values += std::to_string(current) + "\n";
     } else {
       labels += "time\nwaypoint\n";
-      values += Format("%.2f s\n", t) + std::to_string(current) + " / " + std::to_string(n - 1) + "\n";
+      values += fmt::format("{:.2f} s\n", t) + std::to_string(current) + " / " + std::to_string(n - 1) + "\n";
     }
     if (!plan.risk.empty()) {
       labels += "waypoint risk\n";
-      values += Format("%.2e\n", plan.risk[current]);
+      values += fmt::format("{:.2e}\n", plan.risk[current]);
     }
     if (panel.continuous) {
       // the segment being traversed (the riskiest waypoint's next one in the summary)
       const int segment = std::min(n - 2, summary ? current : static_cast<int>(std::floor(t / traj.dt)));
       labels += "segment risk\n";
-      values += Format("%.2e\n", plan.segment_risk[segment]);
+      values += fmt::format("{:.2e}\n", plan.segment_risk[segment]);
       if (!plan.segment_bound.empty()) {
         labels += "segment bound\n";
-        values += Format("%.2e\n", plan.segment_bound[segment]);
+        values += fmt::format("{:.2e}\n", plan.segment_bound[segment]);
       }
     } else if (!plan.bound.empty()) {
       labels += "waypoint bound\n";
-      values += Format("%.2e\n", plan.bound[current]);
+      values += fmt::format("{:.2e}\n", plan.bound[current]);
     }
     if (plan.chance > 0 || !plan.risk.empty()) {
       labels += "total risk / chance\n";
-      values += Format("%.3f", plan.total_risk) + " / " + Format("%.3f\n", plan.chance);
+      values += fmt::format("{:.3f}", plan.total_risk) + " / " + fmt::format("{:.3f}\n", plan.chance);
     }
     if (panel.execution) {
       labels += "runs collided\n";

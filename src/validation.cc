@@ -1,5 +1,6 @@
 #include "pchekov/validation.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Cholesky>
@@ -819,30 +820,25 @@ std::string ValidationToJson(const ValidationReport& r) {
 
 std::string ValidationToText(const ValidationReport& r) {
   std::ostringstream out;
-  char line[256];
   const ValidationSettings& s = r.settings;
-  out << "model validation: " << r.waypoints << " waypoints, dt " << internal::Num(r.dt, 3) << " s, "
-      << r.runs << " runs, seed " << r.seed << "\n\n";
+  out << "model validation: " << r.waypoints << " waypoints, dt " << internal::Num(r.dt, 3)
+      << " s, " << r.runs << " runs, seed " << r.seed << "\n\n";
 
   const DynamicsValidation& dyn = r.dynamics;
   out << "dynamics (full model under computed torque vs double integrator; bound "
       << Percent(s.dynamics_tolerance) << "): " << (dyn.ok ? "ok" : "DISAGREES") << "\n";
-  std::snprintf(line, sizeof(line), "  physics step h %.4g s, %d steps per interval\n",
-                dyn.physics_timestep, dyn.steps_per_interval);
-  out << line;
+  out << fmt::format("  physics step h {:.4g} s, {} steps per interval\n", dyn.physics_timestep,
+                     dyn.steps_per_interval);
   out << "     t   step A   step B   interval A   interval B\n";
   for (const StepLinearization& st : dyn.steps) {
-    std::snprintf(line, sizeof(line), "  %4d %8.2e %8.2e %12.2e %12.2e\n", st.waypoint,
-                  st.step_a_error, st.step_b_error, st.interval_a_error, st.interval_b_error);
-    out << line;
+    out << fmt::format("  {:4} {:8.2e} {:8.2e} {:12.2e} {:12.2e}\n", st.waypoint, st.step_a_error,
+                       st.step_b_error, st.interval_a_error, st.interval_b_error);
   }
   const IdentifiedDynamics& id = dyn.identified;
-  std::snprintf(line, sizeof(line),
-                "  identified from %d executed intervals: A %.2e (sampling %.1e), B %.2e "
-                "(%.1e), M %.2e (%.1e)\n\n",
-                id.samples, id.a_error, id.a_sampling, id.b_error, id.b_sampling, id.m_error,
-                id.m_sampling);
-  out << line;
+  out << fmt::format(
+      "  identified from {} executed intervals: A {:.2e} (sampling {:.1e}), B {:.2e} "
+      "({:.1e}), M {:.2e} ({:.1e})\n\n",
+      id.samples, id.a_error, id.a_sampling, id.b_error, id.b_sampling, id.m_error, id.m_sampling);
 
   const ObservationValidation& obs = r.observation;
   out << "observation (H_t vs finite differences, bound " << internal::Num(s.jacobian_tolerance, 3)
@@ -851,10 +847,8 @@ std::string ValidationToText(const ValidationReport& r) {
   out << "     t   J pos    J rot    nonlin pos  nonlin rot\n";
   for (size_t t = 0; t < obs.waypoints.size(); ++t) {
     const ObservationWaypoint& w = obs.waypoints[t];
-    std::snprintf(line, sizeof(line), "  %4zu %8.1e %8.1e %11.2e %11.2e\n", t,
-                  w.position_jacobian_error, w.rotation_jacobian_error, w.position_nonlinearity,
-                  w.rotation_nonlinearity);
-    out << line;
+    out << fmt::format("  {:4} {:8.1e} {:8.1e} {:11.2e} {:11.2e}\n", t, w.position_jacobian_error,
+                       w.rotation_jacobian_error, w.position_nonlinearity, w.rotation_nonlinearity);
   }
   out << "\n";
 
@@ -866,35 +860,35 @@ std::string ValidationToText(const ValidationReport& r) {
          "offset(std)  ok\n";
   for (size_t t = 0; t < dist.waypoints.size(); ++t) {
     const DistributionWaypoint& w = dist.waypoints[t];
-    std::snprintf(line, sizeof(line),
-                  "  %4zu %5d  %8.5f %8.5f  %7.3f %6.3f  %6.2f [%6.2f, %6.2f] %7.1f  %11.2f  %s\n",
-                  t, w.runs, w.position_std_predicted, w.position_std_empirical,
-                  w.covariance_error, w.covariance_bound, w.nees, w.nees_lower, w.nees_upper,
-                  w.mean_mahalanobis, std::sqrt(w.offset_mahalanobis), w.ok ? "yes" : "NO");
-    out << line;
+    out << fmt::format(
+        "  {:4} {:5}  {:8.5f} {:8.5f}  {:7.3f} {:6.3f}  {:6.2f} [{:6.2f}, {:6.2f}] {:7.1f}  "
+        "{:11.2f}  {}\n",
+        t, w.runs, w.position_std_predicted, w.position_std_empirical, w.covariance_error,
+        w.covariance_bound, w.nees, w.nees_lower, w.nees_upper, w.mean_mahalanobis,
+        std::sqrt(w.offset_mahalanobis), w.ok ? "yes" : "NO");
   }
-  std::snprintf(line, sizeof(line), "  %d of %zu waypoints outside the 95%% NEES band\n\n",
-                dist.waypoints_outside_nees_band, dist.waypoints.size());
-  out << line;
+  out << fmt::format("  {} of {} waypoints outside the 95% NEES band\n\n",
+                     dist.waypoints_outside_nees_band, dist.waypoints.size());
 
   const RiskValidation& risk = r.risk;
   out << "risk (predicted waypoint risk vs fraction of runs in contact, Clopper-Pearson 95% +- "
       << internal::Num(s.risk_tolerance, 3) << "): "
-      << (!risk.available ? "not available" : risk.ok ? "ok" : "DISAGREES") << "\n";
+      << (!risk.available ? "not available"
+          : risk.ok       ? "ok"
+                          : "DISAGREES")
+      << "\n";
   out << "     t  predicted  empirical  [95% interval]\n";
   for (size_t t = 0; t < risk.waypoints.size(); ++t) {
     const RiskWaypoint& w = risk.waypoints[t];
-    std::snprintf(line, sizeof(line), "  %4zu  %9.4f  %9.4f  [%.4f, %.4f]%s\n", t, w.predicted,
-                  w.empirical.rate, w.empirical.lower, w.empirical.upper,
-                  risk.available && !w.ok ? "  <-" : "");
-    out << line;
+    out << fmt::format("  {:4}  {:9.4f}  {:9.4f}  [{:.4f}, {:.4f}]{}\n", t, w.predicted,
+                       w.empirical.rate, w.empirical.lower, w.empirical.upper,
+                       risk.available && !w.ok ? "  <-" : "");
   }
-  std::snprintf(line, sizeof(line),
-                "  sum: predicted %.4f, empirical %.4f; runs in contact at a waypoint %.4f "
-                "[%.4f, %.4f]; continuous %.4f; checker mismatches %d\n\n",
-                risk.predicted_sum, risk.empirical_sum, risk.discrete.rate, risk.discrete.lower,
-                risk.discrete.upper, r.continuous_collision_rate.rate, risk.checker_mismatches);
-  out << line;
+  out << fmt::format(
+      "  sum: predicted {:.4f}, empirical {:.4f}; runs in contact at a waypoint {:.4f} "
+      "[{:.4f}, {:.4f}]; continuous {:.4f}; checker mismatches {}\n\n",
+      risk.predicted_sum, risk.empirical_sum, risk.discrete.rate, risk.discrete.lower,
+      risk.discrete.upper, r.continuous_collision_rate.rate, risk.checker_mismatches);
 
   if (r.disagreements.empty()) {
     out << "every model agrees within its bound\n";

@@ -33,7 +33,7 @@ struct ExperimentSettings {
   int runs = 100;                // noisy executions per plan
   unsigned seed = 1;             // query sampling seed; per-case execution seeds derive from it
   std::string queries_file;      // load the cases from this QueriesToJson file instead
-  double tolerance = 1.5;        // the paper's 150%: a plan satisfies the chance constraint
+  double tolerance = kPaperTolerance;  // 1.5: a plan satisfies the chance constraint
                                  // when its collision rate <= tolerance * chance, and a case
                                  // whose start or goal risk > tolerance * chance is filtered
   PChekovSettings pchekov;       // chance, risk settings, iterations, time limit, LQG;
@@ -177,7 +177,7 @@ struct ExperimentSummary {
   std::string scene;
   std::string scene_name;          // the scene's title (Robot::title())
   double chance = 0;
-  double tolerance = 1.5;
+  double tolerance = kPaperTolerance;
   std::string risk_mode;           // p-Chekov's: "continuous" or "discrete"
   double initial_hit_in = 0;       // p-Chekov's (m): > 0, its first plan is not Chekov's
   int runs = 0;

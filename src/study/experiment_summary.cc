@@ -1,5 +1,7 @@
 // The experiment's summary: the layout of the paper's Table I, the statistical breakdown, and
 // their JSON and Markdown forms.
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -70,10 +72,7 @@ json Number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 std::string Format(double v, bool percent) {
   if (!std::isfinite(v)) return "n/a";
-  char text[32];
-  if (percent) std::snprintf(text, sizeof text, "%.2f%%", 100 * v);
-  else std::snprintf(text, sizeof text, "%.2f", v);
-  return text;
+  return percent ? fmt::format("{:.2f}%", 100 * v) : fmt::format("{:.2f}", v);
 }
 
 }  // namespace
@@ -250,16 +249,13 @@ std::string SummaryToJson(const ExperimentSummary& s) {
 std::string SummaryToMarkdown(const ExperimentSummary& s) {
   const bool paper = std::isfinite(s.table.empty() ? kNaN : s.table[0].paper);
   std::string md = "# p-Chekov experiment: " + s.scene_name + "\n\n";
-  char text[512];
-  std::snprintf(text, sizeof text,
-                "Scene `%s`; chance constraint %g; %d noisy executions per plan; a plan satisfies "
-                "the chance constraint when its collision rate is at most %g%% of it (%g).\n\n"
-                "Cases: %d configured, %d finished, %d filtered (start or goal risk above %g), "
-                "%d errors, **%d evaluated** (the table below). p-Chekov's risk mode: %s.\n\n",
-                s.scene.c_str(), s.chance, s.runs, 100 * s.tolerance, s.tolerance * s.chance,
-                s.cases, s.finished, s.filtered, s.tolerance * s.chance, s.errors, s.evaluated,
-                s.risk_mode.c_str());
-  md += text;
+  md += fmt::format(
+      "Scene `{}`; chance constraint {:g}; {} noisy executions per plan; a plan satisfies the "
+      "chance constraint when its collision rate is at most {:g}% of it ({:g}).\n\n"
+      "Cases: {} configured, {} finished, {} filtered (start or goal risk above {:g}), {} errors, "
+      "**{} evaluated** (the table below). p-Chekov's risk mode: {}.\n\n",
+      s.scene, s.chance, s.runs, 100 * s.tolerance, s.tolerance * s.chance, s.cases, s.finished,
+      s.filtered, s.tolerance * s.chance, s.errors, s.evaluated, s.risk_mode);
   md += "## Table I layout\n\n";
   md += std::string("| | | | this run | n | ") + (paper ? "paper |\n" : "paper (no such scene) |\n");
   md += "|---|---|---|---:|---:|---:|\n";
@@ -290,13 +286,11 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
           Format(s.paper_breakdown[b], true) + " |\n";
   }
   if (s.initial_hit_in > 0) {
-    std::snprintf(text, sizeof text,
-                  "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its "
-                  "risk test. That plan is Chekov's with an initial hit-in distance of %g m at "
-                  "every waypoint (Chekov's own only where that found no plan), not the paper's "
-                  "deterministic solution.",
-                  s.initial_hit_in);
-    md += text;
+    md += fmt::format(
+        "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its risk test. "
+        "That plan is Chekov's with an initial hit-in distance of {:g} m at every waypoint "
+        "(Chekov's own only where that found no plan), not the paper's deterministic solution.",
+        s.initial_hit_in);
   } else {
     md += "\nSatisfied by the deterministic solution: p-Chekov's first plan passed its risk "
           "test, so it is deterministic Chekov's.";
@@ -304,18 +298,15 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
   md += " Edge collisions: the continuous-time rate violates the constraint while the waypoint "
         "rate satisfies it.\n\n";
   md += "## Further figures\n\n";
-  std::snprintf(
-      text, sizeof text,
-      "- median planning time: Chekov %s s, p-Chekov %s s\n"
-      "- deterministic Chekov's own continuous satisfaction rate: %s\n"
-      "- p-Chekov's continuous-satisfied cases: mean collision rate %s of the chance constraint\n"
-      "- path length, p-Chekov / Chekov (cases where both executed): %s\n"
-      "- p-Chekov without a trajectory: %d; p-Chekov stopped by a time limit: %d\n",
-      Format(s.median_planning_chekov, false).c_str(),
-      Format(s.median_planning_pchekov, false).c_str(), Format(s.chekov_satisfaction, true).c_str(),
-      Format(s.satisfied_mean_rate_over_chance, true).c_str(),
-      Format(s.path_length_ratio, false).c_str(), s.pchekov_no_plan, s.pchekov_time_limit);
-  md += text;
+  md += fmt::format(
+      "- median planning time: Chekov {} s, p-Chekov {} s\n"
+      "- deterministic Chekov's own continuous satisfaction rate: {}\n"
+      "- p-Chekov's continuous-satisfied cases: mean collision rate {} of the chance constraint\n"
+      "- path length, p-Chekov / Chekov (cases where both executed): {}\n"
+      "- p-Chekov without a trajectory: {}; p-Chekov stopped by a time limit: {}\n",
+      Format(s.median_planning_chekov, false), Format(s.median_planning_pchekov, false),
+      Format(s.chekov_satisfaction, true), Format(s.satisfied_mean_rate_over_chance, true),
+      Format(s.path_length_ratio, false), s.pchekov_no_plan, s.pchekov_time_limit);
   if (!s.plots.empty()) {
     md += "\nPlots:";
     for (size_t i = 0; i < s.plots.size(); ++i) md += (i ? ", " : " ") + s.plots[i];
