@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "json_reader.h"
+#include "rate_json.h"
 #include "pchekov/error.h"
 
 namespace pchekov {
@@ -49,26 +50,6 @@ Json ToJson(const ExecutionRun& r) {
   return out;
 }
 
-
-// a rate with its interval, checked for consistency
-CollisionRate RateFromJson(const internal::JsonReader& r, const internal::Json& object,
-                           const std::string& name, const std::string& where) {
-  const internal::Json& v = r.Field(object, name, where);
-  const std::string w = where + name + ".";
-  CollisionRate rate;
-  rate.collisions = r.Integer(v, "collisions", w);
-  rate.runs = r.Integer(v, "runs", w);
-  rate.rate = r.Number(v, "rate", w);
-  rate.lower = r.Number(v, "lower", w);
-  rate.upper = r.Number(v, "upper", w);
-  if (rate.runs < 1 || rate.collisions < 0 || rate.collisions > rate.runs) {
-    r.Fail(where + name, "needs 0 <= collisions <= runs and runs >= 1");
-  }
-  if (!(0 <= rate.lower && rate.lower <= rate.rate && rate.rate <= rate.upper && rate.upper <= 1)) {
-    r.Fail(where + name, "needs 0 <= lower <= rate <= upper <= 1");
-  }
-  return rate;
-}
 
 ExecutionRun RunFromJson(const internal::JsonReader& r, const internal::Json& in,
                          const std::string& where) {
@@ -128,6 +109,30 @@ ExecutionRun RunFromJson(const internal::JsonReader& r, const internal::Json& in
 }
 
 }  // namespace
+
+namespace internal {
+
+CollisionRate RateFromJson(const JsonReader& r, const Json& object, const std::string& name,
+                           const std::string& where, int min_runs) {
+  const Json& v = r.Field(object, name, where);
+  const std::string w = where + name + ".";
+  CollisionRate rate;
+  rate.collisions = r.Integer(v, "collisions", w);
+  rate.runs = r.Integer(v, "runs", w);
+  rate.rate = r.Number(v, "rate", w);
+  rate.lower = r.Number(v, "lower", w);
+  rate.upper = r.Number(v, "upper", w);
+  if (rate.runs < min_runs || rate.collisions < 0 || rate.collisions > rate.runs) {
+    r.Fail(where + name,
+           "needs 0 <= collisions <= runs and runs >= " + std::to_string(min_runs));
+  }
+  if (!(0 <= rate.lower && rate.lower <= rate.rate && rate.rate <= rate.upper && rate.upper <= 1)) {
+    r.Fail(where + name, "needs 0 <= lower <= rate <= upper <= 1");
+  }
+  return rate;
+}
+
+}  // namespace internal
 
 std::string ExecutionToJson(const ExecutionFile& e) {
   Json out;
@@ -194,8 +199,8 @@ ExecutionFile ExecutionFromJson(const std::string& text, const std::string& sour
   e.seconds = r.Number(in, "seconds");
   const internal::Json& summary = r.Field(in, "summary", "");
   const int runs = r.Integer(summary, "runs", "summary.");
-  e.continuous_collision_rate = RateFromJson(r, summary, "continuous_collision_rate", "summary.");
-  e.discrete_collision_rate = RateFromJson(r, summary, "discrete_collision_rate", "summary.");
+  e.continuous_collision_rate = internal::RateFromJson(r, summary, "continuous_collision_rate", "summary.");
+  e.discrete_collision_rate = internal::RateFromJson(r, summary, "discrete_collision_rate", "summary.");
   e.satisfies_continuous = r.Bool(summary, "satisfies_continuous", "summary.");
   e.satisfies_discrete = r.Bool(summary, "satisfies_discrete", "summary.");
   const internal::Json& list = r.Array(in, "runs", "");

@@ -22,7 +22,7 @@ LAYERS = [
     ("execution", ["executor"]),
     ("evaluation", ["evaluation", "validation"]),
     ("rendering", ["render"]),
-    ("files", ["plan_io", "execution_io"]),
+    ("files", ["plan_io", "execution_io", "rate_json"]),
     ("study", ["experiment"]),
     ("tools", []),
 ]

@@ -10,6 +10,7 @@
 
 #include "hash.h"
 #include "json_reader.h"
+#include "rate_json.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
@@ -59,16 +60,6 @@ json OutcomeJson(const PlannerOutcome& o) {
           {"execution_seconds", o.execution_seconds}};
 }
 
-CollisionRate RateFromJson(const internal::JsonReader& r, const json& j, const std::string& where) {
-  CollisionRate c;
-  c.collisions = r.Integer(j, "collisions", where);
-  c.runs = r.Integer(j, "runs", where);
-  c.rate = r.Number(j, "rate", where);
-  c.lower = r.Number(j, "lower", where);
-  c.upper = r.Number(j, "upper", where);
-  return c;
-}
-
 PlannerOutcome OutcomeFromJson(const internal::JsonReader& r, const json& record,
                                const std::string& name) {
   const json& j = r.Field(record, name);
@@ -88,8 +79,8 @@ PlannerOutcome OutcomeFromJson(const internal::JsonReader& r, const json& record
   o.chance_constraint_met = r.Bool(j, "chance_constraint_met", w);
   o.executed = r.Bool(j, "executed", w);
   o.execution_seed = r.Unsigned(j, "execution_seed", w);
-  o.continuous = RateFromJson(r, r.Field(j, "continuous", w), w + "continuous.");
-  o.discrete = RateFromJson(r, r.Field(j, "discrete", w), w + "discrete.");
+  o.continuous = internal::RateFromJson(r, j, "continuous", w, /*min_runs=*/0);
+  o.discrete = internal::RateFromJson(r, j, "discrete", w, /*min_runs=*/0);
   o.edge_only_runs = r.Integer(j, "edge_only_runs", w);
   o.satisfies_continuous = r.Bool(j, "satisfies_continuous", w);
   o.satisfies_discrete = r.Bool(j, "satisfies_discrete", w);
