@@ -161,9 +161,6 @@ void Executor::Impl::Validate() const {
   const int dof = robot.dof();
   if (settings.runs < 1)
     throw Error("Execute: runs = " + std::to_string(settings.runs) + " must be >= 1");
-  if (settings.threads < 0) {
-    throw Error("Execute: threads = " + std::to_string(settings.threads) + " must be >= 0");
-  }
   if (!(settings.trace_dt >= 0) || !std::isfinite(settings.trace_dt)) {
     throw Error("Execute: trace_dt = " + internal::Num(settings.trace_dt) + " s must be finite and >= 0");
   }
@@ -806,10 +803,15 @@ double Executor::physics_timestep() const { return impl_->h; }
 int Executor::steps_per_waypoint() const { return impl_->n; }
 double Executor::trace_dt() const { return impl_->trace_every * impl_->h; }
 
-ExecutionResult Executor::RunBatch(const ExecutionProgress& progress) const {
+ExecutionResult Executor::RunBatch(const ExecutionProgress& progress,
+                                   const Context& context) const {
   const ExecutionSettings& s = impl_->settings;
+  if (context.threads < 0) {
+    throw Error("Execute: context.threads = " + std::to_string(context.threads) +
+                " must be >= 0");
+  }
   const auto start = std::chrono::steady_clock::now();
-  const int threads = internal::ThreadCount(s.threads, s.runs);
+  const int threads = internal::ThreadCount(context.threads, s.runs);
   ExecutionResult out;
   out.physics_timestep = impl_->h;
   out.trace_dt = trace_dt();
@@ -820,7 +822,11 @@ ExecutionResult Executor::RunBatch(const ExecutionProgress& progress) const {
   if (progress) report = [&](long done) { progress(static_cast<int>(done), s.runs); };
   internal::ParallelFor(
       s.runs, threads, 1, [&] { return MakeData(); },
-      [&](DataPtr& d, long i) { out.runs[i] = impl_->Run(static_cast<int>(i), d.get()); }, report);
+      [&](DataPtr& d, long i) {
+        context.stop.Check("Execute");
+        out.runs[i] = impl_->Run(static_cast<int>(i), d.get());
+      },
+      report);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   int unstable = 0;
@@ -841,9 +847,9 @@ ExecutionResult Executor::RunBatch(const ExecutionProgress& progress) const {
 
 ExecutionResult Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
                         const LqgResult& lqg, const ExecutionSettings& settings,
-                        const ExecutionProgress& progress) {
+                        const ExecutionProgress& progress, const Context& context) {
   const Executor executor(robot, nominal, noise, lqg, settings);
-  return executor.RunBatch(progress);
+  return executor.RunBatch(progress, context);
 }
 
 }  // namespace pchekov

@@ -36,7 +36,6 @@ void CheckSettings(const PChekovSettings& s) {
     fail("initial_hit_in must be finite and >= 0 (m), got", s.initial_hit_in);
   }
   if (s.max_iterations < 1) fail("max_iterations must be >= 1, got", s.max_iterations);
-  if (!(s.time_limit > 0)) fail("time_limit must be > 0 (s), got", s.time_limit);
   if (s.screen_samples < 0) fail("screen_samples must be >= 0, got", s.screen_samples);
   if (!(s.screen_factor >= 1) || !std::isfinite(s.screen_factor)) {
     fail("screen_factor must be finite and >= 1, got", s.screen_factor);
@@ -55,10 +54,11 @@ double MaxHitIn(const CollisionChecker& checker, const PChekovSettings& s) {
 }
 
 Assessment Assess(const CollisionChecker& checker, const Trajectory& trajectory,
-                  const NoiseModel& noise, const PChekovSettings& s) {
+                  const NoiseModel& noise, const PChekovSettings& s, const Context& context) {
   Assessment a;
   a.lqg = ComputeLqgMp(checker.robot(), trajectory, noise, s.lqg);
-  a.risk = EstimateTrajectoryRisk(checker, trajectory, a.lqg.PositionCovariances(), s.risk);
+  a.risk = EstimateTrajectoryRisk(checker, trajectory, a.lqg.PositionCovariances(), s.risk,
+                                  context);
   return a;
 }
 
@@ -127,7 +127,7 @@ std::vector<double> ReallocateRisk(const std::vector<double>& bounds,
 }
 
 PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
-                               const PChekovSettings& settings) {
+                               const PChekovSettings& settings, const Context& context) {
   const auto t0 = Clock::now();
   CheckSettings(settings);
   PChekovResult result;
@@ -139,7 +139,7 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
     result.seconds = Since(t0);
     return result;
   }
-  Assessment a = Assess(checker, plan.trajectory, result.noise, settings);
+  Assessment a = Assess(checker, plan.trajectory, result.noise, settings, context);
   const std::vector<double>& risks = TestedRisks(a.risk, settings);
   result.bound.assign(risks.size(), settings.chance / risks.size());
   PChekovIteration it;
@@ -229,13 +229,17 @@ struct Snapshot {
 class PlanLoop {
  public:
   PlanLoop(const CollisionChecker& checker, const Roadmap& roadmap, const PChekovSettings& s,
-           const Eigen::VectorXd& start, const Eigen::VectorXd& goal, const PChekovResult* first)
+           const Eigen::VectorXd& start, const Eigen::VectorXd& goal, const PChekovResult* first,
+           const Context& context)
       : checker_(checker),
         roadmap_(roadmap),
         s_(s),
         start_(start),
         goal_(goal),
         first_(first),
+        stop_(context.stop),
+        // risk estimates, once begun, finish: the deadline is tested between iterations
+        risk_context_{context.threads, context.stop.WithoutDeadline()},
         // the reused first plan's time counts as already spent, its estimate's once used
         t0_(Clock::now() -
             std::chrono::duration_cast<Clock::duration>(
@@ -258,8 +262,8 @@ class PlanLoop {
     return fmt::format("{} {}", too_risky_.empty() ? "chance" : "budget", budget_);
   }
 
-  PlanResult PlanTrajectory(int iteration, double left, const PChekovResult* reused);
-  PlanResult PlanWithChekov(double seconds) const;
+  PlanResult PlanTrajectory(int iteration, const PChekovResult* reused);
+  PlanResult PlanWithChekov() const;
   PChekovResult PlanningFailed(int iteration, PlanResult plan);
   Assessment AssessTrajectory(int iteration, const Trajectory& trajectory,
                               const PChekovResult* reused);
@@ -278,6 +282,8 @@ class PlanLoop {
   const Eigen::VectorXd& start_;
   const Eigen::VectorXd& goal_;
   const PChekovResult* first_;
+  const Termination stop_;
+  const Context risk_context_;
   const Clock::time_point t0_;
   double reused_seconds_ = 0;  // the reused first plan's estimate, once the loop uses it
   const NoiseModel noise_;
@@ -300,8 +306,8 @@ class PlanLoop {
 
 PChekovResult PlanLoop::Run() {
   for (int iteration = 0; iteration < s_.max_iterations; ++iteration) {
-    const double left = s_.time_limit - Elapsed();
-    if (left <= 0 && iteration > 0) {
+    if (stop_.cancelled()) throw Stopped("PChekov::Plan: cancelled");
+    if (iteration > 0 && stop_.Reached()) {
       Settle();
       return Finish(PChekovStatus::kRiskNotMet,
                     fmt::format("time limit after {} iterations; estimated risk {:.4f} > {}",
@@ -311,7 +317,7 @@ PChekovResult PlanLoop::Run() {
     // plan with Chekov (or reuse the given first plan)
     const PChekovResult* reused = iteration == 0 ? first_ : nullptr;
     const auto t_plan = Clock::now();
-    PlanResult plan = PlanTrajectory(iteration, left, reused);
+    PlanResult plan = PlanTrajectory(iteration, reused);
     const double planning_seconds = reused ? reused->plan.timings.total : Since(t_plan);
     if (plan.status != PlanStatus::kSuccess) return PlanningFailed(iteration, std::move(plan));
 
@@ -348,7 +354,7 @@ PChekovResult PlanLoop::Run() {
 
 // the previous solution as TrajOpt's seed first, then Chekov's own seeds (or the given first
 // plan); iteration 0 falls back to no hit-in distance when the initial one finds no plan
-PlanResult PlanLoop::PlanTrajectory(int iteration, double left, const PChekovResult* reused) {
+PlanResult PlanLoop::PlanTrajectory(int iteration, const PChekovResult* reused) {
   if (reused) return reused->plan;
   const auto t_plan = Clock::now();
   PlanResult plan;
@@ -359,26 +365,22 @@ PlanResult PlanLoop::PlanTrajectory(int iteration, double left, const PChekovRes
     problem.seed = result_.plan.trajectory.q;
     problem.hit_in = hit_in_;
     problem.penalties = penalties_;
-    TrajOptSettings trajopt = s_.chekov.trajopt;
-    trajopt.time_limit = std::min(trajopt.time_limit, std::max(left, 0.1));
-    TrajOptResult solved = SolveTrajOpt(checker_, problem, trajopt);
+    TrajOptResult solved = SolveTrajOpt(checker_, problem, s_.chekov.trajopt, {1, stop_});
     if (solved.status == TrajOptStatus::kSuccess) return FromTrajOpt(std::move(solved), t_plan);
   }
-  plan = PlanWithChekov(left);
+  plan = PlanWithChekov();
   if (iteration == 0 && s_.initial_hit_in > 0 && plan.status != PlanStatus::kSuccess) {
     spdlog::info("p-chekov: no plan with initial hit-in distance {} m ({}); planning without",
                  s_.initial_hit_in, plan.message);
     std::fill(hit_in_.begin(), hit_in_.end(), 0.0);
-    plan = PlanWithChekov(s_.time_limit - Elapsed());
+    plan = PlanWithChekov();
   }
   return plan;
 }
 
-// Chekov's own seeds, within `seconds` (at least 0.1 s) and its own limit
-PlanResult PlanLoop::PlanWithChekov(double seconds) const {
-  ChekovSettings chekov_settings = s_.chekov;
-  chekov_settings.time_limit = std::min(chekov_settings.time_limit, std::max(seconds, 0.1));
-  return Chekov(checker_, roadmap_, chekov_settings).Plan(start_, goal_, hit_in_, penalties_);
+// Chekov's own seeds
+PlanResult PlanLoop::PlanWithChekov() const {
+  return Chekov(checker_, roadmap_, s_.chekov).Plan(start_, goal_, hit_in_, penalties_, {1, stop_});
 }
 
 // no plan: a planning failure at the first iteration, the risk not met after it
@@ -407,10 +409,13 @@ Assessment PlanLoop::AssessTrajectory(int iteration, const Trajectory& trajector
   screened_ = false;
   if (screen_) {
     if (iteration == 0) {
-      Allocate(WaypointRisk(checker_, trajectory.q.front(), covariances.front(), s_.risk),
-               WaypointRisk(checker_, trajectory.q.back(), covariances.back(), s_.risk));
+      Allocate(WaypointRisk(checker_, trajectory.q.front(), covariances.front(), s_.risk,
+                            risk_context_),
+               WaypointRisk(checker_, trajectory.q.back(), covariances.back(), s_.risk,
+                            risk_context_));
     }
-    TrajectoryRisk quick = EstimateTrajectoryRisk(checker_, trajectory, covariances, *screen_);
+    TrajectoryRisk quick =
+        EstimateTrajectoryRisk(checker_, trajectory, covariances, *screen_, risk_context_);
     if (quick.total > s_.screen_factor * budget_) {
       a.risk = std::move(quick);
       screened_ = true;
@@ -420,7 +425,7 @@ Assessment PlanLoop::AssessTrajectory(int iteration, const Trajectory& trajector
     a.risk = reused->risk;
     reused_seconds_ = reused->seconds;
   } else if (!screened_) {
-    a.risk = EstimateTrajectoryRisk(checker_, trajectory, covariances, s_.risk);
+    a.risk = EstimateTrajectoryRisk(checker_, trajectory, covariances, s_.risk, risk_context_);
   }
   if (iteration == 0 && !screen_) Allocate(a.risk.waypoint.front(), a.risk.waypoint.back());
   return a;
@@ -504,7 +509,7 @@ void PlanLoop::RaiseHitInAndPenalize(const std::vector<int>& violated) {
 void PlanLoop::Settle() {
   if (!screened_) return;
   result_.risk = EstimateTrajectoryRisk(checker_, result_.plan.trajectory,
-                                        result_.lqg.PositionCovariances(), s_.risk);
+                                        result_.lqg.PositionCovariances(), s_.risk, risk_context_);
   screened_ = false;
 }
 
@@ -539,9 +544,9 @@ PChekovResult PlanLoop::Finish(PChekovStatus status, std::string message) {
 }  // namespace
 
 PChekovResult PChekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                            const PChekovResult* first) const {
+                            const PChekovResult* first, const Context& context) const {
   CheckFirst(first, start, goal, settings_);
-  return PlanLoop(checker_, roadmap_, settings_, start, goal, first).Run();
+  return PlanLoop(checker_, roadmap_, settings_, start, goal, first, context).Run();
 }
 
 }  // namespace pchekov

@@ -25,8 +25,14 @@ Chekov::Chekov(const CollisionChecker& checker, const Roadmap& roadmap, ChekovSe
     : checker_(checker), roadmap_(roadmap), settings_(std::move(settings)) {}
 
 PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                        const Context& context) const {
+  return Plan(start, goal, {}, {}, context);
+}
+
+PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
                         const std::vector<double>& hit_in,
-                        const std::vector<ConfigurationPenalty>& penalties) const {
+                        const std::vector<ConfigurationPenalty>& penalties,
+                        const Context& context) const {
   const auto t0 = Clock::now();
   PlanResult result;
   auto finish = [&](PlanStatus status, std::string message) {
@@ -67,10 +73,10 @@ PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goa
   // trajopt from each seed until one succeeds
   std::string failures;
   for (const auto& [name, seed] : seeds) {
-    const double left = settings_.time_limit - Since(t0);
-    if (left <= 0) return finish(PlanStatus::kTimeLimit, "time limit before seed '" + name + "'");
-    TrajOptSettings trajopt = settings_.trajopt;
-    trajopt.time_limit = std::min(trajopt.time_limit, left);
+    if (context.stop.cancelled()) throw Stopped("Chekov::Plan: cancelled");
+    if (context.stop.Reached()) {
+      return finish(PlanStatus::kTimeLimit, "time limit before seed '" + name + "'");
+    }
     TrajOptProblem problem;
     problem.start = start;
     problem.goal = goal;
@@ -78,7 +84,7 @@ PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goa
     problem.hit_in = hit_in;
     problem.penalties = penalties;
     const auto t2 = Clock::now();
-    TrajOptResult solved = SolveTrajOpt(checker_, problem, trajopt);
+    TrajOptResult solved = SolveTrajOpt(checker_, problem, settings_.trajopt, context);
     result.timings.trajopt += Since(t2);
     ++result.seeds_tried;
     result.trajopt_iterations += solved.iterations;
@@ -99,7 +105,7 @@ PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goa
     failures += (failures.empty() ? "" : "; ") + name + ": " + ToString(solved.status) +
                 (solved.message.empty() ? "" : " (" + solved.message + ")");
   }
-  if (Since(t0) >= settings_.time_limit) return finish(PlanStatus::kTimeLimit, failures);
+  if (context.stop.Reached()) return finish(PlanStatus::kTimeLimit, failures);
   if (paths.empty() && !settings_.straight_line_seed) {
     return finish(PlanStatus::kNoRoadmapPath, "start and goal are not connected in the roadmap");
   }

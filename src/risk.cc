@@ -24,7 +24,7 @@ namespace {
 constexpr double kClearanceSafety = 1e-6;
 // largest point set (nodes or samples) one estimate may use
 constexpr long kMaxPoints = 1000000;
-// most threads settings.threads may ask for
+// most threads a context may ask for
 constexpr int kMaxThreads = 1024;
 // nominal sweep (m) between consecutive clearance centres along a segment
 constexpr double kCenterSpacing = 0.02;
@@ -96,10 +96,6 @@ void ValidateSettings(const RiskSettings& s, int dof, const std::string& caller)
   if (!(s.edge_resolution > 0) || !std::isfinite(s.edge_resolution)) {
     throw Error(caller + ": settings.edge_resolution must be finite and > 0 m, got " +
                 internal::Num(s.edge_resolution));
-  }
-  if (s.threads < 0 || s.threads > kMaxThreads) {
-    throw Error(caller + ": settings.threads must be in 0.." + std::to_string(kMaxThreads) +
-                ", got " + std::to_string(s.threads));
   }
   if (dof > 30) throw Error(caller + ": at most 30 joints, got " + std::to_string(dof));
   if (s.estimator != RiskEstimator::kGaussHermite && s.samples == 0 &&
@@ -344,14 +340,16 @@ class RiskIntegral {
  public:
   RiskIntegral(const CollisionChecker& checker, const Trajectory& trajectory,
                const std::vector<Eigen::MatrixXd>& covariances, const RiskSettings& settings,
-               bool segments, const std::string& caller)
+               bool segments, const std::string& caller, const Context& context)
       : checker_(checker),
         trajectory_(trajectory),
         settings_(settings),
         segments_(segments),
         T_(trajectory.size()),
         radii_(checker.sweep_radii()),
-        threads_(internal::ThreadCount(settings.threads, kMaxThreads)),
+        threads_(internal::ThreadCount(context.threads, kMaxThreads)),
+        stop_(context.stop),
+        caller_(caller),
         worker_([&checker] { return MakeWorker(checker); }),
         points_(settings, checker.robot().dof(), caller) {
     const int dof = checker.robot().dof();
@@ -392,6 +390,8 @@ class RiskIntegral {
   const int T_;
   const Eigen::VectorXd& radii_;
   const int threads_;
+  const Termination stop_;
+  const std::string caller_;
   const std::function<Worker()> worker_;  // a thread's scratch
   std::vector<Factor> factors_;  // (T)
   PointCache points_;
@@ -416,6 +416,7 @@ void RiskIntegral::PlaceClearanceCenters() {
   }
   for (Segment& seg : segs_) PlaceSegmentCenters(seg, max_query);
   auto query = [&](Worker& w, long i) {
+    stop_.Check(caller_);
     centers_[i].region = checker_.Clearance(w.d.get(), centers_[i].q, centers_[i].query);
   };
   internal::ParallelFor(static_cast<long>(centers_.size()), threads_, 1, worker_, query);
@@ -448,7 +449,10 @@ void RiskIntegral::CheckWaypointNodes() {
   for (int t = 0; t < T_; ++t) wp_offset_[t + 1] = wp_offset_[t] + wp_points_[t]->size();
   wp_hit_.assign(wp_offset_[T_], 0);
   internal::ParallelFor(wp_offset_[T_], threads_, 16, worker_,
-                        [&](Worker& w, long i) { wp_hit_[i] = WaypointNodeCollides(i, w); });
+                        [&](Worker& w, long i) {
+                          stop_.Check(caller_);
+                          wp_hit_[i] = WaypointNodeCollides(i, w);
+                        });
 }
 
 // node i of its waypoint, unless the waypoint's centre proves it free
@@ -474,7 +478,10 @@ void RiskIntegral::CheckSegmentNodes() {
   }
   seg_hit_.assign(seg_offset_.back(), 0);
   internal::ParallelFor(seg_offset_.back(), threads_, 4, worker_,
-                        [&](Worker& w, long i) { seg_hit_[i] = SegmentNodeCollides(i, w); });
+                        [&](Worker& w, long i) {
+                          stop_.Check(caller_);
+                          seg_hit_[i] = SegmentNodeCollides(i, w);
+                        });
 }
 
 // node i's polyline n(s) + (1 - s) L_t y + s L_{t+1} y through the segment's pieces
@@ -595,12 +602,17 @@ TrajectoryRisk RiskIntegral::Sums() const {
 // the whole estimate: waypoint risks for every waypoint, segment risks when `segments`
 TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& trajectory,
                         const std::vector<Eigen::MatrixXd>& covariances,
-                        const RiskSettings& settings, bool segments, const std::string& caller) {
+                        const RiskSettings& settings, bool segments, const std::string& caller,
+                        const Context& context) {
   const auto start = Clock::now();
   const int dof = checker.robot().dof();
   ValidateSettings(settings, dof, caller);
   ValidateTrajectory(trajectory, covariances, dof, segments, caller);
-  RiskIntegral integral(checker, trajectory, covariances, settings, segments, caller);
+  if (context.threads < 0 || context.threads > kMaxThreads) {
+    throw Error(caller + ": context.threads must be in 0.." + std::to_string(kMaxThreads) +
+                ", got " + std::to_string(context.threads));
+  }
+  RiskIntegral integral(checker, trajectory, covariances, settings, segments, caller, context);
   if (settings.shortcut) integral.PlaceClearanceCenters();
   integral.CheckWaypointNodes();
   integral.CheckSegmentNodes();
@@ -612,7 +624,8 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
 }  // namespace
 
 double WaypointRisk(const CollisionChecker& checker, const Eigen::VectorXd& mean,
-                    const Eigen::MatrixXd& covariance, const RiskSettings& settings) {
+                    const Eigen::MatrixXd& covariance, const RiskSettings& settings,
+                    const Context& context) {
   const int dof = checker.robot().dof();
   if (mean.size() != dof || !mean.allFinite()) {
     throw Error("WaypointRisk: mean must be " + std::to_string(dof) +
@@ -620,15 +633,16 @@ double WaypointRisk(const CollisionChecker& checker, const Eigen::VectorXd& mean
   }
   Trajectory one;
   one.q = {mean};
-  return Estimate(checker, one, {covariance}, settings, false, "WaypointRisk").total;
+  return Estimate(checker, one, {covariance}, settings, false, "WaypointRisk", context).total;
 }
 
 TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
                                       const Trajectory& trajectory,
                                       const std::vector<Eigen::MatrixXd>& covariances,
-                                      const RiskSettings& settings) {
-  TrajectoryRisk risk = Estimate(checker, trajectory, covariances, settings,
-                                 settings.mode == RiskMode::kContinuous, "EstimateTrajectoryRisk");
+                                      const RiskSettings& settings, const Context& context) {
+  TrajectoryRisk risk =
+      Estimate(checker, trajectory, covariances, settings, settings.mode == RiskMode::kContinuous,
+               "EstimateTrajectoryRisk", context);
   spdlog::debug(
       "risk: {} waypoints, {} {} mode, total {:.4g}, {} collision checks ({} skipped by the "
       "clearance bound), {} distance queries, {:.3f} s",

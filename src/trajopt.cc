@@ -154,7 +154,8 @@ class Solver {
  public:
   Solver(const CollisionChecker& checker, const TrajOptProblem& problem,
          const TrajOptSettings& settings, Path q, JointBox box, double dt,
-         std::vector<double> hit, double query, Clock::time_point start_time)
+         std::vector<double> hit, double query, Clock::time_point start_time,
+         const Termination& stop, double time_limit)
       : checker_(checker),
         robot_(checker.robot()),
         settings_(settings),
@@ -165,6 +166,8 @@ class Solver {
         hit_(std::move(hit)),
         query_(query),
         start_time_(start_time),
+        stop_(stop),
+        time_limit_(time_limit),
         q_(std::move(q)),
         box_(std::move(box)) {
     vlim_ = settings.velocity_fraction * robot_.velocity_limits() * dt_;
@@ -196,6 +199,11 @@ class Solver {
   double Merit(const Evaluation& e) const { return e.cost + mu_ * e.violation; }
   double Seconds() const {
     return Since(start_time_);
+  }
+  // the solve's own limit or the caller's termination; a cancellation throws
+  bool OutOfTime() const {
+    if (stop_.cancelled()) throw Stopped("SolveTrajOpt: cancelled");
+    return stop_.Reached();
   }
   int Variables() const { return (T_ - 2) * dof_; }
   // column of waypoint t's joint i, or -1 for the fixed start and goal
@@ -237,6 +245,8 @@ class Solver {
   const std::vector<double> hit_;
   const double query_;
   const Clock::time_point start_time_;
+  const Termination stop_;  // the caller's termination within settings.time_limit
+  const double time_limit_;  // (s) the sooner of the two when the solve began
   double start_cap_ = 0, goal_cap_ = 0;  // bounds near the fixed ends (m), see the constructor
   Eigen::VectorXd vlim_;  // (dof) largest change per step (rad)
   std::vector<State> states_;
@@ -595,13 +605,13 @@ TrajOptResult Solver::RunSco() {
     // sco at a fixed penalty: convexify, solve, accept or shrink, until the model stalls
     bool converged = Variables() == 0;
     while (!converged) {
-      const bool out_of_time = Seconds() > settings_.time_limit;
+      const bool out_of_time = OutOfTime();
       if (iterations_ >= settings_.max_iterations || out_of_time) {
         // a limit: success only if the current iterate already holds every constraint
         const TrajOptStatus limit =
             out_of_time ? TrajOptStatus::kTimeLimit : TrajOptStatus::kIterationLimit;
         const std::string what =
-            out_of_time ? "time limit " + internal::Num(settings_.time_limit) + " s"
+            out_of_time ? "time limit " + internal::Num(time_limit_) + " s"
                         : "iteration limit " + std::to_string(settings_.max_iterations);
         if (e.waypoints_ok && CheckEdges(q_).empty()) {
           return Finish(TrajOptStatus::kSuccess, "constraints hold; stopped at the " + what, e);
@@ -887,7 +897,7 @@ TrajOptResult Solver::RunNlp() {
       options.acceptable_tol = 1e-3;
       options.constr_viol_tol = 1e-6;
       options.max_iter = std::max(1, 10 * settings_.max_iterations - iterations_);
-      options.max_cpu_time = std::max(1e-3, settings_.time_limit - Seconds());
+      options.max_cpu_time = std::max(1e-3, stop_.seconds_left());
       options.mu_init = 1e-2;
       options.limited_memory = true;
       ipopt::Result r;
@@ -916,7 +926,7 @@ TrajOptResult Solver::RunNlp() {
       AddStates(failures);
       e = Evaluate(q_);
     }
-    if (Seconds() > settings_.time_limit) {
+    if (OutOfTime()) {
       return Finish(TrajOptStatus::kTimeLimit, "reached the time limit with constraints violated",
                     e);
     }
@@ -1048,8 +1058,10 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
 }  // namespace
 
 TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem& problem,
-                           const TrajOptSettings& settings) {
+                           const TrajOptSettings& settings, const Context& context) {
   const Clock::time_point start_time = Clock::now();
+  const double time_limit = std::min(settings.time_limit, context.stop.seconds_left());
+  const Termination stop = context.stop.Within(settings.time_limit);
   const Robot& robot = checker.robot();
   const std::string invalid = Validate(robot, checker, problem, settings);
   if (!invalid.empty()) {
@@ -1117,7 +1129,7 @@ TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem
   }
 
   Solver solver(checker, problem, settings, std::move(q), box, dt, std::move(hit), query,
-                start_time);
+                start_time, stop, time_limit);
   return settings.whole_nlp ? solver.RunNlp() : solver.RunSco();
 }
 

@@ -41,10 +41,6 @@ void CheckSettings(const ValidationSettings& s) {
   if (s.runs < 30) {
     throw Error("ValidateModels: field runs = " + std::to_string(s.runs) + " must be >= 30");
   }
-  if (s.threads < 0) {
-    throw Error("ValidateModels: field threads = " + std::to_string(s.threads) +
-                " must be >= 0");
-  }
   const std::pair<const char*, double> positive[] = {
       {"fd_step", s.fd_step},
       {"probe_sigmas", s.probe_sigmas},
@@ -481,7 +477,6 @@ ExecutionSettings FullLengthExecutions(const ValidationSettings& settings) {
   ExecutionSettings es;
   es.runs = settings.runs;
   es.seed = settings.seed;
-  es.threads = settings.threads;
   es.stop_at_first_collision = false;
   es.contact_forces = false;
   return es;
@@ -525,7 +520,6 @@ std::vector<Eigen::VectorXd> NoiseFreeOffsets(const Robot& robot, const Trajecto
   zero.camera_position_std = zero.camera_orientation_std = zero.encoder_std = 0;
   ExecutionSettings es0 = es;
   es0.runs = 1;
-  es0.threads = 1;
   const Executor noise_free(robot, trajectory, zero, lqg, es0);
   DataPtr d = noise_free.MakeData();
   return noise_free.RunOne(0, d.get()).waypoint_deviation;
@@ -673,7 +667,8 @@ std::vector<std::string> Disagreements(const ValidationReport& report,
 ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory,
                                 const NoiseModel& noise, const LqgSettings& lqg_settings,
                                 const std::vector<double>& predicted_risk,
-                                const ValidationSettings& settings) {
+                                const ValidationSettings& settings,
+                                const Context& context) {
   const auto start = std::chrono::steady_clock::now();
   CheckSettings(settings);
   const LqgResult lqg = ComputeLqgMp(robot, trajectory, noise, lqg_settings);
@@ -687,7 +682,7 @@ ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory
   report.observation = ValidateObservation(robot, trajectory, lqg, settings);
 
   // the models against noisy executions, less the noise-free execution's offsets
-  const ExecutionResult runs = executor.RunBatch();
+  const ExecutionResult runs = executor.RunBatch(nullptr, context);
   report.continuous_collision_rate =
       ClopperPearson(runs.continuous_collisions(), static_cast<int>(runs.runs.size()));
   spdlog::info("validate: {} executions in {:.1f} s, continuous collision rate {:.3f}",

@@ -184,13 +184,12 @@ TEST(Executor, ZeroNoiseTracksTheNominal) {
   const Trajectory nominal = Line(HomeWithS0(-0.3), HomeWithS0(0.1), 11, 0.13);
   ExecutionSettings settings;
   settings.runs = 2;
-  settings.threads = 1;
   // the filter's gains assume noise; the execution has none
   const LqgResult lqg = HandLqg(nominal, Noise(0.005, 0.005, 1e-3, 0.01, 0.05));
   const Executor executor(robot, nominal, ZeroNoise(), lqg, settings);
   EXPECT_EQ(executor.steps_per_waypoint(), 65);  // 0.13 s / 0.002 s
   EXPECT_NEAR(executor.physics_timestep(), 0.002, 1e-12);
-  const ExecutionResult e = executor.RunBatch();
+  const ExecutionResult e = executor.RunBatch(nullptr, {1});
   ASSERT_EQ(e.runs.size(), 2u);
   double max_qdd = 0;
   for (const auto& qdd : nominal.qdd) max_qdd = std::max(max_qdd, qdd.cwiseAbs().maxCoeff());
@@ -372,19 +371,18 @@ TEST(Executor, SameSeedSameRunsWhateverTheThreadCount) {
   ExecutionSettings settings;
   settings.runs = 6;
   settings.seed = 42;
-  settings.threads = 1;
-  const ExecutionResult one = Execute(robot, nominal, noise, lqg, settings);
-  settings.threads = 2;
+  const ExecutionResult one = Execute(robot, nominal, noise, lqg, settings, nullptr, {1});
   int progress_calls = 0, last_done = 0;
-  const ExecutionResult two = Execute(robot, nominal, noise, lqg, settings, [&](int done, int total) {
+  const auto progress = [&](int done, int total) {
     ++progress_calls;
     EXPECT_EQ(total, 6);
     EXPECT_GT(done, last_done);
     last_done = done;
-  });
+  };
+  const ExecutionResult two = Execute(robot, nominal, noise, lqg, settings, progress, {2});
   EXPECT_GE(progress_calls, 1);
   EXPECT_EQ(last_done, 6);
-  const ExecutionResult again = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult again = Execute(robot, nominal, noise, lqg, settings, nullptr, {2});
   for (int i = 0; i < 6; ++i) {
     ExpectSameRun(one.runs[i], two.runs[i]);
     ExpectSameRun(one.runs[i], again.runs[i]);
@@ -452,7 +450,6 @@ TEST(Executor, ControlStepsDivideTheWaypointIntervalAndTrackWithoutNoise) {
   ASSERT_EQ(lqg.substeps, 3);
   ExecutionSettings settings;
   settings.runs = 1;
-  settings.threads = 1;
   const Executor executor(robot, nominal, ZeroNoise(), lqg, settings);
   EXPECT_EQ(executor.steps_per_waypoint(), 66);  // 3 x ceil(0.0433 s / 0.002 s)
   EXPECT_NEAR(executor.physics_timestep(), 0.13 / 66, 1e-15);

@@ -82,7 +82,7 @@ PChekovSettings QuickSettings(RiskMode mode) {
   s.initial_hit_in = 0;
   s.risk.mode = mode;
   // no wall-clock limits: results must not depend on the machine's speed (sanitizer builds)
-  s.time_limit = s.chekov.time_limit = s.chekov.trajopt.time_limit = 1e9;
+  s.chekov.trajopt.time_limit = 1e9;  // and Plan()'s default context has no deadline
   return s;
 }
 
@@ -402,7 +402,7 @@ TEST(PChekov, DefaultSettingsMeetTheChanceConstraintWhereDeterministicChekovDoes
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   const CollisionChecker& checker = scene.checker;
   PChekovSettings settings;
-  settings.time_limit = settings.chekov.time_limit = settings.chekov.trajopt.time_limit = 1e9;
+  settings.chekov.trajopt.time_limit = 1e9;
   const int T = settings.chekov.trajopt.waypoints;
   const Chekov chekov(checker, scene.roadmap, settings.chekov);
   const PChekov pchekov(checker, scene.roadmap, settings);

@@ -342,17 +342,15 @@ TEST_F(RiskProbeTest, ResultDoesNotDependOnThreads) {
                          RiskEstimator::kQuasiMonteCarlo}) {
     RiskSettings s;
     s.estimator = estimator;
-    s.threads = 1;
-    const TrajectoryRisk one = EstimateTrajectoryRisk(checker_, trajectory, covariances, s);
-    s.threads = 2;
-    const TrajectoryRisk two = EstimateTrajectoryRisk(checker_, trajectory, covariances, s);
-    s.threads = 3;
-    const TrajectoryRisk three = EstimateTrajectoryRisk(checker_, trajectory, covariances, s);
+    const TrajectoryRisk one = EstimateTrajectoryRisk(checker_, trajectory, covariances, s, {1});
+    const TrajectoryRisk two = EstimateTrajectoryRisk(checker_, trajectory, covariances, s, {2});
+    const TrajectoryRisk three =
+        EstimateTrajectoryRisk(checker_, trajectory, covariances, s, {3});
     ExpectSameRisk(one, two, ToString(estimator));
     ExpectSameRisk(one, three, ToString(estimator));
     EXPECT_EQ(one.collision_checks, two.collision_checks);
     EXPECT_GT(one.total, 0);
-    EXPECT_EQ(WaypointRisk(checker_, mean_, covariances[1], s), one.waypoint[1]);
+    EXPECT_EQ(WaypointRisk(checker_, mean_, covariances[1], s, {2}), one.waypoint[1]);
   }
 }
 
@@ -401,9 +399,13 @@ TEST_F(RiskProbeTest, BadInputThrows) {
   bad = {};
   bad.edge_resolution = 0;
   expect_error(mean_, covariance, bad, "edge_resolution");
-  bad = {};
-  bad.threads = -1;
-  expect_error(mean_, covariance, bad, "threads");
+  try {
+    WaypointRisk(checker_, mean_, covariance, {}, {-1});
+    ADD_FAILURE() << "no error for -1 threads";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("context.threads must be in 0..1024, got -1"),
+              std::string::npos) << e.what();
+  }
 
   EXPECT_THROW(RiskEstimatorFromString("gauss"), Error);
   EXPECT_THROW(RiskEstimatorFromString(""), Error);

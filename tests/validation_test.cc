@@ -111,9 +111,8 @@ const Fixture& Validated() {
     ValidationSettings s;
     s.runs = 1000;
     s.seed = 3;
-    s.threads = 2;
     ValidationReport report =
-        ValidateModels(robot, traj, NoiseModel::Default(7), LqgSettings{}, {}, s);
+        ValidateModels(robot, traj, NoiseModel::Default(7), LqgSettings{}, {}, s, {2});
     return new Fixture{std::move(robot), traj, std::move(report)};
   }();
   return *f;
@@ -203,16 +202,15 @@ TEST(Validation, RiskCalibrationFlagsWrongPrediction) {
   ValidationSettings s;
   s.runs = 100;
   s.seed = 4;
-  s.threads = 2;
   const ValidationReport good =
-      ValidateModels(f.robot, f.traj, NoiseModel::Default(7), LqgSettings{}, empirical, s);
+      ValidateModels(f.robot, f.traj, NoiseModel::Default(7), LqgSettings{}, empirical, s, {2});
   ASSERT_TRUE(good.risk.available);
   const int middle = f.traj.size() / 2;
   EXPECT_TRUE(good.risk.ok);
   EXPECT_NEAR(good.risk.predicted_sum, f.report.risk.empirical_sum, 1e-12);
   std::vector<double> zero(f.traj.size(), 0.0);
   const ValidationReport bad =
-      ValidateModels(f.robot, f.traj, NoiseModel::Default(7), LqgSettings{}, zero, s);
+      ValidateModels(f.robot, f.traj, NoiseModel::Default(7), LqgSettings{}, zero, s, {2});
   EXPECT_FALSE(bad.risk.waypoints[middle].ok);
   EXPECT_FALSE(bad.risk.ok);
   bool said = false;
@@ -226,9 +224,8 @@ TEST(Validation, SaturatedMotorsBreakTheDynamicsModel) {
   const Robot robot = Robot::Load(file.path());
   ValidationSettings s;
   s.runs = 30;
-  s.threads = 1;
-  const ValidationReport r =
-      ValidateModels(robot, ProbeTrajectory(6, 0.1), NoiseModel::Default(7), LqgSettings{}, {}, s);
+  const ValidationReport r = ValidateModels(robot, ProbeTrajectory(6, 0.1),
+                                            NoiseModel::Default(7), LqgSettings{}, {}, s, {1});
   EXPECT_GT(r.dynamics.max_step_error, 0.5);
   EXPECT_FALSE(r.dynamics.ok);
   EXPECT_FALSE(r.distribution.ok);

@@ -13,7 +13,7 @@ import re
 import sys
 
 LAYERS = [
-    ("base", ["error", "mujoco_log", "io", "hash", "parallel", "timing", "custom_entries",
+    ("base", ["error", "context", "mujoco_log", "io", "hash", "parallel", "timing", "custom_entries",
               "subprocess", "json_reader", "text"]),
     ("model", ["noise", "robot", "collision", "path", "ik", "joint_drive"]),
     ("planning", ["roadmap", "ompl_roadmap", "trajopt", "ipopt_solver", "qp_solver", "planner",

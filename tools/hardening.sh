@@ -22,10 +22,10 @@ steps=("$@")
 # every test that runs code on several threads: the collision checker's mjData pool (TrajOpt on
 # two threads, roadmap builds and queries), risk estimation's ParallelFor, the executor's run
 # batches (library and CLI), validation's batches, the experiment, and the tests' own threads
-TSAN_TESTS='^(ParallelFor\..*|RiskProbeTest\.(ResultDoesNotDependOnThreads|SegmentRiskBoundsWaypointsAndMatchesAnEdgeReference)|Executor\.SameSeedSameRunsWhateverTheThreadCount|ExecuteCommand\..*|Validation\.PredictedAndEmpiricalCovariancesAgree|TrajOpt\.ConcurrentSolvesOnOneCheckerMatchSequentialOnes|RoadmapTest\.(QueryIsThreadSafe|BuildIsDeterministic|PrmAndLazyPrmGiveTheSameGraph)|AtomicWrite\.ConcurrentWriters.*|MujocoLog\..*|ExperimentSmoke\.WritesRecordsSummaryAndPlots)$'
+TSAN_TESTS='^(ParallelFor\..*|Termination\.CopiesShareTheCancellation|Context\.RiskAndExecutionThrowWhenStopped|RiskProbeTest\.(ResultDoesNotDependOnThreads|SegmentRiskBoundsWaypointsAndMatchesAnEdgeReference)|Executor\.SameSeedSameRunsWhateverTheThreadCount|ExecuteCommand\..*|Validation\.PredictedAndEmpiricalCovariancesAgree|TrajOpt\.ConcurrentSolvesOnOneCheckerMatchSequentialOnes|RoadmapTest\.(QueryIsThreadSafe|BuildIsDeterministic|PrmAndLazyPrmGiveTheSameGraph)|AtomicWrite\.ConcurrentWriters.*|MujocoLog\..*|ExperimentSmoke\.WritesRecordsSummaryAndPlots)$'
 
 # the test files the TSan binary is built from (the threaded tests above live in these)
-TSAN_TEST_FILES='parallel;risk;executor;execution_io;validation;trajopt;roadmap;atomic_write;mujoco_log;experiment'
+TSAN_TEST_FILES='parallel;context;risk;executor;execution_io;validation;trajopt;roadmap;atomic_write;mujoco_log;experiment'
 
 configure_and_build() {  # folder sanitizers [test files]
   local dir="$1" sanitize="$2" files="${3:-}"

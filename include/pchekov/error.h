@@ -13,4 +13,10 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// Thrown by a long call without a partial answer when its Termination (context.h) is reached.
+class Stopped : public Error {
+ public:
+  explicit Stopped(const std::string& message) : Error(message) {}
+};
+
 }  // namespace pchekov

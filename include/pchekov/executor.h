@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "pchekov/lqg.h"
+#include "pchekov/context.h"
 #include "pchekov/path.h"
 #include "pchekov/robot.h"
 
@@ -20,7 +21,6 @@ namespace pchekov {
 struct ExecutionSettings {
   int runs = 100;                        // noisy executions in the batch (>= 1)
   std::uint64_t seed = 1;                // batch seed; run i draws from RunSeed(seed, i)
-  int threads = 0;                       // worker threads; 0 = hardware concurrency
   bool stop_at_first_collision = false;  // end a run at its first contact (else run to the end)
   double trace_dt = 0;                   // end-effector trace spacing (s); 0 = dT / 4
   bool contact_forces = false;           // contacts push the arm (else detected, not simulated)
@@ -115,13 +115,15 @@ std::uint64_t RunSeed(std::uint64_t batch_seed, int index);
 //
 // A run also ends early when MuJoCo flags the state as bad (non-finite qpos, qvel or qacc):
 // its warnings list says so. Results depend only on the inputs and settings.seed, not on the
-// thread count. Throws pchekov::Error for runs < 1, threads < 0, an lqg that does not match
+// thread count (the context's). Throws pchekov::Error for runs < 1, threads < 0, an lqg that does not match
 // the trajectory (size, control steps, dt, dimensions), a nominal trajectory with fewer than 2
 // waypoints or the wrong joint count, a noise model of the wrong size or with negative values,
-// and a model whose arm joints lack motors.
+// and a model whose arm joints lack motors; pchekov::Stopped when the context's termination is
+// reached (tested before each run).
 ExecutionResult Execute(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
                         const LqgResult& lqg, const ExecutionSettings& settings = {},
-                        const ExecutionProgress& progress = nullptr);
+                        const ExecutionProgress& progress = nullptr,
+                        const Context& context = {});
 
 // The same, one run at a time: precomputes the reference once, then RunOne() executes run
 // `index` (seed RunSeed(settings.seed, index)) on a caller-owned mjData made by MakeData().
@@ -137,8 +139,9 @@ class Executor {
   // An mjData for the physics model (all joints at home).
   DataPtr MakeData() const;
   ExecutionRun RunOne(int index, mjData* d) const;
-  // All settings.runs runs on settings.threads threads.
-  ExecutionResult RunBatch(const ExecutionProgress& progress = nullptr) const;
+  // All settings.runs runs on the context's threads.
+  ExecutionResult RunBatch(const ExecutionProgress& progress = nullptr,
+                           const Context& context = {}) const;
 
   const mjModel* physics_model() const;  // the model stepped (contacts off unless contact_forces)
   double physics_timestep() const;       // h (s)

@@ -36,12 +36,12 @@ struct ExperimentSettings {
   double tolerance = kPaperTolerance;  // 1.5: a plan satisfies the chance constraint
                                  // when its collision rate <= tolerance * chance, and a case
                                  // whose start or goal risk > tolerance * chance is filtered
-  PChekovSettings pchekov;       // chance, risk settings, iterations, time limit, LQG;
+  PChekovSettings pchekov;       // chance, risk settings, iterations, LQG;
                                  // pchekov.chekov is the deterministic planner of both
+  double time_limit = 60;        // wall-clock limit of each planner on each case (s)
   double noise_scale = 1;        // the scene's noise model with every std times this (> 0)
   RoadmapSettings roadmap;
   std::string cache_dir;         // roadmap cache folder
-  int threads = 0;               // risk and execution threads; 0 = all cores (never in results)
 };
 
 // The outcome of one planner on one case.
@@ -118,8 +118,9 @@ class Experiment {
   // Case `index`: deterministic Chekov, its risk (the filter: start or goal waypoint risk above
   // tolerance * chance), p-Chekov, then `runs` executions of each plan that has a
   // trajectory. Planner failures and time limits are outcomes; an exception is caught and
-  // recorded as kError. The result does not depend on the thread count.
-  CaseRecord RunCase(int index, const Query& query) const;
+  // recorded as kError, except pchekov::Stopped (the context's termination reached), which
+  // propagates. The result does not depend on the context's thread count.
+  CaseRecord RunCase(int index, const Query& query, const Context& context = {}) const;
 
   const ExperimentSettings& settings() const { return settings_; }
   const Robot& robot() const;

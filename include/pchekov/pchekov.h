@@ -26,7 +26,6 @@ struct PChekovSettings {
   // obstacles, and saves the iteration that would grow it (Chekov's plan when it fails)
   double initial_hit_in = 0.04;
   int max_iterations = 10;     // planning iterations (Algorithm 2)
-  double time_limit = 60.0;    // wall-clock limit of one Plan() call (s)
   // The screen: each new trajectory is first estimated with this many QMC samples (risk's
   // seed and mode); a screened total above screen_factor times the budget rejects it without
   // the full estimate, and the screen's risks drive the reallocation. Acceptance, the start's
@@ -65,7 +64,7 @@ struct PChekovIteration {
 
 enum class PChekovStatus {
   kSuccess,            // the estimated total risk is within chance (and so every final bound)
-  kRiskNotMet,         // a plan exists but the iteration or time limit came first
+  kRiskNotMet,         // a plan exists but the iteration limit or the deadline came first
   kStartOrGoalTooRisky,  // the start's and goal's own risks sum to more than chance
   kPlanningFailure,    // deterministic Chekov failed (see the plan status)
 };
@@ -89,7 +88,7 @@ struct PChekovResult {
 // within chance, kRiskNotMet otherwise, kPlanningFailure when the plan failed). Lets a
 // deterministic plan be saved and executed with the same uncertainty fields as p-Chekov's.
 PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult& plan,
-                               const PChekovSettings& settings);
+                               const PChekovSettings& settings, const Context& context = {});
 
 // Throws pchekov::Error naming the first invalid setting: what PChekov's constructor checks, for
 // callers that refuse bad settings before expensive work such as building a roadmap.
@@ -118,6 +117,10 @@ class PChekov {
   // of chance (the rest of the motion's share) and runs as usual, and the result is
   // kStartOrGoalTooRisky, with the best plan it found. Thread-safe.
   //
+  // The context's deadline is tested before each iteration after the first (a risk estimate,
+  // once begun, finishes) and within TrajOpt; a cancelled context throws pchekov::Stopped. Its
+  // threads run the risk estimates.
+  //
   // Each new trajectory goes through the screen first (settings.screen_samples): an iteration
   // the screen rejects is logged with the screen's risks and `screened`; the plan returned always
   // carries the full estimate of its risk.
@@ -130,7 +133,7 @@ class PChekov {
   // its full estimate is used where the screen lets the plan through; the time of what is used
   // counts in the result's. Only with initial_hit_in 0 (pchekov::Error otherwise).
   PChekovResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                     const PChekovResult* first = nullptr) const;
+                     const PChekovResult* first = nullptr, const Context& context = {}) const;
 
   const PChekovSettings& settings() const { return settings_; }
 

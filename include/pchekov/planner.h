@@ -15,7 +15,6 @@ struct ChekovSettings {
   TrajOptSettings trajopt;
   int roadmap_paths = 2;             // roadmap seed paths to try, shortest first
   bool straight_line_seed = true;    // then try the straight line from start to goal
-  double time_limit = 10.0;          // wall-clock limit for one Plan() call (s)
 };
 
 enum class PlanStatus {
@@ -24,7 +23,7 @@ enum class PlanStatus {
   kInvalidGoal,       // the same for the goal
   kNoRoadmapPath,     // start and goal not connected through the roadmap, and no seed worked
   kOptimizerFailure,  // TrajOpt failed from every seed
-  kTimeLimit,
+  kTimeLimit,         // the context's deadline came first
 };
 std::string ToString(PlanStatus status);
 
@@ -61,11 +60,16 @@ class Chekov {
   Chekov(const CollisionChecker& checker, const Roadmap& roadmap, ChekovSettings settings = {});
 
   // Plans from start to goal: roadmap seed paths shortest first, then the straight line, each
-  // refined by TrajOpt until one succeeds. hit_in (T or empty) and penalties are p-Chekov's
-  // per-waypoint hit-in distances and penalized configurations.
+  // refined by TrajOpt until one succeeds, or until the context's deadline (kTimeLimit); a
+  // cancelled context throws pchekov::Stopped.
   PlanResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
-                  const std::vector<double>& hit_in = {},
-                  const std::vector<ConfigurationPenalty>& penalties = {}) const;
+                  const Context& context = {}) const;
+  // The same with p-Chekov's per-waypoint hit-in distances (T or empty) and penalized
+  // configurations.
+  PlanResult Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                  const std::vector<double>& hit_in,
+                  const std::vector<ConfigurationPenalty>& penalties,
+                  const Context& context = {}) const;
 
   const ChekovSettings& settings() const { return settings_; }
 

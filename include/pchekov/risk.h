@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "pchekov/collision.h"
+#include "pchekov/context.h"
 #include "pchekov/path.h"
 
 namespace pchekov {
@@ -37,7 +38,6 @@ struct RiskSettings {
   std::uint64_t seed = 1;     // MC/QMC seed
   RiskMode mode = RiskMode::kContinuous;
   double edge_resolution = 0.01;  // segment risk: CheckEdge resolution (m)
-  int threads = 0;            // 0 = hardware concurrency
   bool shortcut = true;       // clearance bounds: skip c(q) where they prove q free (exact),
                               // and advance along segments by clearance (see below)
 };
@@ -48,9 +48,11 @@ long SamplePoints(const RiskSettings& settings, int dof);
 
 // Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of
 // P(c(q) = 1), integrated in the Cholesky basis of the covariance. Throws pchekov::Error for
-// wrong sizes, a covariance that is not symmetric positive semi-definite, or bad settings.
+// wrong sizes, a covariance that is not symmetric positive semi-definite, or bad settings, and
+// pchekov::Stopped when the context's termination is reached.
 double WaypointRisk(const CollisionChecker& checker, const Eigen::VectorXd& mean,
-                    const Eigen::MatrixXd& covariance, const RiskSettings& settings);
+                    const Eigen::MatrixXd& covariance, const RiskSettings& settings,
+                    const Context& context = {});
 
 struct TrajectoryRisk {
   std::vector<double> waypoint;  // (T) estimated collision probability at each waypoint
@@ -65,8 +67,8 @@ struct TrajectoryRisk {
 };
 
 // Risks of every waypoint (and segment) of `trajectory`, with position covariances
-// `covariances` (T, each dof x dof). Parallel over waypoints and nodes; the result does not
-// depend on the thread count. Every waypoint uses the same standard normal points y (nodes or
+// `covariances` (T, each dof x dof). Parallel over waypoints and nodes on the context's threads;
+// the result does not depend on the thread count. Throws as WaypointRisk. Every waypoint uses the same standard normal points y (nodes or
 // samples), mapped through the unpivoted (semi-definite) Cholesky factor L_t, which is
 // continuous in the covariance. Segment t -> t + 1 (continuous mode) collides for point y when
 // any state of the polyline n(s) + (1 - s) L_t y + s L_{t+1} y collides, with n(s) the nominal
@@ -81,6 +83,7 @@ struct TrajectoryRisk {
 TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
                                       const Trajectory& trajectory,
                                       const std::vector<Eigen::MatrixXd>& covariances,
-                                      const RiskSettings& settings);
+                                      const RiskSettings& settings,
+                                      const Context& context = {});
 
 }  // namespace pchekov

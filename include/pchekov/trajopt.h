@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pchekov/collision.h"
+#include "pchekov/context.h"
 #include "pchekov/path.h"
 
 namespace pchekov {
@@ -31,7 +32,8 @@ struct TrajOptSettings {
   double penalty_radius = 0.3;     // joint-space radius of a penalty term's influence (rad)
   double edge_resolution = 0.01;   // continuous-time check between waypoints (m), as CheckEdge
   int max_iterations = 30;         // outer iterations (SQP steps or convexification rounds)
-  double time_limit = 5.0;         // wall-clock limit (s)
+  double time_limit = 5.0;         // wall-clock limit of one solve (s), like max_iterations a
+                                   // limit of the algorithm; the caller's context may stop sooner
   double query_margin = 0.05;      // pairs closer than safety + hit-in + this are linearized (m)
   double trust_region = 0.3;       // SCO's initial box trust-region half-width (rad)
   double initial_penalty = 10.0;   // SCO's initial l1 weight on distance violations (1/m)
@@ -65,7 +67,7 @@ enum class TrajOptStatus {
   kInvalidInput,    // sizes or values of the problem are wrong (see message)
   kInfeasible,      // the optimizer converged to a point that violates a constraint
   kIterationLimit,  // max_iterations reached before the constraints held
-  kTimeLimit,       // time_limit reached
+  kTimeLimit,       // time_limit or the context's deadline reached
 };
 std::string ToString(TrajOptStatus status);
 
@@ -120,12 +122,14 @@ struct TrajOptResult {
 // at most the checker's max_query_distance). iterations counts subproblems (with whole_nlp:
 // Ipopt iterations, limited to 10 * max_iterations).
 //
+// A cancelled context throws pchekov::Stopped (between iterations).
+//
 // Thread-safe: many solves may run at once on one checker. Ipopt 3.11 with MUMPS (dmumps_seq)
 // is not reentrant (concurrent solves abort the process), so Ipopt calls (whole_nlp,
 // ipopt_subproblems) are serialized by a process-wide mutex; the built-in subproblem solver,
 // distance queries and edge checks run in parallel.
 TrajOptResult SolveTrajOpt(const CollisionChecker& checker, const TrajOptProblem& problem,
-                           const TrajOptSettings& settings = {});
+                           const TrajOptSettings& settings = {}, const Context& context = {});
 
 // Building blocks of SolveTrajOpt, declared for its tests; not part of the library's interface.
 namespace internal {

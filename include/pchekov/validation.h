@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "pchekov/context.h"
 #include "pchekov/evaluation.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
@@ -21,7 +22,6 @@ namespace pchekov {
 struct ValidationSettings {
   int runs = 1000;                     // noisy executions (>= 30)
   std::uint64_t seed = 1;              // executor batch seed
-  int threads = 0;                     // executor threads; 0 = hardware concurrency
   double fd_step = 1e-6;               // central-difference step (rad, rad/s, rad/s^2)
   double probe_sigmas = 2.0;           // observation nonlinearity probed at this many std
   double dynamics_tolerance = 0.05;    // relative error of the per-interval [A B] and of M
@@ -173,7 +173,8 @@ struct ValidationReport {
 ValidationReport ValidateModels(const Robot& robot, const Trajectory& trajectory,
                                 const NoiseModel& noise, const LqgSettings& lqg,
                                 const std::vector<double>& predicted_risk,
-                                const ValidationSettings& settings = {});
+                                const ValidationSettings& settings = {},
+                                const Context& context = {});
 
 // The report as JSON (every field above, per-waypoint arrays included).
 std::string ValidationToJson(const ValidationReport& report);

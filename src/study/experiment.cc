@@ -11,6 +11,7 @@
 #include "hash.h"
 #include "json_reader.h"
 #include "rate_json.h"
+#include "text.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
@@ -95,7 +96,7 @@ void CheckSettings(const ExperimentSettings& s) {
   if (!(s.tolerance >= 1) || !std::isfinite(s.tolerance)) {
     fail("tolerance = " + std::to_string(s.tolerance) + " must be a number >= 1");
   }
-  if (s.threads < 0) fail("threads = " + std::to_string(s.threads) + " must be >= 0");
+  if (!(s.time_limit > 0)) fail("time_limit = " + internal::Num(s.time_limit) + " s must be > 0");
   if (!(s.noise_scale > 0) || !std::isfinite(s.noise_scale)) {
     fail("noise_scale = " + std::to_string(s.noise_scale) + " must be finite and > 0");
   }
@@ -183,7 +184,6 @@ struct Experiment::Impl {
 
 Experiment::Experiment(ExperimentSettings settings) : settings_(std::move(settings)) {
   CheckSettings(settings_);
-  settings_.pchekov.risk.threads = settings_.threads;
   impl_ = std::make_unique<Impl>(settings_);
   impl_->scenario = PaperScenarioOf(impl_->robot);
 }
@@ -231,8 +231,8 @@ std::string Experiment::ConfigJson() const {
         {"straight_line_seed", p.chekov.straight_line_seed},
         {"torque_fraction", t.torque_fraction},
         {"joint_limit_margin", t.joint_limit_margin},
-        {"chekov_time_limit", p.chekov.time_limit},
-        {"time_limit", p.time_limit},
+        {"chekov_time_limit", s.time_limit},  // both planners have the same limit
+        {"time_limit", s.time_limit},
         {"max_iterations", p.max_iterations},
         {"d_step", p.d_step},
         {"screen_samples", p.screen_samples},
@@ -292,7 +292,7 @@ void FillPlanned(PlannerOutcome* o, const PChekovResult& r, double planning_seco
 
 }  // namespace
 
-CaseRecord Experiment::RunCase(int index, const Query& query) const {
+CaseRecord Experiment::RunCase(int index, const Query& query, const Context& context) const {
   const ExperimentSettings& s = settings_;
   const auto t0 = Clock::now();
   CaseRecord r;
@@ -303,9 +303,10 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
   std::string stage = "deterministic Chekov";
   try {
     const Chekov chekov(impl_->checker, impl_->roadmap, s.pchekov.chekov);
-    const PlanResult plan = chekov.Plan(query.start, query.goal);
+    const PlanResult plan =
+        chekov.Plan(query.start, query.goal, {1, context.stop.Within(s.time_limit)});
     stage = "deterministic Chekov's risk";
-    const PChekovResult assessed = EvaluatePlanRisk(impl_->checker, plan, s.pchekov);
+    const PChekovResult assessed = EvaluatePlanRisk(impl_->checker, plan, s.pchekov, context);
     FillPlanned(&r.chekov, assessed, plan.timings.total);
     r.chekov.risk_seconds = assessed.seconds;
     if (plan.status == PlanStatus::kSuccess && !assessed.risk.waypoint.empty()) {
@@ -328,7 +329,9 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
     // from a plan of its own, with an initial hit-in distance); its time counts
     const PChekovResult* first = s.pchekov.initial_hit_in > 0 ? nullptr : &assessed;
     const PChekovResult planned =
-        PChekov(impl_->checker, impl_->roadmap, s.pchekov).Plan(query.start, query.goal, first);
+        PChekov(impl_->checker, impl_->roadmap, s.pchekov)
+            .Plan(query.start, query.goal, first,
+                  {context.threads, context.stop.Within(s.time_limit)});
     FillPlanned(&r.pchekov, planned, planned.seconds);
     for (const PChekovIteration& it : planned.iterations) r.pchekov.risk_seconds += it.risk_seconds;
 
@@ -348,8 +351,8 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
       ExecutionSettings es;
       es.runs = s.runs;
       es.seed = CaseExecutionSeed(s.seed, index, k);
-      es.threads = s.threads;
-      const ExecutionResult e = Execute(impl_->robot, p.plan.trajectory, p.noise, lqg, es);
+      const ExecutionResult e =
+          Execute(impl_->robot, p.plan.trajectory, p.noise, lqg, es, nullptr, context);
       const ExecutionVerdict verdict = Evaluate(e, s.pchekov.chance, s.tolerance);
       o.executed = true;
       o.execution_seed = es.seed;
@@ -361,6 +364,8 @@ CaseRecord Experiment::RunCase(int index, const Query& query) const {
       o.execution_seconds = Since(te);
     }
     r.status = CaseStatus::kDone;
+  } catch (const Stopped&) {
+    throw;  // not the case's outcome
   } catch (const std::exception& e) {
     r.status = CaseStatus::kError;
     r.message = stage + ": " + e.what();

@@ -54,9 +54,9 @@ struct Figure {
 };
 
 Figure Measure(const Robot& robot, const Trajectory& nominal, const NoiseModel& noise,
-               const LqgResult& lqg, ExecutionSettings settings) {
+               const LqgResult& lqg, const ExecutionSettings& settings, int threads) {
   const double cpu0 = CpuSeconds(), wall0 = WallSeconds();
-  const ExecutionResult e = Execute(robot, nominal, noise, lqg, settings);
+  const ExecutionResult e = Execute(robot, nominal, noise, lqg, settings, nullptr, {threads});
   const double cpu = CpuSeconds() - cpu0, wall = WallSeconds() - wall0;
   double simulated = 0;
   for (const ExecutionRun& r : e.runs) simulated += r.end_time;
@@ -93,24 +93,26 @@ int RunBenchExecute(const BenchExecuteOptions& o) {
   ExecutionSettings base;
   base.runs = o.runs;
   base.seed = o.seed;
-  base.threads = 1;
   struct Row {
     const char* name;
     ExecutionSettings settings;
+    int threads = 1;
     std::vector<Figure> figures;
   };
-  std::vector<Row> rows(4, {"", base, {}});
+  std::vector<Row> rows(4, {"", base, 1, {}});
   rows[0].name = "executor (default: contacts detected, free steps skipped)";
   rows[1].name = "executor, contact check at every step";
   rows[1].settings.skip_free_steps = false;
   rows[2].name = "executor, contact forces simulated";
   rows[2].settings.contact_forces = true;
   rows[3].name = "executor (default), all threads";
-  rows[3].settings.threads = o.threads;
+  rows[3].threads = o.threads;
   rows[3].settings.runs = std::max(o.runs, 2 * o.threads);
   // rows interleaved per repeat, so that load spikes on a shared machine hit all of them
   for (int r = 0; r < o.repeats; ++r) {
-    for (Row& row : rows) row.figures.push_back(Measure(robot, nominal, noise, lqg, row.settings));
+    for (Row& row : rows) {
+      row.figures.push_back(Measure(robot, nominal, noise, lqg, row.settings, row.threads));
+    }
   }
   auto median = [](const Row& row, double Figure::*field) {
     std::vector<double> v;
@@ -186,7 +188,7 @@ int RunBenchExecute(const BenchExecuteOptions& o) {
     nlohmann::json list = nlohmann::json::array();
     for (const Row& row : rows) {
       list.push_back({{"name", row.name},
-                      {"threads", row.settings.threads},
+                      {"threads", row.threads},
                       {"runs", row.settings.runs},
                       {"realtime_per_core", median(row, &Figure::sim_per_cpu)},
                       {"realtime_wall", median(row, &Figure::sim_per_wall)},
@@ -205,7 +207,7 @@ int RunBenchExecute(const BenchExecuteOptions& o) {
   std::printf("  %-58s %7s %12s %12s %10s\n", "", "threads", "sim s/CPU s", "sim s/wall s",
               "runs/s");
   for (const Row& row : rows) {
-    std::printf("  %-58s %7d %11.0fx %11.0fx %10.1f\n", row.name, row.settings.threads,
+    std::printf("  %-58s %7d %11.0fx %11.0fx %10.1f\n", row.name, row.threads,
                 median(row, &Figure::sim_per_cpu), median(row, &Figure::sim_per_wall),
                 median(row, &Figure::runs_per_s));
   }

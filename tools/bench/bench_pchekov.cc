@@ -31,8 +31,6 @@ struct BenchPChekovOptions {
   int queries = 10;
   unsigned seed = 1;
   std::string cache_dir;  // empty: DefaultCacheDir()
-  std::string estimator = ToString(PChekovSettings().risk.estimator);
-  std::string mode = "continuous";
   PChekovSettings pchekov;
   RoadmapSettings roadmap;
   bool filter = false;  // skip queries the experiment would filter, sample on until enough pass
@@ -62,8 +60,6 @@ SceneGoal GoalFor(PaperScenario scenario) {
 }
 
 int RunBenchPChekov(BenchPChekovOptions o) {
-  o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
-  o.pchekov.risk.mode = RiskModeFromString(o.mode);
   const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   ValidatePChekovSettings(checker, o.pchekov);
@@ -156,10 +152,10 @@ int RunBenchPChekov(BenchPChekovOptions o) {
         {"seed", o.seed},
         {"cores", cores},
         {"chance", o.pchekov.chance},
-        {"estimator", o.estimator},
+        {"estimator", ToString(o.pchekov.risk.estimator)},
         {"nodes", o.pchekov.risk.nodes},
         {"samples", o.pchekov.risk.samples},
-        {"mode", o.mode},
+        {"mode", ToString(o.pchekov.risk.mode)},
         {"screen_samples", o.pchekov.screen_samples},
         {"screen_factor", o.pchekov.screen_factor},
         {"initial_hit_in", o.pchekov.initial_hit_in},
@@ -199,8 +195,9 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   std::printf(
       "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s, %s, %s mode, "
       "%u cores\n",
-      robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance, o.estimator.c_str(),
-      budget.c_str(), screen, first, o.mode.c_str(), cores);
+      robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance,
+      ToString(o.pchekov.risk.estimator).c_str(), budget.c_str(), screen, first,
+      ToString(o.pchekov.risk.mode).c_str(), cores);
   if (o.filter) {
     std::printf(
         "  filtered as the experiment (start or goal risk above %.3g on Chekov's plan): "
@@ -242,19 +239,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta, in (0, 1)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--estimator", o->estimator, "risk estimator: gh, mc or qmc")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
-  cmd->add_option("--nodes", o->pchekov.risk.nodes, "Gauss-Hermite nodes per dimension")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 20));
-  cmd->add_option("--samples", o->pchekov.risk.samples,
-                  "MC/QMC collision checks per waypoint (0: nodes^dof)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--mode", o->mode, "risk mode: discrete or continuous")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"discrete", "continuous"}));
+  AddRiskOptions(*cmd, o->pchekov.risk);
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);

@@ -61,12 +61,13 @@ struct TestWaypoint {
 };
 
 TrajectoryRisk Estimate1(const CollisionChecker& checker, const Eigen::VectorXd& q,
-                         const Eigen::MatrixXd& covariance, const RiskSettings& settings) {
+                         const Eigen::MatrixXd& covariance, const RiskSettings& settings,
+                         const Context& context) {
   Trajectory one;
   one.q = {q};
   RiskSettings s = settings;
   s.mode = RiskMode::kDiscrete;
-  return EstimateTrajectoryRisk(checker, one, {covariance}, s);
+  return EstimateTrajectoryRisk(checker, one, {covariance}, s, context);
 }
 
 int RunBenchRisk(const BenchRiskOptions& o) {
@@ -77,6 +78,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
   const Eigen::VectorXd& radii = checker.sweep_radii();
   const NoiseModel noise = robot.noise();
   std::mt19937 rng(o.seed);
+  const Context context{o.threads};
 
   // test waypoints: along the straight joint-space line from a sampled start towards its goal
   // (on the pole scene, on either side of the pole), the first state within a random clearance in
@@ -87,7 +89,6 @@ int RunBenchRisk(const BenchRiskOptions& o) {
   RiskSettings scaling;
   scaling.estimator = RiskEstimator::kQuasiMonteCarlo;
   scaling.samples = 4096;
-  scaling.threads = o.threads;
   for (const Query& query : queries) {
     if (static_cast<int>(tests.size()) == o.waypoints) break;
     const double target_clearance = std::uniform_real_distribution<double>(0.01, 0.04)(rng);
@@ -123,7 +124,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
     double lo = std::log(1e-3), hi = std::log(1e2);
     for (int it = 0; it < 14; ++it) {
       const double mid = 0.5 * (lo + hi);
-      const double risk = WaypointRisk(checker, w.q, std::exp(2 * mid) * base, scaling);
+      const double risk = WaypointRisk(checker, w.q, std::exp(2 * mid) * base, scaling, context);
       (risk < target_risk ? lo : hi) = mid;
     }
     w.scale = std::exp(0.5 * (lo + hi));
@@ -133,8 +134,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
     reference.estimator = RiskEstimator::kMonteCarlo;
     reference.samples = o.reference_samples;
     reference.seed = 1000003 + tests.size();  // independent of the mc row's points
-    reference.threads = o.threads;
-    w.reference = WaypointRisk(checker, w.q, w.covariance, reference);
+    w.reference = WaypointRisk(checker, w.q, w.covariance, reference, context);
     w.reference_stderr = std::sqrt(w.reference * (1 - w.reference) / o.reference_samples);
     if (w.reference < 0.005 || w.reference > 0.5) continue;
     std::fprintf(stderr,
@@ -155,7 +155,6 @@ int RunBenchRisk(const BenchRiskOptions& o) {
     r.settings.estimator = e;
     r.settings.nodes = nodes;
     r.settings.samples = samples;
-    r.settings.threads = o.threads;
     r.settings.shortcut = shortcut;
     rows.push_back(r);
   };
@@ -169,7 +168,7 @@ int RunBenchRisk(const BenchRiskOptions& o) {
   add("gh n=3, no shortcut", RiskEstimator::kGaussHermite, 3, false);
   for (Row& r : rows) {
     for (const TestWaypoint& w : tests) {
-      const TrajectoryRisk risk = Estimate1(checker, w.q, w.covariance, r.settings);
+      const TrajectoryRisk risk = Estimate1(checker, w.q, w.covariance, r.settings, context);
       r.error.push_back(std::abs(risk.total - w.reference));
       r.signed_error.push_back(risk.total - w.reference);
       r.seconds.push_back(risk.seconds);
@@ -203,12 +202,11 @@ int RunBenchRisk(const BenchRiskOptions& o) {
     Trajectory trajectory = TimeParameterize({w.approach, w.q}, 0.3);
     RiskSettings s;
     s.estimator = RiskEstimator::kGaussHermite;  // n = 3, as the comment above says
-    s.threads = o.threads;
-    const TrajectoryRisk c =
-        EstimateTrajectoryRisk(checker, trajectory, {w.approach_covariance, w.covariance}, s);
+    const TrajectoryRisk c = EstimateTrajectoryRisk(
+        checker, trajectory, {w.approach_covariance, w.covariance}, s, context);
     s.mode = RiskMode::kDiscrete;
-    const TrajectoryRisk dsc =
-        EstimateTrajectoryRisk(checker, trajectory, {w.approach_covariance, w.covariance}, s);
+    const TrajectoryRisk dsc = EstimateTrajectoryRisk(
+        checker, trajectory, {w.approach_covariance, w.covariance}, s, context);
     segment_seconds.push_back(c.seconds);
     discrete_seconds.push_back(dsc.seconds);
     segment_risk.push_back(c.segment[0]);

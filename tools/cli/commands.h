@@ -18,6 +18,7 @@ struct ExecutionResult;
 struct PChekovSettings;
 struct TrajOptSettings;
 struct LqgSettings;
+struct RiskSettings;
 }
 
 namespace pchekov::cli {
@@ -76,6 +77,15 @@ void AddSceneOption(CLI::App& cmd, std::string& scene, std::string& arm);
 void AddArmOption(CLI::App& cmd, std::string& arm, const std::string& default_text);
 
 // --screen-samples and --screen-factor (plan, experiment, bench pchekov): p-Chekov's screen.
+// --estimator, --nodes, --samples, --mode and --risk-seed, written into `s` (plan, experiment,
+// bench pchekov). Returns the --nodes and --samples options, for presets that ask whether they
+// were given.
+struct RiskOptions {
+  CLI::Option* nodes = nullptr;
+  CLI::Option* samples = nullptr;
+};
+RiskOptions AddRiskOptions(CLI::App& cmd, RiskSettings& s);
+
 void AddScreenOptions(CLI::App& cmd, PChekovSettings& s);
 
 // --initial-hit-in (plan, experiment, bench pchekov): the hit-in distance of p-Chekov's first plan.
@@ -89,9 +99,9 @@ void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s);
 // filter and controller act (LqgSettings::control_period).
 void AddControlPeriodOption(CLI::App& cmd, LqgSettings& s);
 
-// --no-time-limit (plan, experiment): when `none`, every wall-clock limit of planning, TrajOpt's
-// own included, becomes finite (TrajOpt needs that) but never reached; then Chekov's limit is
-// set to p-Chekov's.
-void ApplyTimeLimit(bool none, PChekovSettings& s);
+// --time-limit and --no-time-limit (plan, experiment): the planning time limit (s); with `none`
+// 1e9 s, never reached, and TrajOpt's own per-solve limit too, so that plans do not depend on
+// the machine's speed.
+double PlanningTimeLimit(bool none, double seconds, TrajOptSettings& trajopt);
 
 }  // namespace pchekov::cli

@@ -107,7 +107,6 @@ int RunExecute(const ExecuteOptions& o) {
   ExecutionSettings settings;
   settings.runs = o.runs;
   settings.seed = o.seed;
-  settings.threads = o.threads;
   settings.stop_at_first_collision = o.stop_at_first_collision;
   settings.contact_forces = o.contact_forces;
   const double chance =
@@ -126,7 +125,7 @@ int RunExecute(const ExecuteOptions& o) {
                            progress.elapsed(), ProgressReport::Duration(progress.Eta(done)));
       }
       progress.Update(done, line);
-    });
+    }, {o.threads});
   }
   const ExecutionFile file =
       MakeExecutionFile(robot, result, settings, chance, o.plan, plan.planner, gains);

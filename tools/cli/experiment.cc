@@ -33,17 +33,15 @@ struct ExperimentOptions {
   std::string arm;  // empty: the scene's planning arm
   std::string preset = "paper";
   ExperimentSettings settings;
-  std::string estimator = ToString(PChekovSettings().risk.estimator);
-  std::string mode = "continuous";
   double noise_scale = 1;
   std::string out;
   std::string cache_dir;  // empty: DefaultCacheDir()
   bool no_plots = false;
   bool no_time_limit = false;
+  int threads = 0;  // risk estimation and execution threads per process; 0: all cores
   CLI::Option* cases = nullptr;
   CLI::Option* runs = nullptr;
-  CLI::Option* nodes = nullptr;
-  CLI::Option* samples = nullptr;
+  RiskOptions risk;
 };
 
 ExperimentSettings Resolve(ExperimentOptions& o) {
@@ -51,17 +49,16 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
   if (o.preset == "smoke") {
     if (!o.cases->count()) s.cases = 10;
     if (!o.runs->count()) s.runs = 20;
-    if (!o.nodes->count()) s.pchekov.risk.nodes = 2;
-    if (!o.samples->count()) s.pchekov.risk.samples = 128;
+    if (!o.risk.nodes->count()) s.pchekov.risk.nodes = 2;
+    if (!o.risk.samples->count()) s.pchekov.risk.samples = 128;
   }
   if (!(s.pchekov.chance > 0 && s.pchekov.chance < 1)) {
     throw Error("--chance must be in (0, 1), got " + std::to_string(s.pchekov.chance));
   }
   s.scene = ResolveScene(o.scene);
   s.cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
-  s.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
-  s.pchekov.risk.mode = RiskModeFromString(o.mode);
-  ApplyTimeLimit(o.no_time_limit, s.pchekov);  // config.json records 1e9 as time_limit
+  // config.json records 1e9 as the time limit
+  s.time_limit = PlanningTimeLimit(o.no_time_limit, s.time_limit, s.pchekov.chekov.trajopt);
   s.arm = o.arm;
   s.noise_scale = o.noise_scale;  // the scene's noise model, scaled (as pchekov plan --noise-scale)
   return s;
@@ -134,7 +131,8 @@ int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots
   return s.errors > 0 ? 6 : 0;
 }
 
-int RunSingle(const ExperimentSettings& settings, const std::string& out, bool plots) {
+int RunSingle(const ExperimentSettings& settings, const Context& context, const std::string& out,
+              bool plots) {
   const Experiment experiment(settings);
   ResultsFolder folder = ResultsFolder::Open(
       out, experiment.ConfigJson(), [&] { return experiment.MakeCases(); }, experiment.robot());
@@ -144,7 +142,7 @@ int RunSingle(const ExperimentSettings& settings, const std::string& out, bool p
   Progress progress(static_cast<int>(folder.cases().size()),
                     static_cast<int>(folder.records().size()));
   for (int index : pending) {
-    const CaseRecord r = experiment.RunCase(index, folder.cases()[index]);
+    const CaseRecord r = experiment.RunCase(index, folder.cases()[index], context);
     folder.Append(r);
     progress.Update(r);
   }
@@ -200,7 +198,8 @@ std::vector<int> SplitInts(const std::string& s) {
 }
 
 // rank 0 opens the folder and merges; every rank runs the pending cases j with j % size == rank
-int RunMpi(const ExperimentSettings& settings, const std::string& out, bool plots) {
+int RunMpi(const ExperimentSettings& settings, const Context& context, const std::string& out,
+           bool plots) {
   MpiSession mpi;
   // a stub MPI_Comm_rank (see cmake/mpi.cmake) would make every process rank 0
   if (const char* env = std::getenv("OMPI_COMM_WORLD_RANK"); env && std::atoi(env) != mpi.rank) {
@@ -256,7 +255,7 @@ int RunMpi(const ExperimentSettings& settings, const std::string& out, bool plot
       std::vector<MPI_Request> requests;
       for (size_t j = mpi.rank; j < pending.size(); j += mpi.size) {
         buffers.push_back(std::make_unique<std::string>(
-            CaseRecordToJson(experiment->RunCase(pending[j], my_cases[pending[j]]))));
+            CaseRecordToJson(experiment->RunCase(pending[j], my_cases[pending[j]], context))));
         requests.emplace_back();
         MPI_Isend(buffers.back()->data(), static_cast<int>(buffers.back()->size()), MPI_CHAR, 0,
                   kTagRecord, MPI_COMM_WORLD, &requests.back());
@@ -300,7 +299,7 @@ int RunMpi(const ExperimentSettings& settings, const std::string& out, bool plot
     for (size_t j = 0; j < pending.size(); j += mpi.size) {
       while (receive(false)) {
       }
-      const CaseRecord r = experiment->RunCase(pending[j], my_cases[pending[j]]);
+      const CaseRecord r = experiment->RunCase(pending[j], my_cases[pending[j]], context);
       folder->Append(r);
       progress.Update(r);
     }
@@ -321,8 +320,9 @@ int RunExperiment(ExperimentOptions& o) {
   if (o.out.empty()) throw Error("--out: give the results folder");
   const ExperimentSettings settings = Resolve(o);
   const QuietMujocoWarnings quiet;  // the executor records them per run
+  const Context context{o.threads};
 #ifdef PCHEKOV_WITH_MPI
-  if (LauncherSize() >= 1) return RunMpi(settings, o.out, !o.no_plots);
+  if (LauncherSize() >= 1) return RunMpi(settings, context, o.out, !o.no_plots);
 #else
   if (LauncherSize() > 1) {
     throw Error("started by mpirun with " + std::to_string(LauncherSize()) +
@@ -330,7 +330,7 @@ int RunExperiment(ExperimentOptions& o) {
                 "every process would run the whole experiment");
   }
 #endif
-  return RunSingle(settings, o.out, !o.no_plots);
+  return RunSingle(settings, context, o.out, !o.no_plots);
 }
 
 }  // namespace
@@ -381,24 +381,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->capture_default_str();
   cmd->add_option("--queries", o->settings.queries_file,
                   "take the cases from this file (pchekov queries --out) instead of sampling");
-  cmd->add_option("--estimator", o->estimator, "risk estimator: gh (Gauss-Hermite), mc, qmc")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
-  o->nodes = cmd->add_option("--nodes", o->settings.pchekov.risk.nodes,
-                             "Gauss-Hermite nodes per dimension (1-20)")
-                 ->capture_default_str()
-                 ->check(CLI::Range(1, 20));
-  o->samples = cmd->add_option("--samples", o->settings.pchekov.risk.samples,
-                               "MC/QMC collision checks per waypoint (0: nodes^dof)")
-                   ->capture_default_str()
-                   ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--mode", o->mode,
-                  "continuous: bound the risk of the whole motion; discrete: waypoints only (the "
-                  "paper)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"discrete", "continuous"}));
-  cmd->add_option("--risk-seed", o->settings.pchekov.risk.seed, "MC/QMC seed")
-      ->capture_default_str();
+  o->risk = AddRiskOptions(*cmd, o->settings.pchekov.risk);
   cmd->add_option("--max-iterations", o->settings.pchekov.max_iterations,
                   "p-Chekov iterations (the paper used 50)")
       ->capture_default_str()
@@ -415,7 +398,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
                   "TrajOpt waypoints T")
       ->capture_default_str()
       ->check(CLI::Range(3, 1000));
-  cmd->add_option("--time-limit", o->settings.pchekov.time_limit,
+  cmd->add_option("--time-limit", o->settings.time_limit,
                   "planning time limit of each planner on each case (s)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -433,7 +416,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
   cmd->add_option("--cache-dir", o->cache_dir,
                   "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
                   "tree)");
-  cmd->add_option("--threads", o->settings.threads,
+  cmd->add_option("--threads", o->threads,
                   "risk estimation and execution threads per process (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -65,6 +65,29 @@ void AddArmOption(CLI::App& cmd, std::string& arm, const std::string& default_te
                  "the arm that plans, of those the scene declares (default: " + default_text + ")");
 }
 
+RiskOptions AddRiskOptions(CLI::App& cmd, RiskSettings& s) {
+  cmd.add_option_function<std::string>(
+         "--estimator", [&s](const std::string& v) { s.estimator = RiskEstimatorFromString(v); },
+         "risk estimator: gh (Gauss-Hermite), mc, qmc")
+      ->default_str(ToString(s.estimator))
+      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
+  RiskOptions o;
+  o.nodes = cmd.add_option("--nodes", s.nodes, "Gauss-Hermite nodes per dimension (1-20)")
+                ->capture_default_str()
+                ->check(CLI::Range(1, 20));
+  o.samples = cmd.add_option("--samples", s.samples,
+                             "MC/QMC collision checks per waypoint (0: nodes^dof)")
+                  ->capture_default_str()
+                  ->check(CLI::NonNegativeNumber);
+  cmd.add_option_function<std::string>(
+         "--mode", [&s](const std::string& v) { s.mode = RiskModeFromString(v); },
+         "continuous: bound the risk of the whole motion; discrete: waypoints only (the paper)")
+      ->default_str(ToString(s.mode))
+      ->check(CLI::IsMember({"discrete", "continuous"}));
+  cmd.add_option("--risk-seed", s.seed, "MC/QMC seed")->capture_default_str();
+  return o;
+}
+
 void AddScreenOptions(CLI::App& cmd, PChekovSettings& s) {
   cmd.add_option("--screen-samples", s.screen_samples,
                  "p-Chekov's screen: QMC samples of a first, cheap risk estimate of each "
@@ -107,9 +130,10 @@ void AddControlPeriodOption(CLI::App& cmd, LqgSettings& s) {
       ->check(NonNegativeFinite());
 }
 
-void ApplyTimeLimit(bool none, PChekovSettings& s) {
-  if (none) s.time_limit = s.chekov.trajopt.time_limit = 1e9;
-  s.chekov.time_limit = s.time_limit;
+double PlanningTimeLimit(bool none, double seconds, TrajOptSettings& trajopt) {
+  if (!none) return seconds;
+  trajopt.time_limit = 1e9;
+  return 1e9;
 }
 
 namespace {

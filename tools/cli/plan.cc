@@ -26,10 +26,10 @@ struct PlanOptions {
   std::string cache_dir;     // empty: DefaultCacheDir()
   RoadmapSettings roadmap;
   PChekovSettings pchekov;
-  std::string estimator = ToString(PChekovSettings().risk.estimator);
-  std::string mode = "continuous";
   double noise_scale = 1;  // multiplies every noise std of the default model
+  double time_limit = 60;  // (s)
   bool no_time_limit = false;
+  int threads = 0;         // risk estimation threads; 0: all cores
 };
 
 void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
@@ -41,9 +41,8 @@ void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
 }
 
 int RunPlan(PlanOptions o) {
-  o.pchekov.risk.estimator = RiskEstimatorFromString(o.estimator);
-  o.pchekov.risk.mode = RiskModeFromString(o.mode);
-  ApplyTimeLimit(o.no_time_limit, o.pchekov);
+  const double time_limit =
+      PlanningTimeLimit(o.no_time_limit, o.time_limit, o.pchekov.chekov.trajopt);
   Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   robot.set_noise(robot.noise().Scaled(o.noise_scale));
   const Eigen::VectorXd start = o.start.empty() ? robot.HomeArm() : ParseVector(o.start, "--start");
@@ -59,12 +58,13 @@ int RunPlan(PlanOptions o) {
                  "in %s\n", o.roadmap.nodes, cache.c_str());
   }
   const Roadmap roadmap = Roadmap::LoadOrBuild(checker, o.roadmap, cache_dir);
+  const Context context{o.threads, Termination::After(time_limit)};
   PChekovResult assessed;
   if (o.deterministic) {
     const Chekov planner(checker, roadmap, o.pchekov.chekov);
-    assessed = EvaluatePlanRisk(checker, planner.Plan(start, goal), o.pchekov);
+    assessed = EvaluatePlanRisk(checker, planner.Plan(start, goal, context), o.pchekov, context);
   } else {
-    assessed = PChekov(checker, roadmap, o.pchekov).Plan(start, goal);
+    assessed = PChekov(checker, roadmap, o.pchekov).Plan(start, goal, nullptr, context);
   }
   const PlanResult& result = assessed.plan;
   WriteFileAtomic(o.out, PlanToJson(MakePlanFile(robot, assessed, o.pchekov,
@@ -106,25 +106,11 @@ void AddPlanCommand(CLI::App& app, Run& run) {
                 "deterministic Chekov (roadmap + TrajOpt); its risk is still estimated and saved");
   cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta on the total collision risk")
       ->capture_default_str();
-  cmd->add_option("--estimator", o->estimator, "risk estimator: gh (Gauss-Hermite), mc, qmc")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"gh", "mc", "qmc"}));
-  cmd->add_option("--nodes", o->pchekov.risk.nodes, "Gauss-Hermite nodes per dimension (1-20)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 20));
-  cmd->add_option("--samples", o->pchekov.risk.samples,
-                  "MC/QMC collision checks per waypoint (0: nodes^dof)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--mode", o->mode,
-                  "continuous: bound the risk of the whole motion; discrete: waypoints only (the paper)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"discrete", "continuous"}));
+  AddRiskOptions(*cmd, o->pchekov.risk);
   cmd->add_option("--noise-scale", o->noise_scale,
                   "multiplies every std of the default noise model (docs/algorithms.md)")
       ->capture_default_str()
       ->check(PositiveFinite());
-  cmd->add_option("--risk-seed", o->pchekov.risk.seed, "MC/QMC seed")->capture_default_str();
   cmd->add_option("--max-iterations", o->pchekov.max_iterations, "p-Chekov iterations")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
@@ -135,7 +121,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   AddInitialHitInOption(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);
-  cmd->add_option("--threads", o->pchekov.risk.threads, "risk estimation threads (0: all cores)")
+  cmd->add_option("--threads", o->threads, "risk estimation threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", o->out, "output plan JSON")->capture_default_str();
@@ -147,7 +133,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   cmd->add_option("--waypoints", o->pchekov.chekov.trajopt.waypoints, "TrajOpt waypoints T")
       ->capture_default_str()
       ->check(CLI::Range(3, 1000));
-  cmd->add_option("--time-limit", o->pchekov.time_limit,
+  cmd->add_option("--time-limit", o->time_limit,
                   "planning time limit (s); each TrajOpt solve also stops after its own " +
                       fmt::format("{:g} s", TrajOptSettings{}.time_limit))
       ->capture_default_str()

@@ -17,6 +17,7 @@ struct ValidateOptions {
   std::string arm;    // empty: the plan's arm
   std::string json;   // empty: no JSON output
   ValidationSettings settings;
+  int threads = 0;  // executor threads; 0: all cores
 };
 
 int RunValidate(const ValidateOptions& o) {
@@ -30,7 +31,7 @@ int RunValidate(const ValidateOptions& o) {
   const NoiseModel noise =
       plan.noise.acceleration_psd.size() == 0 ? robot.noise() : plan.noise;
   ValidationReport report =
-      ValidateModels(robot, plan.trajectory, noise, plan.lqg, plan.risk, o.settings);
+      ValidateModels(robot, plan.trajectory, noise, plan.lqg, plan.risk, o.settings, {o.threads});
   report.plan = o.plan;
   std::fputs(ValidationToText(report).c_str(), stdout);
   if (!o.json.empty()) {
@@ -57,7 +58,7 @@ void AddValidateCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(30, 10000000));
   cmd->add_option("--seed", o->settings.seed, "executor batch seed")->capture_default_str();
-  cmd->add_option("--threads", o->settings.threads, "executor threads (0: all cores)")
+  cmd->add_option("--threads", o->threads, "executor threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
   cmd->add_option("--json", o->json, "also write the report as JSON to this file");
