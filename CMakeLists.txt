@@ -18,6 +18,7 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Boost REQUIRED)  # header-only parts (Boost.Math, Boost.Graph through OMPL)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
@@ -34,7 +35,7 @@ target_include_directories(pchekov PUBLIC ${PROJECT_SOURCE_DIR}/include
 target_compile_options(pchekov PRIVATE -Wall -Wextra)
 target_link_libraries(pchekov
   PUBLIC mujoco::mujoco Eigen3::Eigen Threads::Threads
-  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json ${OMPL_LIBRARIES}
+  PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json Boost::headers ${OMPL_LIBRARIES}
           PkgConfig::IPOPT PkgConfig::OSMESA PNG::PNG)
 target_compile_definitions(pchekov PUBLIC
   PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

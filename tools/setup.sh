@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libmujoco-dev libqhull-dev libeigen3-dev libompl-dev coinor-libipopt-dev liburdfdom-dev
   libosmesa6-dev libpng-dev libgtest-dev libspdlog-dev nlohmann-json3-dev libcli11-dev
-  liblapack-dev libblas-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libode-dev
+  liblapack-dev libblas-dev libboost-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev libode-dev
   ffmpeg
 )
 packages+=(libopenmpi-dev openmpi-bin gnuplot-nox)  # experiment: MPI scale-out, plots
