@@ -16,6 +16,8 @@ while [[ "${1:-}" == --* ]]; do
   esac
 done
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# in-tree runs keep the roadmap cache in the repository's cache/ (git-ignored)
+export PCHEKOV_CACHE_DIR="${PCHEKOV_CACHE_DIR:-$root/cache}"
 cli="$root/build/pchekov"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT

@@ -5,6 +5,8 @@
 # risk video and its still into renders/.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# in-tree runs keep the roadmap cache in the repository's cache/ (git-ignored)
+export PCHEKOV_CACHE_DIR="${PCHEKOV_CACHE_DIR:-$root/cache}"
 "$root/tools/build.sh"
 cli="$root/build/pchekov"
 out="$root/renders"

@@ -260,8 +260,8 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);
   cmd->add_option("--cache-dir", o->cache_dir,
-                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
-                  "tree)");
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else "
+                  "$XDG_CACHE_HOME/pchekov or ~/.cache/pchekov)");
   cmd->add_flag("--filter", o->filter,
                 "skip sampled queries whose start or goal risk on deterministic Chekov's plan "
                 "exceeds 150% of --chance, as the experiment does, and sample on until --queries "

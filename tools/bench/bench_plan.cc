@@ -400,8 +400,8 @@ void AddBenchPlanCommand(CLI::App& bench, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(10, 1000000));
   cmd->add_option("--cache-dir", o->cache_dir,
-                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
-                  "tree)");
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else "
+                  "$XDG_CACHE_HOME/pchekov or ~/.cache/pchekov)");
   cmd->add_option("--waypoints", o->chekov.trajopt.waypoints, "TrajOpt waypoints T")
       ->capture_default_str()
       ->check(CLI::Range(3, 1000));

@@ -63,7 +63,9 @@ struct RoadmapComparison {
 int RunRoadmapComparison(const CollisionChecker& checker, const RoadmapSettings& settings,
                          const RoadmapComparison& comparison);
 
-// The roadmap cache folder: $PCHEKOV_CACHE_DIR, else cache/ in the source tree (git-ignored).
+// The roadmap cache folder: $PCHEKOV_CACHE_DIR, else $XDG_CACHE_HOME/pchekov, else
+// ~/.cache/pchekov (tools/demo.sh and tools/test.sh set PCHEKOV_CACHE_DIR to the repository's
+// cache/).
 std::string DefaultCacheDir();
 
 // Accepts a positive (non-negative) finite number; names the offending value otherwise.

@@ -431,8 +431,8 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::Range(10, 1000000));
   cmd->add_option("--cache-dir", o->cache_dir,
-                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source "
-                  "tree)");
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else "
+                  "$XDG_CACHE_HOME/pchekov or ~/.cache/pchekov)");
   cmd->add_option("--threads", o->settings.threads,
                   "risk estimation and execution threads per process (0: all cores)")
       ->capture_default_str()

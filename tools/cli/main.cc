@@ -49,7 +49,13 @@ Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::s
 
 std::string DefaultCacheDir() {
   if (const char* dir = std::getenv("PCHEKOV_CACHE_DIR"); dir && *dir) return dir;
-  return std::string(PCHEKOV_SOURCE_DIR) + "/cache";
+  if (const char* dir = std::getenv("XDG_CACHE_HOME"); dir && *dir) {
+    return std::string(dir) + "/pchekov";
+  }
+  if (const char* home = std::getenv("HOME"); home && *home) {
+    return std::string(home) + "/.cache/pchekov";
+  }
+  throw Error("no roadmap cache folder: give --cache-dir, or set PCHEKOV_CACHE_DIR or HOME");
 }
 
 void AddSceneOption(CLI::App& cmd, std::string& scene, std::string& arm) {

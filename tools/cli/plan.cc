@@ -140,7 +140,8 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", o->out, "output plan JSON")->capture_default_str();
   cmd->add_option("--cache-dir", o->cache_dir,
-                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source tree)");
+                  "roadmap cache folder (default: $PCHEKOV_CACHE_DIR, else "
+                  "$XDG_CACHE_HOME/pchekov or ~/.cache/pchekov)");
   cmd->add_option("--roadmap-nodes", o->roadmap.nodes, "roadmap milestones")
       ->capture_default_str()
       ->check(CLI::Range(10, 1000000));

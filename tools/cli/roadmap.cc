@@ -85,7 +85,8 @@ void AddRoadmapCommand(CLI::App& app, Run& run) {
   cmd->add_option("--out", options->out,
                   "output file (default: the cache file for this scene and these settings)");
   cmd->add_option("--cache-dir", options->cache_dir,
-                  "cache folder (default: $PCHEKOV_CACHE_DIR, else cache/ in the source tree)");
+                  "cache folder (default: $PCHEKOV_CACHE_DIR, else "
+                  "$XDG_CACHE_HOME/pchekov or ~/.cache/pchekov)");
   cmd->add_option("--compare", options->compare.queries,
                   "instead of saving: build with OMPL PRM, LazyPRM and SPARS and run this many "
                   "random collision-free queries on each; print a table")
