@@ -25,20 +25,43 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(PNG REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
+# where things go when installed (GNUInstallDirs). The build tree mirrors that layout:
+# libpchekov in build/<libdir>, the data as build/<datadir>/pchekov, whose scenes/ and models/
+# link to the source folders, so DataDir() (data.h) finds the data beside the library the same
+# way in both, with no source path compiled in.
+include(GNUInstallDirs)
+foreach(_dir CMAKE_INSTALL_LIBDIR CMAKE_INSTALL_DATADIR)
+  if(IS_ABSOLUTE "${${_dir}}")
+    message(FATAL_ERROR "${_dir} = ${${_dir}}: give a folder relative to the prefix (e.g. lib)")
+  endif()
+endforeach()
+set(PCHEKOV_DATA_SUBDIR ${CMAKE_INSTALL_DATADIR}/pchekov)
+file(RELATIVE_PATH PCHEKOV_LIB_TO_DATA /${CMAKE_INSTALL_LIBDIR} /${PCHEKOV_DATA_SUBDIR})
+file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/${PCHEKOV_DATA_SUBDIR})
+foreach(_data scenes models)
+  file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${_data}
+       ${PROJECT_BINARY_DIR}/${PCHEKOV_DATA_SUBDIR}/${_data} SYMBOLIC)
+endforeach()
+
 # the core library a user links: model, planning, uncertainty, execution, evaluation, file
-# formats and rendering (docs/architecture.md)
+# formats and rendering (docs/architecture.md); shared, so that programs and the Python module
+# load one copy
 file(GLOB PCHEKOV_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
-add_library(pchekov ${PCHEKOV_SOURCES})
+add_library(pchekov SHARED ${PCHEKOV_SOURCES})
 add_library(pchekov::pchekov ALIAS pchekov)
-target_include_directories(pchekov PUBLIC ${PROJECT_SOURCE_DIR}/include
+set_target_properties(pchekov PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR})
+target_include_directories(pchekov PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                    PRIVATE ${OMPL_INCLUDE_DIRS})
-target_compile_options(pchekov PRIVATE -Wall -Wextra)
+# calls inside the library may be inlined and bound locally, as in a static library
+target_compile_options(pchekov PRIVATE -Wall -Wextra -fno-semantic-interposition)
 target_link_libraries(pchekov
   PUBLIC mujoco::mujoco Eigen3::Eigen Threads::Threads
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json Boost::headers ${OMPL_LIBRARIES}
-          PkgConfig::IPOPT PkgConfig::OSMESA PNG::PNG)
-target_compile_definitions(pchekov PUBLIC
-  PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+          PkgConfig::IPOPT PkgConfig::OSMESA PNG::PNG ${CMAKE_DL_LIBS})
+target_compile_definitions(pchekov PRIVATE PCHEKOV_LIB_TO_DATA="${PCHEKOV_LIB_TO_DATA}")
 
 # the study: the Table I experiment, its summary and plots (above the core; not in it)
 file(GLOB PCHEKOV_STUDY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/study/*.cc)
@@ -73,7 +96,8 @@ if(PCHEKOV_BUILD_TESTS)
   target_compile_options(pchekov_tests PRIVATE -Wall -Wextra)
   target_link_libraries(pchekov_tests PRIVATE pchekov_study pchekov GTest::gtest_main
                         nlohmann_json::nlohmann_json PkgConfig::URDFDOM)
-  target_compile_definitions(pchekov_tests PRIVATE
+  # the tests read their data from the source tree (tests/test_util.h)
+  target_compile_definitions(pchekov_tests PRIVATE PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PCHEKOV_CLI_PATH="$<TARGET_FILE:pchekov_cli>")
   add_dependencies(pchekov_tests pchekov_cli)
   gtest_discover_tests(pchekov_tests DISCOVERY_TIMEOUT 60)

@@ -69,6 +69,8 @@ if(PCHEKOV_FUZZ)
     endif()
     add_executable(${_name} ${_sources})
     target_include_directories(${_name} PRIVATE ${PROJECT_SOURCE_DIR}/tools/cli)
+    # a fuzz target reads its scene from the source tree, as the tests do
+    target_compile_definitions(${_name} PRIVATE PCHEKOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     target_compile_options(${_name} PRIVATE ${_pchekov_san_compile})
     target_link_options(${_name} PRIVATE -fsanitize=fuzzer,${PCHEKOV_SANITIZE})
     target_link_libraries(${_name} PRIVATE pchekov_bench pchekov_study pchekov spdlog::spdlog

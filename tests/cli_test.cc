@@ -51,6 +51,20 @@ TEST(Cli, CheckRejectsBadInputWithOneLine) {
   ExpectOneLineError("check --scene pole --q 0,3,0,0,0,0,0", "right_s1 = 3 rad is outside its limits");
 }
 
+// --scene takes a path or a name in the data folder (data.h), which PCHEKOV_DATA_DIR moves
+TEST(Cli, SceneNamesAreLookedUpInTheDataFolder) {
+  ExpectOneLineError("check --scene nope",
+                     "--scene: no scene file 'nope', nor a scene of that name in ");
+  ExpectOneLineError("check --scene nope", "(it holds: container, iiwa_shelf, pole, pole_left)");
+  const Result moved = test::RunCommand("PCHEKOV_DATA_DIR=/nonexistent " +
+                                        std::string(PCHEKOV_CLI_PATH) + " check --scene pole");
+  EXPECT_EQ(moved.status, 1);
+  EXPECT_EQ(moved.err,
+            "pchekov: error: --scene: no scene file 'pole', nor a scene of that name in "
+            "/nonexistent/scenes, which does not exist; give a scene file's path, or set "
+            "PCHEKOV_DATA_DIR to a folder with scenes/\n");
+}
+
 // --noise-scale is checked by the parser, before any work, in both commands that take it
 TEST(Cli, NoiseScaleMustBePositiveAndFinite) {
   for (const char* command : {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",

@@ -13,8 +13,8 @@ import re
 import sys
 
 LAYERS = [
-    ("base", ["error", "mujoco_log", "io", "hash", "parallel", "timing", "custom_entries",
-              "subprocess", "json_reader", "text"]),
+    ("base", ["error", "data", "mujoco_log", "io", "hash", "parallel", "timing",
+              "custom_entries", "subprocess", "json_reader", "text"]),
     ("model", ["noise", "robot", "collision", "path", "ik", "joint_drive"]),
     ("planning", ["roadmap", "ompl_roadmap", "trajopt", "ipopt_solver", "qp_solver", "planner",
                   "baseline", "queries", "time_scaling"]),

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Hardening checks, each in its own build folder, one build at a time:
-#   static  no exit()/abort() in the library (source grep and the archive's symbols), no
+#   static  no exit()/abort() in the library (source grep and the library's symbols), no
 #           robot's joint, site or geom names in the code (scenes declare them), and includes
 #           that point down the layers only (tools/check_layers.py, docs/architecture.md)
 #   asan    the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)
@@ -66,14 +66,15 @@ step_static() {
     echo "hardening: the library calls exit/abort (above)" >&2
     return 1
   fi
-  local lib="$root/build/libpchekov.a"
+  local lib="$root/build/lib/libpchekov.so"
   if [[ -f "$lib" ]]; then
-    if nm -A --undefined-only "$lib" | grep -wE 'U (exit|_exit|_Exit|quick_exit|abort)$'; then
-      echo "hardening: objects of $lib reference exit/abort (above)" >&2
+    if nm -D -A --undefined-only "$lib" |
+         grep -wE 'U (exit|_exit|_Exit|quick_exit|abort)(@[[:alnum:]_.]+)?$'; then
+      echo "hardening: $lib references exit/abort (above)" >&2
       return 1
     fi
   fi
-  echo "hardening: no exit/abort in src/ and include/ (nor in build/libpchekov.a when built)"
+  echo "hardening: no exit/abort in src/ and include/ (nor in build/lib/libpchekov.so when built)"
   # the code knows no robot: Baxter's and the iiwa's joint, site and geom names live in models/
   # and scenes/ only (docs/scenes.md)
   if grep -rnE '"(right|left)_[a-z0-9_]+"|_gripper"|"iiwa_[a-z0-9_]+"|mjOBJ_(GEOM|JOINT|SITE|BODY), *"' \

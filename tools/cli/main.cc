@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "commands.h"
+#include "pchekov/data.h"
 #include "pchekov/error.h"
 #include "pchekov/pchekov.h"
 #include "pchekov/plan_io.h"
@@ -16,13 +17,11 @@
 namespace pchekov::cli {
 
 std::string ResolveScene(const std::string& scene) {
-  if (std::ifstream(scene).good()) return scene;
-  const std::string dir = std::string(PCHEKOV_SOURCE_DIR) + "/scenes/";
-  for (const std::string& candidate : {dir + scene + ".xml", dir + "tabletop_" + scene + ".xml"}) {
-    if (std::ifstream(candidate).good()) return candidate;
+  try {
+    return FindScene(scene);
+  } catch (const Error& e) {
+    throw Error(std::string("--scene: ") + e.what());
   }
-  throw Error("--scene: no scene file '" + scene + "' (give a path, or the name of a scene in " +
-              dir + ")");
 }
 
 RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution) {
