@@ -25,10 +25,10 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(PNG REQUIRED)
 pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
 
-# where things go when installed (GNUInstallDirs). The build tree mirrors that layout:
-# libpchekov in build/<libdir>, the data as build/<datadir>/pchekov, whose scenes/ and models/
-# link to the source folders, so DataDir() (data.h) finds the data beside the library the same
-# way in both, with no source path compiled in.
+# where things go when installed (cmake --install build --prefix P; docs/install.md). The build
+# tree mirrors that layout: libpchekov in build/<libdir>, the data as build/<datadir>/pchekov,
+# whose scenes/ and models/ link to the source folders, so DataDir() (data.h) finds the data
+# beside the library the same way in both, with no source path compiled in.
 include(GNUInstallDirs)
 foreach(_dir CMAKE_INSTALL_LIBDIR CMAKE_INSTALL_DATADIR)
   if(IS_ABSOLUTE "${${_dir}}")
@@ -86,6 +86,9 @@ set_target_properties(pchekov_cli PROPERTIES OUTPUT_NAME pchekov)
 target_compile_options(pchekov_cli PRIVATE -Wall -Wextra)
 target_link_libraries(pchekov_cli PRIVATE pchekov_bench pchekov_study pchekov spdlog::spdlog
                       nlohmann_json::nlohmann_json CLI11::CLI11)
+# the installed program finds the installed library relative to itself
+file(RELATIVE_PATH _bin_to_lib /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBDIR})
+set_target_properties(pchekov_cli PROPERTIES INSTALL_RPATH "$ORIGIN/${_bin_to_lib}")
 
 if(PCHEKOV_BUILD_TESTS)
   enable_testing()
@@ -102,6 +105,10 @@ if(PCHEKOV_BUILD_TESTS)
   add_dependencies(pchekov_tests pchekov_cli)
   gtest_discover_tests(pchekov_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# cmake --install: the core library, its headers, data, the program and a CMake package that
+# exports pchekov::pchekov (examples/cpp uses it); the study, benchmarks and tests stay out
+include(cmake/install.cmake)
 
 # sanitizer builds and libFuzzer targets (off by default; tools/hardening.sh, tools/fuzz.sh)
 include(${PROJECT_SOURCE_DIR}/cmake/hardening.cmake)
