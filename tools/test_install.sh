@@ -3,7 +3,8 @@
 # examples/cpp against it from an empty temporary folder (find_package(pchekov)), runs the
 # example there (a 300-milestone roadmap, so that the step stays short) and the installed
 # program's --help. Nothing it runs may read the source or build tree: data come from the
-# prefix. Needs a built build/ (tools/build.sh); tools/test.sh runs it after ctest.
+# prefix. Needs a built build/ (tools/build.sh; PCHEKOV_BUILD names another build folder);
+# tools/test.sh runs it after ctest.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${PCHEKOV_BUILD:-$root/build}"
