@@ -1,6 +1,7 @@
 #include "pchekov/io.h"
 
 #include <fcntl.h>
+#include <spdlog/fmt/fmt.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -62,8 +63,7 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
   if (path.empty()) throw Error("WriteFileAtomic: empty output path");
   // unique per process and call, so that two threads writing the same path do not share a file
   static std::atomic<unsigned long> counter{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
-                          std::to_string(counter.fetch_add(1));
+  const std::string tmp = fmt::format("{}.tmp.{}.{}", path, ::getpid(), counter.fetch_add(1));
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) {
     throw Error("cannot write '" + path + "': " + std::strerror(errno));

@@ -1,5 +1,7 @@
 #include "ipopt_solver.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -143,7 +145,7 @@ std::string StatusText(Ipopt::ApplicationReturnStatus status) {
     case Ipopt::Invalid_Number_Detected:
       return "invalid number detected";
     default:
-      return "ipopt status " + std::to_string(static_cast<int>(status));
+      return fmt::format("ipopt status {}", static_cast<int>(status));
   }
 }
 

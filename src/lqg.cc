@@ -1,5 +1,6 @@
 #include "pchekov/lqg.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Cholesky>
@@ -52,8 +53,7 @@ int ControlSubsteps(double dt, double control_period) {
 
 Eigen::MatrixXd LqgResult::StateCovariance(int t) const {
   if (t < 0 || t >= size()) {
-    throw Error("LqgResult::StateCovariance: waypoint " + std::to_string(t) + " outside [0, " +
-                std::to_string(size()) + ")");
+    throw Error(fmt::format("LqgResult::StateCovariance: waypoint {} outside [0, {})", t, size()));
   }
   const Eigen::Index n = A.rows();
   return R[t * substeps].topLeftCorner(n, n);
@@ -61,8 +61,8 @@ Eigen::MatrixXd LqgResult::StateCovariance(int t) const {
 
 Eigen::MatrixXd LqgResult::PositionCovariance(int t) const {
   if (t < 0 || t >= size()) {
-    throw Error("LqgResult::PositionCovariance: waypoint " + std::to_string(t) + " outside [0, " +
-                std::to_string(size()) + ")");
+    throw Error(
+        fmt::format("LqgResult::PositionCovariance: waypoint {} outside [0, {})", t, size()));
   }
   const Eigen::Index dof = B.cols();
   return R[t * substeps].topLeftCorner(dof, dof);

@@ -14,18 +14,18 @@ namespace {
 // throws unless the path has >= 2 finite configurations of one size
 void CheckPath(const Path& path, const std::string& function) {
   if (path.size() < 2) {
-    throw Error(function + ": path needs at least 2 configurations, got " +
-                std::to_string(path.size()));
+    throw Error(
+        fmt::format("{}: path needs at least 2 configurations, got {}", function, path.size()));
   }
   const Eigen::Index dof = path.front().size();
   if (dof == 0) throw Error(function + ": configuration 0 is empty");
   for (size_t k = 0; k < path.size(); ++k) {
     if (path[k].size() != dof) {
-      throw Error(function + ": configuration " + std::to_string(k) + " has size " +
-                  std::to_string(path[k].size()) + ", expected " + std::to_string(dof));
+      throw Error(fmt::format("{}: configuration {} has size {}, expected {}", function, k,
+                              path[k].size(), dof));
     }
     if (!path[k].allFinite()) {
-      throw Error(function + ": configuration " + std::to_string(k) + " is not finite");
+      throw Error(fmt::format("{}: configuration {} is not finite", function, k));
     }
   }
 }
@@ -49,24 +49,25 @@ Hermite BasisD2(double u) { return {12 * u - 6, 6 * u - 4, -12 * u + 6, 6 * u - 
 void CheckTrajectory(const Trajectory& trajectory, int dof, const std::string& caller) {
   const int T = trajectory.size();
   if (T < 2) {
-    throw Error(caller + ": trajectory has " + std::to_string(T) + " waypoints, needs at least 2");
+    throw Error(fmt::format("{}: trajectory has {} waypoints, needs at least 2", caller, T));
   }
   if (!(trajectory.dt > 0) || !std::isfinite(trajectory.dt)) {
     throw Error(fmt::format("{}: trajectory dt = {:g} s must be finite and > 0", caller,
                             trajectory.dt));
   }
   if (static_cast<int>(trajectory.qd.size()) != T || static_cast<int>(trajectory.qdd.size()) != T) {
-    throw Error(caller + ": trajectory has " + std::to_string(T) + " positions but " +
-                std::to_string(trajectory.qd.size()) + " velocities and " +
-                std::to_string(trajectory.qdd.size()) + " accelerations");
+    throw Error(
+        fmt::format("{}: trajectory has {} positions but {} velocities and {} accelerations",
+                    caller, T, trajectory.qd.size(), trajectory.qdd.size()));
   }
   for (int t = 0; t < T; ++t) {
     const Eigen::VectorXd& q = trajectory.q[t];
     const Eigen::VectorXd& qd = trajectory.qd[t];
     if (q.size() != dof || qd.size() != dof || !q.allFinite() || !qd.allFinite()) {
-      throw Error(caller + ": trajectory waypoint " + std::to_string(t) + " has " +
-                  std::to_string(q.size()) + " positions and " + std::to_string(qd.size()) +
-                  " velocities, expected " + std::to_string(dof) + " finite values each");
+      throw Error(fmt::format(
+          "{}: trajectory waypoint {} has {} positions and {} velocities, expected {} finite "
+          "values each",
+          caller, t, q.size(), qd.size(), dof));
     }
   }
 }
@@ -79,7 +80,7 @@ double PathLength(const Path& path) {
 
 Path Resample(const Path& path, int count) {
   CheckPath(path, "Resample");
-  if (count < 2) throw Error("Resample: count must be >= 2, got " + std::to_string(count));
+  if (count < 2) throw Error(fmt::format("Resample: count must be >= 2, got {}", count));
   // cumulative arc length at each input configuration
   std::vector<double> s(path.size(), 0.0);
   for (size_t k = 1; k < path.size(); ++k) s[k] = s[k - 1] + (path[k] - path[k - 1]).norm();
@@ -107,7 +108,7 @@ Path Resample(const Path& path, int count) {
 Trajectory TimeParameterize(const Path& q, double dt) {
   CheckPath(q, "TimeParameterize");
   if (!(dt > 0) || !std::isfinite(dt)) {
-    throw Error("TimeParameterize: dt must be finite and > 0 s, got " + std::to_string(dt));
+    throw Error(fmt::format("TimeParameterize: dt must be finite and > 0 s, got {:g}", dt));
   }
   const int n = static_cast<int>(q.size());
   const Eigen::Index dof = q.front().size();
@@ -147,14 +148,14 @@ TrajectoryPoint Sample(const Trajectory& trajectory, double t) {
   const int n = trajectory.size();
   if (n < 1) throw Error("Sample: trajectory is empty");
   if (static_cast<int>(trajectory.qd.size()) != n || static_cast<int>(trajectory.qdd.size()) != n) {
-    throw Error("Sample: trajectory has " + std::to_string(n) + " positions but " +
-                std::to_string(trajectory.qd.size()) + " velocities and " +
-                std::to_string(trajectory.qdd.size()) + " accelerations");
+    throw Error(
+        fmt::format("Sample: trajectory has {} positions but {} velocities and {} accelerations", n,
+                    trajectory.qd.size(), trajectory.qdd.size()));
   }
   if (n == 1) return {trajectory.q[0], trajectory.qd[0], trajectory.qdd[0]};
   const double dt = trajectory.dt;
   if (!(dt > 0) || !std::isfinite(dt)) {
-    throw Error("Sample: trajectory dt must be finite and > 0 s, got " + std::to_string(dt));
+    throw Error(fmt::format("Sample: trajectory dt must be finite and > 0 s, got {:g}", dt));
   }
   if (std::isnan(t)) throw Error("Sample: t is NaN");
   t = std::clamp(t, 0.0, trajectory.duration());

@@ -1,5 +1,6 @@
 #include "pchekov/planner.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -61,7 +62,7 @@ PlanResult Chekov::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goa
   std::vector<std::pair<std::string, Path>> seeds;
   const auto paths = roadmap_.Query(start, goal, settings_.roadmap_paths);
   for (size_t k = 0; k < paths.size(); ++k) {
-    seeds.emplace_back("roadmap path " + std::to_string(k + 1), paths[k]);
+    seeds.emplace_back(fmt::format("roadmap path {}", k + 1), paths[k]);
   }
   // the roadmap's first path is the straight line itself when that edge is free
   const bool straight_tried = !paths.empty() && paths.front().size() == 2;

@@ -1,5 +1,7 @@
 #include "qp_solver.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -137,13 +139,12 @@ void CheckSizes(const ipopt::QuadraticProgram& qp) {
   }
   for (size_t k = 0; k < qp.jac_row.size(); ++k) {
     if (qp.jac_row[k] < 0 || qp.jac_row[k] >= m || qp.jac_col[k] < 0 || qp.jac_col[k] >= n) {
-      throw Error("qp::Solve: row entry " + std::to_string(k) + " is outside the problem");
+      throw Error(fmt::format("qp::Solve: row entry {} is outside the problem", k));
     }
   }
   for (size_t k = 0; k < qp.hess_row.size(); ++k) {
     if (qp.hess_col[k] < 0 || qp.hess_col[k] > qp.hess_row[k] || qp.hess_row[k] >= n) {
-      throw Error("qp::Solve: hessian entry " + std::to_string(k) +
-                  " is not in the lower triangle");
+      throw Error(fmt::format("qp::Solve: hessian entry {} is not in the lower triangle", k));
     }
   }
 }
@@ -199,7 +200,7 @@ ipopt::Result Solve(const ipopt::QuadraticProgram& qp, const Options& options) {
       return result;
     }
     if (iteration >= options.max_iterations) {
-      result.message = "iteration limit " + std::to_string(options.max_iterations) + " reached";
+      result.message = fmt::format("iteration limit {} reached", options.max_iterations);
       break;
     }
     const Eigen::VectorXd d = z.cwiseQuotient(w);

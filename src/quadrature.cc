@@ -1,5 +1,7 @@
 #include "pchekov/quadrature.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <Eigen/Eigenvalues>
 #include <boost/math/distributions/normal.hpp>
 #include <boost/random/sobol.hpp>
@@ -53,7 +55,7 @@ std::uint32_t NextWord(std::mt19937_64& rng) { return static_cast<std::uint32_t>
 
 GaussHermiteRule GaussHermite(int n) {
   if (n < 1 || n > 20) {
-    throw Error("GaussHermite: nodes must be in 1..20, got " + std::to_string(n));
+    throw Error(fmt::format("GaussHermite: nodes must be in 1..20, got {}", n));
   }
   // jacobi matrix of the monic probabilists' hermite polynomials
   Eigen::MatrixXd jacobi = Eigen::MatrixXd::Zero(n, n);
@@ -62,7 +64,7 @@ GaussHermiteRule GaussHermite(int n) {
   }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(jacobi);
   if (solver.info() != Eigen::Success) {
-    throw Error("GaussHermite: eigen-decomposition failed for n " + std::to_string(n));
+    throw Error(fmt::format("GaussHermite: eigen-decomposition failed for n {}", n));
   }
   GaussHermiteRule rule;
   rule.nodes.resize(n);
@@ -101,22 +103,22 @@ double NormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
 double InverseNormalCdf(double p) {
   if (!(p >= 0 && p <= 1)) {
-    throw Error("InverseNormalCdf: p must be in [0, 1], got " + std::to_string(p));
+    throw Error(fmt::format("InverseNormalCdf: p must be in [0, 1], got {:g}", p));
   }
   if (p == 0) return -std::numeric_limits<double>::infinity();
   if (p == 1) return std::numeric_limits<double>::infinity();
   const double x = boost::math::quantile(boost::math::normal_distribution<double, NoThrow>(), p);
   if (!std::isfinite(x)) {
-    throw Error("InverseNormalCdf: no finite quantile for p = " + std::to_string(p));
+    throw Error(fmt::format("InverseNormalCdf: no finite quantile for p = {:g}", p));
   }
   return x;
 }
 
 Eigen::MatrixXd SobolPoints(int dim, int count, std::uint64_t seed) {
   if (dim < 1 || dim > 1000) {
-    throw Error("SobolPoints: dim must be in 1..1000, got " + std::to_string(dim));
+    throw Error(fmt::format("SobolPoints: dim must be in 1..1000, got {}", dim));
   }
-  if (count < 0) throw Error("SobolPoints: count must be >= 0, got " + std::to_string(count));
+  if (count < 0) throw Error(fmt::format("SobolPoints: count must be >= 0, got {}", count));
   std::mt19937_64 rng(seed);
   std::vector<std::uint32_t> shift(dim);
   for (int i = 0; i < dim; ++i) shift[i] = NextWord(rng);
@@ -139,9 +141,9 @@ Eigen::MatrixXd SobolNormalPoints(int dim, int count, std::uint64_t seed) {
 }
 
 Eigen::MatrixXd RandomNormalPoints(int dim, int count, std::uint64_t seed) {
-  if (dim < 1) throw Error("RandomNormalPoints: dim must be >= 1, got " + std::to_string(dim));
+  if (dim < 1) throw Error(fmt::format("RandomNormalPoints: dim must be >= 1, got {}", dim));
   if (count < 0) {
-    throw Error("RandomNormalPoints: count must be >= 0, got " + std::to_string(count));
+    throw Error(fmt::format("RandomNormalPoints: count must be >= 0, got {}", count));
   }
   std::mt19937_64 rng(seed);
   const double cell = std::ldexp(1.0, -53);

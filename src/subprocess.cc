@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <spdlog/fmt/fmt.h>
 #include <sys/wait.h>
 
 #include <cerrno>
@@ -54,7 +55,7 @@ std::string Subprocess::Wait() {
     exit_status_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
   if (exit_status_ == 0) return "";
-  return exit_status_ > 0 ? "exited with status " + std::to_string(exit_status_) : "was killed";
+  return exit_status_ > 0 ? fmt::format("exited with status {}", exit_status_) : "was killed";
 }
 
 std::string Subprocess::LastLogLine() const {

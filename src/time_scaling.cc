@@ -1,5 +1,6 @@
 #include "pchekov/time_scaling.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -67,7 +68,7 @@ TorqueSplit ArmTorques(const Robot& robot, mjData* d, const Eigen::VectorXd& q,
 
 double TorqueFeasibleDt(const Robot& robot, const Trajectory& trajectory, double fraction) {
   if (!(fraction > 0 && fraction <= 1)) {
-    throw Error("TorqueFeasibleDt: fraction must be in (0, 1], got " + std::to_string(fraction));
+    throw Error(fmt::format("TorqueFeasibleDt: fraction must be in (0, 1], got {:g}", fraction));
   }
   const int T = trajectory.size();
   if (T < 2 || static_cast<int>(trajectory.qd.size()) != T ||
