@@ -1,5 +1,6 @@
 #include "pchekov/risk.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Eigenvalues>
@@ -13,7 +14,6 @@
 #include "parallel.h"
 #include "pchekov/error.h"
 #include "pchekov/quadrature.h"
-#include "text.h"
 #include "timing.h"
 
 namespace pchekov {
@@ -44,16 +44,17 @@ struct Factor {
 // waypoints' factors map the same standard normal point to nearby deviations
 Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::string& what) {
   if (covariance.rows() != dof || covariance.cols() != dof) {
-    throw Error(what + " must be " + std::to_string(dof) + " x " + std::to_string(dof) +
-                ", got " + std::to_string(covariance.rows()) + " x " +
-                std::to_string(covariance.cols()));
+    throw Error(fmt::format("{} must be {} x {}, got {} x {}", what, dof, dof, covariance.rows(),
+                            covariance.cols()));
   }
   if (!covariance.allFinite()) throw Error(what + " has a non-finite entry");
   const double largest = covariance.cwiseAbs().maxCoeff();
   const double asymmetry = (covariance - covariance.transpose()).cwiseAbs().maxCoeff();
   if (asymmetry > 1e-9 * largest) {
-    throw Error(what + " is not symmetric: largest |S - S^T| entry " + internal::Num(asymmetry) +
-                " against largest |S| entry " + internal::Num(largest));
+    throw Error(
+        fmt::format("{} is not symmetric: largest |S - S^T| entry {:g} against largest "
+                    "|S| entry {:g}",
+                    what, asymmetry, largest));
   }
   const Eigen::MatrixXd s = 0.5 * (covariance + covariance.transpose());
   Factor f;
@@ -64,8 +65,9 @@ Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::s
   const double lowest = eigen.eigenvalues()[0];
   const double highest = eigen.eigenvalues()[dof - 1];
   if (!(scale > 0) || lowest < -1e-9 * highest) {
-    throw Error(what + " is not positive semi-definite: smallest eigenvalue " + internal::Num(lowest) +
-                ", largest " + internal::Num(highest));
+    throw Error(
+        fmt::format("{} is not positive semi-definite: smallest eigenvalue {:g}, largest {:g}",
+                    what, lowest, highest));
   }
   // semi-definite cholesky: a pivot at rounding level makes a zero column
   for (int k = 0; k < dof; ++k) {
@@ -79,29 +81,32 @@ Factor FactorCovariance(const Eigen::MatrixXd& covariance, int dof, const std::s
   }
   const double residual = (f.L * f.L.transpose() - s).cwiseAbs().maxCoeff();
   if (residual > 1e-6 * scale) {
-    throw Error(what + " is not positive semi-definite: its cholesky factor misses it by " +
-                internal::Num(residual) + " (largest variance " + internal::Num(scale) + ")");
+    throw Error(
+        fmt::format("{} is not positive semi-definite: its cholesky factor misses it by "
+                    "{:g} (largest variance {:g})",
+                    what, residual, scale));
   }
   return f;
 }
 
 void ValidateSettings(const RiskSettings& s, int dof, const std::string& caller) {
   if (s.nodes < 1 || s.nodes > 20) {
-    throw Error(caller + ": settings.nodes must be in 1..20, got " + std::to_string(s.nodes));
+    throw Error(fmt::format("{}: settings.nodes must be in 1..20, got {}", caller, s.nodes));
   }
   if (s.samples < 0 || s.samples > kMaxPoints) {
-    throw Error(caller + ": settings.samples must be in 0.." + std::to_string(kMaxPoints) +
-                ", got " + std::to_string(s.samples));
+    throw Error(fmt::format("{}: settings.samples must be in 0..{}, got {}", caller, kMaxPoints,
+                            s.samples));
   }
   if (!(s.edge_resolution > 0) || !std::isfinite(s.edge_resolution)) {
-    throw Error(caller + ": settings.edge_resolution must be finite and > 0 m, got " +
-                internal::Num(s.edge_resolution));
+    throw Error(fmt::format("{}: settings.edge_resolution must be finite and > 0 m, got {:g}",
+                            caller, s.edge_resolution));
   }
-  if (dof > 30) throw Error(caller + ": at most 30 joints, got " + std::to_string(dof));
+  if (dof > 30) throw Error(fmt::format("{}: at most 30 joints, got {}", caller, dof));
   if (s.estimator != RiskEstimator::kGaussHermite && s.samples == 0 &&
       std::pow(static_cast<double>(s.nodes), dof) > kMaxPoints) {
-    throw Error(caller + ": settings.samples = 0 means nodes^dof = " + std::to_string(s.nodes) +
-                "^" + std::to_string(dof) + " samples, more than " + std::to_string(kMaxPoints));
+    throw Error(
+        fmt::format("{}: settings.samples = 0 means nodes^dof = {}^{} samples, more than {}",
+                    caller, s.nodes, dof, kMaxPoints));
   }
 }
 
@@ -138,8 +143,8 @@ class PointCache {
     } else if (grid) {
       const int n = settings_.nodes, dims = Popcount(mask);
       if (std::pow(static_cast<double>(n), dims) > kMaxPoints) {
-        throw Error(caller_ + ": the Gauss-Hermite grid of " + std::to_string(n) + "^" +
-                    std::to_string(dims) + " nodes exceeds " + std::to_string(kMaxPoints));
+        throw Error(fmt::format("{}: the Gauss-Hermite grid of {}^{} nodes exceeds {}", caller_, n,
+                                dims, kMaxPoints));
       }
       long count = 1;
       for (int k = 0; k < dims; ++k) count *= n;
@@ -313,22 +318,21 @@ void ValidateTrajectory(const Trajectory& trajectory,
   const int T = trajectory.size();
   if (T < 1) throw Error(caller + ": trajectory has no waypoints");
   if (static_cast<int>(covariances.size()) != T) {
-    throw Error(caller + ": " + std::to_string(T) + " waypoints but " +
-                std::to_string(covariances.size()) + " covariances");
+    throw Error(fmt::format("{}: {} waypoints but {} covariances", caller, T, covariances.size()));
   }
   for (int t = 0; t < T; ++t) {
     if (trajectory.q[t].size() != dof || !trajectory.q[t].allFinite()) {
-      throw Error(caller + ": waypoint " + std::to_string(t) + " must be " +
-                  std::to_string(dof) + " finite joint positions, got size " +
-                  std::to_string(trajectory.q[t].size()));
+      throw Error(fmt::format("{}: waypoint {} must be {} finite joint positions, got size {}",
+                              caller, t, dof, trajectory.q[t].size()));
     }
   }
   if (segments && T >= 2) {
     if (static_cast<int>(trajectory.qd.size()) != T || !(trajectory.dt > 0) ||
         !std::isfinite(trajectory.dt)) {
-      throw Error(caller + ": continuous mode needs the trajectory's velocities (" +
-                  std::to_string(trajectory.qd.size()) + " for " + std::to_string(T) +
-                  " waypoints) and dt > 0 (got " + internal::Num(trajectory.dt) + ")");
+      throw Error(
+          fmt::format("{}: continuous mode needs the trajectory's velocities ({} for {} "
+                      "waypoints) and dt > 0 (got {:g})",
+                      caller, trajectory.qd.size(), T, trajectory.dt));
     }
   }
 }
@@ -355,7 +359,7 @@ class RiskIntegral {
     const int dof = checker.robot().dof();
     for (int t = 0; t < T_; ++t) {
       factors_.push_back(
-          FactorCovariance(covariances[t], dof, caller + ": covariance " + std::to_string(t)));
+          FactorCovariance(covariances[t], dof, fmt::format("{}: covariance {}", caller, t)));
     }
     wp_points_.resize(T_);
     for (int t = 0; t < T_; ++t) wp_points_[t] = &points_.Get(factors_[t].mask);
@@ -609,8 +613,8 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
   ValidateSettings(settings, dof, caller);
   ValidateTrajectory(trajectory, covariances, dof, segments, caller);
   if (context.threads < 0 || context.threads > kMaxThreads) {
-    throw Error(caller + ": context.threads must be in 0.." + std::to_string(kMaxThreads) +
-                ", got " + std::to_string(context.threads));
+    throw Error(fmt::format("{}: context.threads must be in 0..{}, got {}", caller, kMaxThreads,
+                            context.threads));
   }
   RiskIntegral integral(checker, trajectory, covariances, settings, segments, caller, context);
   if (settings.shortcut) integral.PlaceClearanceCenters();
@@ -628,8 +632,8 @@ double WaypointRisk(const CollisionChecker& checker, const Eigen::VectorXd& mean
                     const Context& context) {
   const int dof = checker.robot().dof();
   if (mean.size() != dof || !mean.allFinite()) {
-    throw Error("WaypointRisk: mean must be " + std::to_string(dof) +
-                " finite joint positions, got size " + std::to_string(mean.size()));
+    throw Error(fmt::format("WaypointRisk: mean must be {} finite joint positions, got size {}",
+                            dof, mean.size()));
   }
   Trajectory one;
   one.q = {mean};
