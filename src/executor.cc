@@ -1,5 +1,6 @@
 #include "pchekov/executor.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Geometry>
@@ -15,7 +16,6 @@
 #include "parallel.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
-#include "text.h"
 
 namespace pchekov {
 namespace {
@@ -63,9 +63,8 @@ bool IsInstability(int i) {
 
 void CheckShape(const Eigen::MatrixXd& x, int rows, int cols, const std::string& what) {
   if (x.rows() != rows || x.cols() != cols || !x.allFinite()) {
-    throw Error("Execute: lqg field " + what + " is " + std::to_string(x.rows()) + " x " +
-                std::to_string(x.cols()) + ", expected " + std::to_string(rows) + " x " +
-                std::to_string(cols) + " finite values");
+    throw Error(fmt::format("Execute: lqg field {} is {} x {}, expected {} x {} finite values",
+                            what, x.rows(), x.cols(), rows, cols));
   }
 }
 
@@ -159,14 +158,14 @@ struct Executor::Impl {
 
 void Executor::Impl::Validate() const {
   const int dof = robot.dof();
-  if (settings.runs < 1)
-    throw Error("Execute: runs = " + std::to_string(settings.runs) + " must be >= 1");
+  if (settings.runs < 1) throw Error(fmt::format("Execute: runs = {} must be >= 1", settings.runs));
   if (!(settings.trace_dt >= 0) || !std::isfinite(settings.trace_dt)) {
-    throw Error("Execute: trace_dt = " + internal::Num(settings.trace_dt) + " s must be finite and >= 0");
+    throw Error(
+        fmt::format("Execute: trace_dt = {:g} s must be finite and >= 0", settings.trace_dt));
   }
   if (!(settings.skip_distance > 0) || !std::isfinite(settings.skip_distance)) {
-    throw Error("Execute: skip_distance = " + internal::Num(settings.skip_distance) +
-                " m must be finite and > 0");
+    throw Error(fmt::format("Execute: skip_distance = {:g} m must be finite and > 0",
+                            settings.skip_distance));
   }
   if (!(settings.hold_stiffness >= 0 && settings.hold_damping >= 0) ||
       !std::isfinite(settings.hold_stiffness) || !std::isfinite(settings.hold_damping)) {
@@ -177,39 +176,39 @@ void Executor::Impl::Validate() const {
   noise.Validate(dof, "Execute", /*allow_zero_camera=*/true);
 
   if (lqg.substeps < 1) {
-    throw Error("Execute: lqg has " + std::to_string(lqg.substeps) +
-                " control steps per waypoint interval, expected at least 1");
+    throw Error(
+        fmt::format("Execute: lqg has {} control steps per waypoint interval, expected at least 1",
+                    lqg.substeps));
   }
   const int J = (T - 1) * lqg.substeps + 1;
   if (lqg.control_steps() != J || static_cast<int>(lqg.K.size()) != J ||
       static_cast<int>(lqg.L.size()) != J - 1) {
-    throw Error("Execute: lqg has " + std::to_string(lqg.control_steps()) + " covariances, " +
-                std::to_string(lqg.K.size()) + " Kalman gains and " + std::to_string(lqg.L.size()) +
-                " LQR gains for a trajectory of " + std::to_string(T) + " waypoints and " +
-                std::to_string(lqg.substeps) +
-                " control steps per interval (expected J = " + std::to_string(J) + ", J, J - 1)");
+    throw Error(fmt::format(
+        "Execute: lqg has {} covariances, {} Kalman gains and {} LQR gains for a trajectory of "
+        "{} waypoints and {} control steps per interval (expected J = {}, J, J - 1)",
+        lqg.control_steps(), lqg.K.size(), lqg.L.size(), T, lqg.substeps, J));
   }
   if (std::abs(lqg.dt - nominal.dt) > 1e-9 * nominal.dt) {
-    throw Error("Execute: lqg dt = " + internal::Num(lqg.dt) +
-                " s differs from the trajectory's dt = " + internal::Num(nominal.dt) + " s");
+    throw Error(fmt::format("Execute: lqg dt = {:g} s differs from the trajectory's dt = {:g} s",
+                            lqg.dt, nominal.dt));
   }
   const int m = static_cast<int>(lqg.K[0].cols());
   if (m != 6 && m != 6 + dof) {
-    throw Error("Execute: lqg has " + std::to_string(m) +
-                " observation components, expected 6 "
-                "(camera) or " +
-                std::to_string(6 + dof) + " (camera and encoders)");
+    throw Error(
+        fmt::format("Execute: lqg has {} observation components, expected 6 (camera) or "
+                    "{} (camera and encoders)",
+                    m, 6 + dof));
   }
   CheckShape(lqg.A, 2 * dof, 2 * dof, "A");
   CheckShape(lqg.B, 2 * dof, dof, "B");
   if (static_cast<int>(lqg.H.size()) != J) {
-    throw Error("Execute: lqg has " + std::to_string(lqg.H.size()) +
-                " observation matrices, expected " + std::to_string(J));
+    throw Error(
+        fmt::format("Execute: lqg has {} observation matrices, expected {}", lqg.H.size(), J));
   }
   for (int j = 0; j < J; ++j) {
-    CheckShape(lqg.K[j], 2 * dof, m, "K[" + std::to_string(j) + "]");
-    CheckShape(lqg.H[j], m, 2 * dof, "H[" + std::to_string(j) + "]");
-    if (j < J - 1) CheckShape(lqg.L[j], dof, 2 * dof, "L[" + std::to_string(j) + "]");
+    CheckShape(lqg.K[j], 2 * dof, m, fmt::format("K[{}]", j));
+    CheckShape(lqg.H[j], m, 2 * dof, fmt::format("H[{}]", j));
+    if (j < J - 1) CheckShape(lqg.L[j], dof, 2 * dof, fmt::format("L[{}]", j));
   }
 }
 
@@ -265,9 +264,9 @@ void Executor::Impl::Build() {
   }
   for (int i = 0; i < dof; ++i) {
     if (arm_motors[arm_dof[i]] != 1) {
-      throw Error("Execute: arm joint " + robot.joint_names()[i] + " has " +
-                  std::to_string(arm_motors[arm_dof[i]]) +
-                  " joint motors (gain 1, no bias or dynamics), expected 1");
+      throw Error(fmt::format(
+          "Execute: arm joint {} has {} joint motors (gain 1, no bias or dynamics), expected 1",
+          robot.joint_names()[i], arm_motors[arm_dof[i]]));
     }
   }
 
@@ -346,7 +345,7 @@ ContactScan ScanExact(const mjData* d, const std::vector<bool>& arm_geom) {
 
 std::string GeomName(const mjModel* m, int g) {
   const char* name = mj_id2name(m, mjOBJ_GEOM, g);
-  return name ? std::string(name) : "geom" + std::to_string(g);
+  return name ? std::string(name) : fmt::format("geom{}", g);
 }
 
 // the standard normal draws of one run, in the order the run makes them
@@ -414,7 +413,7 @@ class WarningTally {
     std::vector<std::string> texts;
     for (int i = 0; i < mjNWARNING; ++i) {
       if (count_[i] > 0) {
-        std::string text = std::string(WarningName(i)) + " (" + std::to_string(count_[i]) + "x)";
+        std::string text = fmt::format("{} ({}x)", WarningName(i), count_[i]);
         if (IsInstability(i)) text += ": the simulation went unstable, the run stopped";
         texts.push_back(text);
       }
@@ -794,7 +793,7 @@ DataPtr Executor::MakeData() const {
 }
 
 ExecutionRun Executor::RunOne(int index, mjData* d) const {
-  if (index < 0) throw Error("Executor::RunOne: index " + std::to_string(index) + " must be >= 0");
+  if (index < 0) throw Error(fmt::format("Executor::RunOne: index {} must be >= 0", index));
   return impl_->Run(index, d);
 }
 
@@ -807,8 +806,7 @@ ExecutionResult Executor::RunBatch(const ExecutionProgress& progress,
                                    const Context& context) const {
   const ExecutionSettings& s = impl_->settings;
   if (context.threads < 0) {
-    throw Error("Execute: context.threads = " + std::to_string(context.threads) +
-                " must be >= 0");
+    throw Error(fmt::format("Execute: context.threads = {} must be >= 0", context.threads));
   }
   const auto start = std::chrono::steady_clock::now();
   const int threads = internal::ThreadCount(context.threads, s.runs);
