@@ -1,5 +1,6 @@
 #include "pchekov/trajopt.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -10,7 +11,6 @@
 #include "pchekov/error.h"
 #include "pchekov/time_scaling.h"
 #include "qp_solver.h"
-#include "text.h"
 #include "timing.h"
 
 namespace pchekov {
@@ -77,8 +77,9 @@ std::vector<StateDistance> LinearizeState(const CollisionChecker& checker, const
                                           double s, double query_distance) {
   const int T = static_cast<int>(q.size());
   if (a < 0 || a >= T || (s > 0 && a + 1 >= T) || !(s >= 0 && s <= 1)) {
-    throw Error("LinearizeState: state (a = " + std::to_string(a) + ", s = " + std::to_string(s) +
-                ") is outside a trajectory of " + std::to_string(T) + " waypoints");
+    throw Error(fmt::format(
+        "LinearizeState: state (a = {}, s = {:g}) is outside a trajectory of {} waypoints", a, s,
+        T));
   }
   const Eigen::VectorXd state = s > 0 ? Eigen::VectorXd((1 - s) * q[a] + s * q[a + 1]) : q[a];
   const auto proximities = checker.Proximities(state, query_distance);
@@ -582,11 +583,11 @@ std::string Solver::ViolationMessage(const Evaluation& e) const {
   std::string message = "converged with constraints violated";
   if (worst_state < 0) return message + ": an edge between waypoints collides";
   const State& st = states_[worst_state];
-  return message + ": distance " + internal::Num(e.min_distance[worst_state]) + " m < bound " +
-         internal::Num(Bound(st)) + " m at " +
-         (st.s == 0 ? "waypoint " + std::to_string(st.a)
-                    : "s = " + internal::Num(st.s) + " between waypoints " + std::to_string(st.a) + " and " +
-                          std::to_string(st.a + 1));
+  const std::string where =
+      st.s == 0 ? fmt::format("waypoint {}", st.a)
+                : fmt::format("s = {:g} between waypoints {} and {}", st.s, st.a, st.a + 1);
+  return fmt::format("{}: distance {:g} m < bound {:g} m at {}", message,
+                     e.min_distance[worst_state], Bound(st), where);
 }
 
 Path Solver::ToPath(const double* x) const {
@@ -610,9 +611,9 @@ TrajOptResult Solver::RunSco() {
         // a limit: success only if the current iterate already holds every constraint
         const TrajOptStatus limit =
             out_of_time ? TrajOptStatus::kTimeLimit : TrajOptStatus::kIterationLimit;
-        const std::string what =
-            out_of_time ? "time limit " + internal::Num(time_limit_) + " s"
-                        : "iteration limit " + std::to_string(settings_.max_iterations);
+        const std::string what = out_of_time
+                                     ? fmt::format("time limit {:g} s", time_limit_)
+                                     : fmt::format("iteration limit {}", settings_.max_iterations);
         if (e.waypoints_ok && CheckEdges(q_).empty()) {
           return Finish(TrajOptStatus::kSuccess, "constraints hold; stopped at the " + what, e);
         }
@@ -659,7 +660,7 @@ TrajOptResult Solver::RunSco() {
         }
         trust_ = kTrustShrink * std::min(trust_, step);
         if (trust_ < kMinTrust) {
-          stop = "trust region below " + internal::Num(kMinTrust) + " rad";
+          stop = fmt::format("trust region below {:g} rad", kMinTrust);
           converged = true;
         }
       }
@@ -921,7 +922,7 @@ TrajOptResult Solver::RunNlp() {
       const std::vector<EdgeFailure> failures = CheckEdges(q_);
       if (failures.empty()) {
         return Finish(TrajOptStatus::kSuccess,
-                      "nlp converged after " + std::to_string(round + 1) + " rounds", e);
+                      fmt::format("nlp converged after {} rounds", round + 1), e);
       }
       AddStates(failures);
       e = Evaluate(q_);
@@ -947,67 +948,67 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
   auto check_q = [&](const Eigen::VectorXd& q, const std::string& what,
                      bool limits) -> std::string {
     if (q.size() != dof) {
-      return what + " has size " + std::to_string(q.size()) + ", expected " + std::to_string(dof);
+      return fmt::format("{} has size {}, expected {}", what, q.size(), dof);
     }
     for (int i = 0; i < dof; ++i) {
-      if (!std::isfinite(q[i])) return what + "[" + std::to_string(i) + "] is not finite";
+      if (!std::isfinite(q[i])) return fmt::format("{}[{}] is not finite", what, i);
       if (limits &&
           (q[i] < robot.lower_limits()[i] - 1e-9 || q[i] > robot.upper_limits()[i] + 1e-9)) {
-        return what + "[" + std::to_string(i) + "] = " + internal::Num(q[i]) + " rad is outside the " +
-               robot.joint_names()[i] + " limits [" + internal::Num(robot.lower_limits()[i]) + ", " +
-               internal::Num(robot.upper_limits()[i]) + "]";
+        return fmt::format("{}[{}] = {:g} rad is outside the {} limits [{:g}, {:g}]", what, i, q[i],
+                           robot.joint_names()[i], robot.lower_limits()[i],
+                           robot.upper_limits()[i]);
       }
     }
     return "";
   };
   // settings
-  if (s.waypoints < 2) return "settings.waypoints = " + std::to_string(s.waypoints) + " < 2";
+  if (s.waypoints < 2) return fmt::format("settings.waypoints = {} < 2", s.waypoints);
   auto positive = [](double v) { return v > 0 && std::isfinite(v); };
   auto nonnegative = [](double v) { return v >= 0 && std::isfinite(v); };
   if (!nonnegative(s.safety_distance)) {
-    return "settings.safety_distance = " + internal::Num(s.safety_distance) + " m is not >= 0";
+    return fmt::format("settings.safety_distance = {:g} m is not >= 0", s.safety_distance);
   }
   if (!positive(s.velocity_fraction)) {
-    return "settings.velocity_fraction = " + internal::Num(s.velocity_fraction) + " is not > 0";
+    return fmt::format("settings.velocity_fraction = {:g} is not > 0", s.velocity_fraction);
   }
   if (!nonnegative(s.joint_limit_margin)) {
-    return "settings.joint_limit_margin = " + internal::Num(s.joint_limit_margin) + " rad is not >= 0";
+    return fmt::format("settings.joint_limit_margin = {:g} rad is not >= 0", s.joint_limit_margin);
   }
   if (!(s.torque_fraction > 0 && s.torque_fraction <= 1)) {
-    return "settings.torque_fraction = " + internal::Num(s.torque_fraction) + " is not in (0, 1]";
+    return fmt::format("settings.torque_fraction = {:g} is not in (0, 1]", s.torque_fraction);
   }
-  if (!positive(s.min_dt)) return "settings.min_dt = " + internal::Num(s.min_dt) + " s is not > 0";
+  if (!positive(s.min_dt)) return fmt::format("settings.min_dt = {:g} s is not > 0", s.min_dt);
   if (!nonnegative(s.penalty_weight)) {
-    return "settings.penalty_weight = " + internal::Num(s.penalty_weight) + " is not >= 0";
+    return fmt::format("settings.penalty_weight = {:g} is not >= 0", s.penalty_weight);
   }
   if (!positive(s.penalty_radius)) {
-    return "settings.penalty_radius = " + internal::Num(s.penalty_radius) + " rad is not > 0";
+    return fmt::format("settings.penalty_radius = {:g} rad is not > 0", s.penalty_radius);
   }
   if (!positive(s.edge_resolution)) {
-    return "settings.edge_resolution = " + internal::Num(s.edge_resolution) + " m is not > 0";
+    return fmt::format("settings.edge_resolution = {:g} m is not > 0", s.edge_resolution);
   }
   if (s.max_iterations < 0) {
-    return "settings.max_iterations = " + std::to_string(s.max_iterations) + " is negative";
+    return fmt::format("settings.max_iterations = {} is negative", s.max_iterations);
   }
   if (!positive(s.time_limit)) {
-    return "settings.time_limit = " + internal::Num(s.time_limit) + " s is not > 0";
+    return fmt::format("settings.time_limit = {:g} s is not > 0", s.time_limit);
   }
   if (!nonnegative(s.query_margin)) {
-    return "settings.query_margin = " + internal::Num(s.query_margin) + " m is not >= 0";
+    return fmt::format("settings.query_margin = {:g} m is not >= 0", s.query_margin);
   }
   if (!positive(s.trust_region)) {
-    return "settings.trust_region = " + internal::Num(s.trust_region) + " rad is not > 0";
+    return fmt::format("settings.trust_region = {:g} rad is not > 0", s.trust_region);
   }
   if (!nonnegative(s.cost_tolerance)) {
-    return "settings.cost_tolerance = " + internal::Num(s.cost_tolerance) + " is not >= 0";
+    return fmt::format("settings.cost_tolerance = {:g} is not >= 0", s.cost_tolerance);
   }
   if (!positive(s.initial_penalty)) {
-    return "settings.initial_penalty = " + internal::Num(s.initial_penalty) + " is not > 0";
+    return fmt::format("settings.initial_penalty = {:g} is not > 0", s.initial_penalty);
   }
   for (int i = 0; i < dof; ++i) {
     if (!positive(robot.velocity_limits()[i])) {
-      return "robot velocity limit of " + robot.joint_names()[i] + " = " +
-             internal::Num(robot.velocity_limits()[i]) + " rad/s is not > 0";
+      return fmt::format("robot velocity limit of {} = {:g} rad/s is not > 0",
+                         robot.joint_names()[i], robot.velocity_limits()[i]);
     }
   }
   // problem
@@ -1015,39 +1016,40 @@ std::string Validate(const Robot& robot, const CollisionChecker& checker,
   if (why.empty()) why = check_q(problem.goal, "goal", true);
   if (!why.empty()) return why;
   if (problem.seed.size() < 2) {
-    return "seed has " + std::to_string(problem.seed.size()) + " configurations, expected >= 2";
+    return fmt::format("seed has {} configurations, expected >= 2", problem.seed.size());
   }
   for (size_t k = 0; k < problem.seed.size(); ++k) {
-    why = check_q(problem.seed[k], "seed[" + std::to_string(k) + "]", false);
+    why = check_q(problem.seed[k], fmt::format("seed[{}]", k), false);
     if (!why.empty()) return why;
   }
   const int T = s.waypoints;
   if (!problem.hit_in.empty() && static_cast<int>(problem.hit_in.size()) != T) {
-    return "hit_in has size " + std::to_string(problem.hit_in.size()) + ", expected 0 or " +
-           std::to_string(T) + " (settings.waypoints)";
+    return fmt::format("hit_in has size {}, expected 0 or {} (settings.waypoints)",
+                       problem.hit_in.size(), T);
   }
   const double max_query = checker.settings().max_query_distance;
   for (size_t t = 0; t < problem.hit_in.size(); ++t) {
     const double h = problem.hit_in[t];
     if (!nonnegative(h)) {
-      return "hit_in[" + std::to_string(t) + "] = " + internal::Num(h) + " m is not >= 0";
+      return fmt::format("hit_in[{}] = {:g} m is not >= 0", t, h);
     }
     if (s.safety_distance + h + kTargetMargin >= max_query) {
-      return "hit_in[" + std::to_string(t) + "] = " + internal::Num(h) + " m plus safety_distance " +
-             internal::Num(s.safety_distance) + " m reaches the checker's max_query_distance " +
-             internal::Num(max_query) + " m";
+      return fmt::format(
+          "hit_in[{}] = {:g} m plus safety_distance {:g} m reaches the checker's "
+          "max_query_distance {:g} m",
+          t, h, s.safety_distance, max_query);
     }
   }
   if (s.safety_distance + kTargetMargin >= max_query) {
-    return "settings.safety_distance = " + internal::Num(s.safety_distance) +
-           " m reaches the checker's max_query_distance " + internal::Num(max_query) + " m";
+    return fmt::format(
+        "settings.safety_distance = {:g} m reaches the checker's max_query_distance {:g} m",
+        s.safety_distance, max_query);
   }
   for (size_t k = 0; k < problem.penalties.size(); ++k) {
     const auto& p = problem.penalties[k];
-    const std::string name = "penalties[" + std::to_string(k) + "]";
+    const std::string name = fmt::format("penalties[{}]", k);
     if (p.waypoint < 0 || p.waypoint >= T) {
-      return name + ".waypoint = " + std::to_string(p.waypoint) + " is outside [0, " +
-             std::to_string(T - 1) + "]";
+      return fmt::format("{}.waypoint = {} is outside [0, {}]", name, p.waypoint, T - 1);
     }
     why = check_q(p.q, name + ".q", false);
     if (!why.empty()) return why;
