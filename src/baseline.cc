@@ -28,12 +28,12 @@ RrtConnectResult PlanRrtConnect(const CollisionChecker& checker, const Eigen::Ve
 
   // validation
   if (!(settings.time_limit > 0)) {
-    return finish(false, "PlanRrtConnect: time_limit must be > 0 s, got " +
-                             std::to_string(settings.time_limit));
+    return finish(false, fmt::format("PlanRrtConnect: time_limit must be > 0 s, got {:g}",
+                                     settings.time_limit));
   }
   if (!(settings.edge_resolution > 0)) {
-    return finish(false, "PlanRrtConnect: edge_resolution must be > 0 m, got " +
-                             std::to_string(settings.edge_resolution));
+    return finish(false, fmt::format("PlanRrtConnect: edge_resolution must be > 0 m, got {:g}",
+                                     settings.edge_resolution));
   }
   if (std::string why = checker.WhyInvalid(start, "start"); !why.empty()) return finish(false, why);
   if (std::string why = checker.WhyInvalid(goal, "goal"); !why.empty()) return finish(false, why);
@@ -56,8 +56,9 @@ RrtConnectResult PlanRrtConnect(const CollisionChecker& checker, const Eigen::Ve
     const EdgeCheck edge =
         checker.CheckEdge(result.path[k], result.path[k + 1], settings.edge_resolution);
     if (!edge.valid) {
-      return finish(false, "PlanRrtConnect: simplified segment " + std::to_string(k) +
-                               " fails the edge check at s = " + std::to_string(edge.first_hit));
+      return finish(false, fmt::format("PlanRrtConnect: simplified segment {} fails the edge "
+                                       "check at s = {:g}",
+                                       k, edge.first_hit));
     }
   }
   return finish(true, fmt::format("{}, {:.3f} rad", run.message, PathLength(result.path)));

@@ -17,6 +17,7 @@
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/Exception.h>
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -212,9 +213,9 @@ OmplSetup MakeSetup(const CollisionChecker& checker, const RoadmapSettings& sett
   ob::RealVectorBounds bounds(robot.dof());
   for (int i = 0; i < robot.dof(); ++i) {
     if (!(robot.lower_limits()[i] < robot.upper_limits()[i])) {
-      throw Error("Roadmap::Build: joint " + robot.joint_names()[i] + " has an empty range [" +
-                  std::to_string(robot.lower_limits()[i]) + ", " +
-                  std::to_string(robot.upper_limits()[i]) + "] rad");
+      throw Error(fmt::format("Roadmap::Build: joint {} has an empty range [{:g}, {:g}] rad",
+                              robot.joint_names()[i], robot.lower_limits()[i],
+                              robot.upper_limits()[i]));
     }
     bounds.setLow(i, robot.lower_limits()[i]);
     bounds.setHigh(i, robot.upper_limits()[i]);
@@ -425,11 +426,10 @@ RoadmapGraph GrowRoadmap(const CollisionChecker& checker, const RoadmapSettings&
     throw Error(std::string("Roadmap::Build: OMPL ") + PlannerName(planner) + ": " + e.what());
   }
   if (planner != RoadmapPlanner::kSpars && graph.milestones.size() < nodes) {
-    throw Error("Roadmap::Build: found only " + std::to_string(graph.milestones.size()) + " of " +
-                std::to_string(settings.nodes) + " collision-free configurations in " +
-                std::to_string(graph.samples) +
-                " samples; the scene leaves the arm almost no "
-                "free space");
+    throw Error(fmt::format(
+        "Roadmap::Build: found only {} of {} collision-free configurations in {} samples; the "
+        "scene leaves the arm almost no free space",
+        graph.milestones.size(), settings.nodes, graph.samples));
   }
   return graph;
 }
@@ -483,8 +483,7 @@ RrtConnectRun RunRrtConnect(const CollisionChecker& checker, const Eigen::Vector
     const ob::PlannerStatus status = rrt.solve(ob::timedPlannerTerminationCondition(time_limit));
     run.plan_seconds = SecondsSince(t0);
     if (status != ob::PlannerStatus::EXACT_SOLUTION || !setup.pdef->hasExactSolution()) {
-      run.message = "RRTConnect: " + status.asString() + " after " +
-                    std::to_string(run.plan_seconds) + " s";
+      run.message = fmt::format("RRTConnect: {} after {:g} s", status.asString(), run.plan_seconds);
       return run;
     }
     og::PathGeometric path(*setup.pdef->getSolutionPath()->as<og::PathGeometric>());
@@ -500,8 +499,8 @@ RrtConnectRun RunRrtConnect(const CollisionChecker& checker, const Eigen::Vector
       run.path.push_back(ToEigen(path.getState(i), dof));
     }
     run.solved = true;
-    run.message = "RRTConnect: " + std::to_string(raw_states) + " states" +
-                  (simplify ? ", simplified to " + std::to_string(run.path.size()) : "");
+    run.message = fmt::format("RRTConnect: {} states", raw_states);
+    if (simplify) run.message += fmt::format(", simplified to {}", run.path.size());
   } catch (const ompl::Exception& e) {
     throw Error(std::string("PlanRrtConnect: OMPL RRTConnect: ") + e.what());
   }

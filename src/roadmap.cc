@@ -1,5 +1,6 @@
 #include "pchekov/roadmap.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -7,7 +8,6 @@
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -34,24 +34,22 @@ using Clock = std::chrono::steady_clock;
 
 // 64-bit FNV-1a
 uint64_t SettingsHash(const RoadmapSettings& s) {
-  // %a prints the resolution exactly
-  char text[256];
-  std::snprintf(text, sizeof(text), "%s v%d %s nodes=%d neighbors=%d edge_resolution=%a seed=%u",
-                kFormatName, kFormatVersion, internal::PlannerName(kPlanner), s.nodes, s.neighbors,
-                s.edge_resolution, s.seed);
-  return internal::Fnv1a(text, std::strlen(text));
+  // {:a} prints the resolution exactly, as printf's %a (the text, so the cache names, as before)
+  return internal::Fnv1a(fmt::format("{} v{} {} nodes={} neighbors={} edge_resolution={:a} seed={}",
+                                     kFormatName, kFormatVersion, internal::PlannerName(kPlanner),
+                                     s.nodes, s.neighbors, s.edge_resolution, s.seed));
 }
 
 void CheckSettings(const RoadmapSettings& s, const std::string& function) {
   if (s.nodes < 1) {
-    throw Error(function + ": settings.nodes must be >= 1, got " + std::to_string(s.nodes));
+    throw Error(fmt::format("{}: settings.nodes must be >= 1, got {}", function, s.nodes));
   }
   if (s.neighbors < 1) {
-    throw Error(function + ": settings.neighbors must be >= 1, got " + std::to_string(s.neighbors));
+    throw Error(fmt::format("{}: settings.neighbors must be >= 1, got {}", function, s.neighbors));
   }
   if (!(s.edge_resolution > 0) || !std::isfinite(s.edge_resolution)) {
-    throw Error(function + ": settings.edge_resolution must be finite and > 0 m, got " +
-                std::to_string(s.edge_resolution));
+    throw Error(fmt::format("{}: settings.edge_resolution must be finite and > 0 m, got {:g}",
+                            function, s.edge_resolution));
   }
 }
 
@@ -116,15 +114,14 @@ Roadmap Roadmap::FromGraph(const CollisionChecker& checker, const RoadmapSetting
   const int n = static_cast<int>(milestones.size());
   for (int i = 0; i < n; ++i) {
     if (milestones[i].size() != checker.robot().dof()) {
-      throw Error("Roadmap::FromGraph: milestone " + std::to_string(i) + " has " +
-                  std::to_string(milestones[i].size()) + " joints, not " +
-                  std::to_string(checker.robot().dof()));
+      throw Error(fmt::format("Roadmap::FromGraph: milestone {} has {} joints, not {}", i,
+                              milestones[i].size(), checker.robot().dof()));
     }
   }
   for (const auto& [a, b] : edges) {
     if (a < 0 || b < 0 || a >= n || b >= n || a == b) {
-      throw Error("Roadmap::FromGraph: edge (" + std::to_string(a) + ", " + std::to_string(b) +
-                  ") is not a pair of distinct milestones of " + std::to_string(n));
+      throw Error(fmt::format(
+          "Roadmap::FromGraph: edge ({}, {}) is not a pair of distinct milestones of {}", a, b, n));
     }
   }
   return Roadmap(checker, settings, std::move(milestones), std::move(edges));
@@ -179,7 +176,7 @@ void Roadmap::Save(const std::string& path) const {
   constexpr size_t kEdgesPerLine = 12;
   for (size_t i = 0; i < edges_.size(); ++i) {
     text += i == 0 ? "\n    " : (i % kEdgesPerLine == 0 ? ",\n    " : ", ");
-    text += "[" + std::to_string(edges_[i].first) + ", " + std::to_string(edges_[i].second) + "]";
+    text += fmt::format("[{}, {}]", edges_[i].first, edges_[i].second);
   }
   text += "\n  ]\n}\n";
   WriteFileAtomic(path, text);
@@ -206,8 +203,8 @@ Roadmap Roadmap::Load(const std::string& path, const CollisionChecker& checker,
     }
     const int version = in.at("version").get<int>();
     if (version != kFormatVersion) {
-      throw Error(where + ": format version " + std::to_string(version) + ", expected " +
-                  std::to_string(kFormatVersion));
+      throw Error(
+          fmt::format("{}: format version {}, expected {}", where, version, kFormatVersion));
     }
     const std::string hash = in.at("model_hash").get<std::string>();
     const std::string expected_hash = robot.model_hash();
@@ -226,11 +223,9 @@ Roadmap Roadmap::Load(const std::string& path, const CollisionChecker& checker,
     auto check_setting = [&](const char* name, auto requested) {
       const auto saved = s.at(name).get<decltype(requested)>();
       if (saved != requested) {
-        std::ostringstream text;
-        text.precision(17);
-        text << where << ": built with settings." << name << " = " << saved << ", requested "
-             << requested;
-        throw Error(text.str());
+        // {} prints a double exactly (the shortest text that reads back to it)
+        throw Error(fmt::format("{}: built with settings.{} = {}, requested {}", where, name, saved,
+                                requested));
       }
     };
     check_setting("nodes", static_cast<int64_t>(settings.nodes));
@@ -241,30 +236,27 @@ Roadmap Roadmap::Load(const std::string& path, const CollisionChecker& checker,
     for (const nlohmann::json& q : in.at("milestones")) {
       const std::vector<double> values = q.get<std::vector<double>>();
       if (static_cast<int>(values.size()) != dof) {
-        throw Error(where + ": milestone " + std::to_string(milestones.size()) + " has " +
-                    std::to_string(values.size()) + " values, expected " + std::to_string(dof));
+        throw Error(fmt::format("{}: milestone {} has {} values, expected {}", where,
+                                milestones.size(), values.size(), dof));
       }
       milestones.push_back(Eigen::Map<const Eigen::VectorXd>(values.data(), dof));
       try {
         robot.CheckConfiguration(milestones.back(), "milestone", 1e-9);
       } catch (const Error& e) {
-        throw Error(where + ": milestone " + std::to_string(milestones.size() - 1) + ": " +
-                    e.what());
+        throw Error(fmt::format("{}: milestone {}: {}", where, milestones.size() - 1, e.what()));
       }
     }
     if (static_cast<int>(milestones.size()) != settings.nodes) {
-      throw Error(where + ": has " + std::to_string(milestones.size()) +
-                  " milestones, settings.nodes is " + std::to_string(settings.nodes) +
-                  " (truncated?)");
+      throw Error(fmt::format("{}: has {} milestones, settings.nodes is {} (truncated?)", where,
+                              milestones.size(), settings.nodes));
     }
     const int n = static_cast<int>(milestones.size());
     for (const nlohmann::json& e : in.at("edges")) {
       const auto pair = e.get<std::pair<int, int>>();
       if (pair.first < 0 || pair.first >= n || pair.second < 0 || pair.second >= n ||
           pair.first == pair.second) {
-        throw Error(where + ": edge (" + std::to_string(pair.first) + ", " +
-                    std::to_string(pair.second) + ") is not between two of the " +
-                    std::to_string(n) + " milestones");
+        throw Error(fmt::format("{}: edge ({}, {}) is not between two of the {} milestones", where,
+                                pair.first, pair.second, n));
       }
       edges.push_back(pair);
     }
@@ -318,7 +310,7 @@ std::vector<Path> Roadmap::Query(const Eigen::VectorXd& start, const Eigen::Vect
                                  int max_paths) const {
   const Robot& robot = checker_->robot();
   if (max_paths < 1) {
-    throw Error("Roadmap::Query: max_paths must be >= 1, got " + std::to_string(max_paths));
+    throw Error(fmt::format("Roadmap::Query: max_paths must be >= 1, got {}", max_paths));
   }
   robot.CheckConfiguration(start, "Roadmap::Query: start");
   robot.CheckConfiguration(goal, "Roadmap::Query: goal");
