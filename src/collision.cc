@@ -1,5 +1,6 @@
 #include "pchekov/collision.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -186,8 +187,10 @@ struct CollisionChecker::HomePoses {
 std::vector<CollisionChecker::GeomPair> CollisionChecker::ArmPairs(
     const mjModel* m, const std::vector<bool>& arm_geom) {
   if (m->npair > 0) {
-    throw Error("CollisionChecker: the model defines " + std::to_string(m->npair) +
-                " explicit <pair> contacts, which c(q) does not support");
+    throw Error(fmt::format(
+        "CollisionChecker: the model defines {} explicit <pair> contacts, which c(q) does not "
+        "support",
+        m->npair));
   }
   std::vector<GeomPair> pairs;
   for (int a = 0; a < m->ngeom; ++a) {
@@ -233,8 +236,9 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
     : robot_(robot), settings_(settings), distance_model_(nullptr, mj_deleteModel) {
   const mjModel* m = robot.model();
   if (!(settings_.max_query_distance >= 0) || !std::isfinite(settings_.max_query_distance)) {
-    throw Error("CollisionChecker: max_query_distance must be finite and >= 0, got " +
-                std::to_string(settings_.max_query_distance));
+    throw Error(
+        fmt::format("CollisionChecker: max_query_distance must be finite and >= 0, got {:g}",
+                    settings_.max_query_distance));
   }
   distance_model_.reset(mj_copyModel(nullptr, m));
   for (int g = 0; g < m->ngeom; ++g) {
@@ -357,7 +361,7 @@ bool CollisionChecker::InCollision(const Eigen::VectorXd& q) const {
 
 std::string CollisionChecker::GeomName(int geom) const {
   const char* name = mj_id2name(robot_.model(), mjOBJ_GEOM, geom);
-  return name ? std::string(name) : "geom" + std::to_string(geom);
+  return name ? std::string(name) : fmt::format("geom{}", geom);
 }
 
 std::string CollisionChecker::WhyInvalid(const Eigen::VectorXd& q, const std::string& what) const {
@@ -395,8 +399,9 @@ std::vector<std::pair<std::string, std::string>> CollisionChecker::CollidingPair
 std::vector<Proximity> CollisionChecker::Proximities(const Eigen::VectorXd& q,
                                                      double query_distance) const {
   if (!(query_distance >= 0) || query_distance > settings_.max_query_distance) {
-    throw Error("CollisionChecker::Proximities: query distance " + std::to_string(query_distance) +
-                " m is outside [0, " + std::to_string(settings_.max_query_distance) + "]");
+    throw Error(
+        fmt::format("CollisionChecker::Proximities: query distance {:g} m is outside [0, {:g}]",
+                    query_distance, settings_.max_query_distance));
   }
   const mjModel* m = distance_model_.get();
   auto lease = distance_pool_->Borrow();
@@ -451,9 +456,9 @@ std::vector<Proximity> CollisionChecker::Proximities(const Eigen::VectorXd& q,
 
 double CollisionChecker::MinDistance(const Eigen::VectorXd& q, double query_distance) const {
   if (!(query_distance >= 0) || query_distance > settings_.max_query_distance) {
-    throw Error("CollisionChecker::MinDistance: query distance " +
-                std::to_string(query_distance) + " m is outside [0, " +
-                std::to_string(settings_.max_query_distance) + "]");
+    throw Error(
+        fmt::format("CollisionChecker::MinDistance: query distance {:g} m is outside [0, {:g}]",
+                    query_distance, settings_.max_query_distance));
   }
   auto lease = pool_->Borrow();
   return MinDistance(lease.get(), q, query_distance);
@@ -546,8 +551,8 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
 int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
                                  double resolution) const {
   if (!(resolution > 0)) {
-    throw Error("CollisionChecker::CheckEdge: resolution must be > 0 m, got " +
-                std::to_string(resolution));
+    throw Error(
+        fmt::format("CollisionChecker::CheckEdge: resolution must be > 0 m, got {:g}", resolution));
   }
   const double sweep = sweep_radii_.dot((q1 - q0).cwiseAbs());
   return 1 + std::max(1, static_cast<int>(std::ceil(sweep / resolution)));
