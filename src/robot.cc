@@ -1,5 +1,6 @@
 #include "pchekov/robot.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -15,7 +16,6 @@
 #include "hash.h"
 #include "pchekov/error.h"
 #include "pchekov/mujoco_log.h"
-#include "text.h"
 
 namespace pchekov {
 namespace {
@@ -78,7 +78,7 @@ std::string NonMotorActuator(const mjModel* m, int j) {
                        m->actuator_dyntype[u] == mjDYN_NONE;
     if (on_joint && !motor) {
       const char* name = mj_id2name(m, mjOBJ_ACTUATOR, u);
-      return name ? name : "actuator " + std::to_string(u);
+      return name ? std::string(name) : fmt::format("actuator {}", u);
     }
   }
   return "";
@@ -114,14 +114,15 @@ std::optional<Eigen::VectorXd> NonNegativeEntry(const mjModel* m, const std::str
   if (!data) return std::nullopt;
   const int n = static_cast<int>(data->size());
   if (n != 1 && n != size) {
-    throw Error(where + ", " + entry + ": has " + std::to_string(n) + " values; give " +
-                (size == 1 ? "1" : "1 or " + std::to_string(size) + " (one per planning joint)"));
+    throw Error(
+        fmt::format("{}, {}: has {} values; give {}", where, entry, n,
+                    size == 1 ? "1" : fmt::format("1 or {} (one per planning joint)", size)));
   }
   Eigen::VectorXd v(size);
   for (int i = 0; i < size; ++i) {
     const double x = (*data)[n == 1 ? 0 : i];
     if (!std::isfinite(x) || x < 0) {
-      throw Error(where + ", " + entry + ": value " + internal::Num(x) + " must be finite and >= 0");
+      throw Error(fmt::format("{}, {}: value {:g} must be finite and >= 0", where, entry, x));
     }
     v[i] = x;
   }
@@ -231,15 +232,18 @@ void Robot::ReadJoints(const std::string& where) {
   const std::string vname = ArmEntry(arm_, "velocity_limits");
   const auto data = CustomNumeric(m, vname);
   if (!data || static_cast<int>(data->size()) != n) {
-    throw Error(where + ": add <numeric name=\"" + vname + "\" data=\"...\"/> with " +
-                std::to_string(n) + " velocity limits (rad/s), one per joint of " +
-                ArmEntry(arm_, "joints"));
+    throw Error(fmt::format(
+        "{}: add <numeric name=\"{}\" data=\"...\"/> with {} velocity limits (rad/s), one per "
+        "joint of {}",
+        where, vname, n, ArmEntry(arm_, "joints")));
   }
   vmax_ = Eigen::Map<const Eigen::VectorXd>(data->data(), n);
   for (int i = 0; i < n; ++i) {
     if (!(vmax_[i] > 0) || !std::isfinite(vmax_[i])) {
-      throw Error(where + ", " + vname + ": the limit of joint '" + joint_names_[i] + "' is " +
-                  internal::Num(vmax_[i]) + "; velocity limits must be positive and finite (rad/s)");
+      throw Error(fmt::format(
+          "{}, {}: the limit of joint '{}' is {:g}; velocity limits must be positive and finite "
+          "(rad/s)",
+          where, vname, joint_names_[i], vmax_[i]));
     }
   }
   ReadTorqueLimits();
@@ -333,18 +337,15 @@ Eigen::VectorXd Robot::GetArm(const mjData* d) const {
 void Robot::CheckConfiguration(const Eigen::VectorXd& q, const std::string& what,
                                double tolerance) const {
   if (q.size() != dof()) {
-    throw Error(what + ": expected " + std::to_string(dof()) + " joint values, got " +
-                std::to_string(q.size()));
+    throw Error(fmt::format("{}: expected {} joint values, got {}", what, dof(), q.size()));
   }
   for (int i = 0; i < dof(); ++i) {
     if (!std::isfinite(q[i])) {
-      throw Error(what + ": joint " + joint_names_[i] + " is not finite (" + internal::Num(q[i]) +
-                  ")");
+      throw Error(fmt::format("{}: joint {} is not finite ({:g})", what, joint_names_[i], q[i]));
     }
     if (q[i] < lower_[i] - tolerance || q[i] > upper_[i] + tolerance) {
-      throw Error(what + ": joint " + joint_names_[i] + " = " + internal::Num(q[i]) +
-                  " rad is outside its limits [" + internal::Num(lower_[i]) + ", " +
-                  internal::Num(upper_[i]) + "]");
+      throw Error(fmt::format("{}: joint {} = {:g} rad is outside its limits [{:g}, {:g}]", what,
+                              joint_names_[i], q[i], lower_[i], upper_[i]));
     }
   }
 }
