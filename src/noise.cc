@@ -6,7 +6,6 @@
 #include <string>
 
 #include "pchekov/error.h"
-#include "text.h"
 
 namespace pchekov {
 namespace {
@@ -15,13 +14,13 @@ namespace {
 void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof,
                     const std::string& caller) {
   if (v.size() != dof) {
-    throw Error(caller + ": noise field " + field + " has " + std::to_string(v.size()) +
-                " values, expected " + std::to_string(dof));
+    throw Error(
+        fmt::format("{}: noise field {} has {} values, expected {}", caller, field, v.size(), dof));
   }
   for (int i = 0; i < dof; ++i) {
     if (!std::isfinite(v[i]) || v[i] < 0) {
-      throw Error(caller + ": noise field " + field + "[" + std::to_string(i) + "] = " +
-                  internal::Num(v[i]) + " must be finite and >= 0");
+      throw Error(fmt::format("{}: noise field {}[{}] = {:g} must be finite and >= 0", caller,
+                              field, i, v[i]));
     }
   }
 }
@@ -29,7 +28,7 @@ void CheckStdVector(const Eigen::VectorXd& v, const std::string& field, int dof,
 }  // namespace
 
 NoiseModel NoiseModel::Default(int dof) {
-  if (dof <= 0) throw Error("NoiseModel::Default: dof = " + std::to_string(dof) + " must be > 0");
+  if (dof <= 0) throw Error(fmt::format("NoiseModel::Default: dof = {} must be > 0", dof));
   NoiseModel noise;
   // calibrated (docs/algorithms.md, Noise model): 1.25 x the first guess of 0.01 rad, 0.01 rad/s,
   // 5e-4 rad^2/s^3, 0.01 m, 0.05 rad, 0.02 rad, so that deterministic Chekov plans collide in
@@ -45,8 +44,8 @@ NoiseModel NoiseModel::Default(int dof) {
 
 NoiseModel NoiseModel::Scaled(double factor) const {
   if (!(factor > 0) || !std::isfinite(factor)) {
-    throw Error("NoiseModel::Scaled: the factor must be positive and finite, got " +
-                std::to_string(factor));
+    throw Error(fmt::format("NoiseModel::Scaled: the factor must be positive and finite, got {:g}",
+                            factor));
   }
   NoiseModel scaled = *this;
   scaled.initial_position_std *= factor;
@@ -59,7 +58,7 @@ NoiseModel NoiseModel::Scaled(double factor) const {
 }
 
 void NoiseModel::Validate(int dof, const std::string& caller, bool allow_zero_camera) const {
-  if (dof <= 0) throw Error(caller + ": dof = " + std::to_string(dof) + " must be > 0");
+  if (dof <= 0) throw Error(fmt::format("{}: dof = {} must be > 0", caller, dof));
   CheckStdVector(initial_position_std, "initial_position_std", dof, caller);
   CheckStdVector(initial_velocity_std, "initial_velocity_std", dof, caller);
   CheckStdVector(acceleration_psd, "acceleration_psd", dof, caller);
@@ -68,16 +67,16 @@ void NoiseModel::Validate(int dof, const std::string& caller, bool allow_zero_ca
     return std::isfinite(v) && (allow_zero_camera ? v >= 0 : v > 0);
   };
   if (!camera_ok(camera_position_std)) {
-    throw Error(caller + ": noise field camera_position_std = " +
-                internal::Num(camera_position_std) + " m" + camera_rule);
+    throw Error(fmt::format("{}: noise field camera_position_std = {:g} m{}", caller,
+                            camera_position_std, camera_rule));
   }
   if (!camera_ok(camera_orientation_std)) {
-    throw Error(caller + ": noise field camera_orientation_std = " +
-                internal::Num(camera_orientation_std) + " rad" + camera_rule);
+    throw Error(fmt::format("{}: noise field camera_orientation_std = {:g} rad{}", caller,
+                            camera_orientation_std, camera_rule));
   }
   if (!std::isfinite(encoder_std) || encoder_std < 0) {
-    throw Error(caller + ": noise field encoder_std = " + internal::Num(encoder_std) +
-                " rad must be finite and >= 0");
+    throw Error(fmt::format("{}: noise field encoder_std = {:g} rad must be finite and >= 0",
+                            caller, encoder_std));
   }
 }
 
