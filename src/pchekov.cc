@@ -1,5 +1,6 @@
 #include "pchekov/pchekov.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -26,7 +27,7 @@ double Sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.e
 
 void CheckSettings(const PChekovSettings& s) {
   auto fail = [](const std::string& what, double v) {
-    throw Error("PChekov: " + what + " " + std::to_string(v));
+    throw Error(fmt::format("PChekov: {} {:g}", what, v));
   };
   if (!(s.chance > 0 && s.chance < 1)) fail("chance must be in (0, 1), got", s.chance);
   if (!(s.alpha >= 0 && s.alpha <= 1)) fail("alpha must be in [0, 1], got", s.alpha);
@@ -35,8 +36,12 @@ void CheckSettings(const PChekovSettings& s) {
   if (!(s.initial_hit_in >= 0) || !std::isfinite(s.initial_hit_in)) {
     fail("initial_hit_in must be finite and >= 0 (m), got", s.initial_hit_in);
   }
-  if (s.max_iterations < 1) fail("max_iterations must be >= 1, got", s.max_iterations);
-  if (s.screen_samples < 0) fail("screen_samples must be >= 0, got", s.screen_samples);
+  if (s.max_iterations < 1) {
+    throw Error(fmt::format("PChekov: max_iterations must be >= 1, got {}", s.max_iterations));
+  }
+  if (s.screen_samples < 0) {
+    throw Error(fmt::format("PChekov: screen_samples must be >= 0, got {}", s.screen_samples));
+  }
   if (!(s.screen_factor >= 1) || !std::isfinite(s.screen_factor)) {
     fail("screen_factor must be finite and >= 1, got", s.screen_factor);
   }
@@ -92,24 +97,24 @@ std::vector<double> ReallocateRisk(const std::vector<double>& bounds,
                                    const std::vector<double>& risks, double chance, double alpha,
                                    double eta) {
   if (bounds.size() != risks.size() || bounds.empty()) {
-    throw Error("ReallocateRisk: " + std::to_string(bounds.size()) + " bounds and " +
-                std::to_string(risks.size()) + " risks (need equal, non-zero sizes)");
+    throw Error(fmt::format("ReallocateRisk: {} bounds and {} risks (need equal, non-zero sizes)",
+                            bounds.size(), risks.size()));
   }
   if (!(chance > 0 && chance < 1)) {
-    throw Error("ReallocateRisk: chance must be in (0, 1), got " + std::to_string(chance));
+    throw Error(fmt::format("ReallocateRisk: chance must be in (0, 1), got {:g}", chance));
   }
   if (!(alpha >= 0 && alpha <= 1)) {
-    throw Error("ReallocateRisk: alpha must be in [0, 1], got " + std::to_string(alpha));
+    throw Error(fmt::format("ReallocateRisk: alpha must be in [0, 1], got {:g}", alpha));
   }
-  if (!(eta >= 0)) throw Error("ReallocateRisk: eta must be >= 0, got " + std::to_string(eta));
+  if (!(eta >= 0)) throw Error(fmt::format("ReallocateRisk: eta must be >= 0, got {:g}", eta));
   const size_t n = bounds.size();
   std::vector<double> out(bounds);
   double total_violation = 0;
   for (size_t i = 0; i < n; ++i) {
     if (!std::isfinite(bounds[i]) || !std::isfinite(risks[i]) || bounds[i] < 0 || risks[i] < 0) {
-      throw Error("ReallocateRisk: entry " + std::to_string(i) + " has bound " +
-                  std::to_string(bounds[i]) + " and risk " + std::to_string(risks[i]) +
-                  " (need finite, >= 0)");
+      throw Error(
+          fmt::format("ReallocateRisk: entry {} has bound {:g} and risk {:g} (need finite, >= 0)",
+                      i, bounds[i], risks[i]));
     }
     if (bounds[i] - risks[i] > eta) {
       out[i] = alpha * bounds[i] + (1 - alpha) * risks[i];  // inactive: shrink toward the risk
