@@ -1,5 +1,7 @@
 #include "pchekov/execution_io.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -89,7 +91,7 @@ ExecutionRun RunFromJson(const internal::JsonReader& r, const internal::Json& in
   const internal::Json& trace = r.Array(in, "end_effector_trace", where);
   for (size_t i = 0; i < trace.size(); ++i) {
     run.end_effector_trace.push_back(
-        r.VectorValue(trace[i], 3, where + "end_effector_trace[" + std::to_string(i) + "]"));
+        r.VectorValue(trace[i], 3, fmt::format("{}end_effector_trace[{}]", where, i)));
   }
   const internal::Json& deviation = r.Array(in, "waypoint_deviation", where);
   const internal::Json& estimate = r.Array(in, "waypoint_estimate", where);
@@ -97,7 +99,7 @@ ExecutionRun RunFromJson(const internal::JsonReader& r, const internal::Json& in
     r.Fail(where + "waypoint_estimate", "must have as many entries as waypoint_deviation");
   }
   for (size_t t = 0; t < deviation.size(); ++t) {
-    const std::string i = "[" + std::to_string(t) + "]";
+    const std::string i = fmt::format("[{}]", t);
     run.waypoint_deviation.push_back(r.VectorValue(deviation[t], -1, where + "waypoint_deviation" + i));
     const int n = static_cast<int>(run.waypoint_deviation.back().size());
     if (n == 0 || n % 2 != 0 || (t > 0 && n != run.waypoint_deviation.front().size())) {
@@ -123,8 +125,7 @@ CollisionRate RateFromJson(const JsonReader& r, const Json& object, const std::s
   rate.lower = r.Number(v, "lower", w);
   rate.upper = r.Number(v, "upper", w);
   if (rate.runs < min_runs || rate.collisions < 0 || rate.collisions > rate.runs) {
-    r.Fail(where + name,
-           "needs 0 <= collisions <= runs and runs >= " + std::to_string(min_runs));
+    r.Fail(where + name, fmt::format("needs 0 <= collisions <= runs and runs >= {}", min_runs));
   }
   if (!(0 <= rate.lower && rate.lower <= rate.rate && rate.rate <= rate.upper && rate.upper <= 1)) {
     r.Fail(where + name, "needs 0 <= lower <= rate <= upper <= 1");
@@ -206,22 +207,22 @@ ExecutionFile ExecutionFromJson(const std::string& text, const std::string& sour
   const internal::Json& list = r.Array(in, "runs", "");
   if (static_cast<int>(list.size()) != runs || e.continuous_collision_rate.runs != runs ||
       e.discrete_collision_rate.runs != runs) {
-    throw Error(source + ": 'runs' holds " + std::to_string(list.size()) +
-                " runs but the summary counts " + std::to_string(runs));
+    throw Error(fmt::format("{}: 'runs' holds {} runs but the summary counts {}", source,
+                            list.size(), runs));
   }
   int continuous = 0, discrete = 0;
   for (size_t i = 0; i < list.size(); ++i) {
-    e.runs.push_back(RunFromJson(r, list[i], "runs[" + std::to_string(i) + "]."));
+    e.runs.push_back(RunFromJson(r, list[i], fmt::format("runs[{}].", i)));
     continuous += e.runs.back().collided;
     discrete += e.runs.back().collided_discrete;
   }
   if (continuous != e.continuous_collision_rate.collisions ||
       discrete != e.discrete_collision_rate.collisions) {
-    throw Error(source + ": the summary counts " +
-                std::to_string(e.continuous_collision_rate.collisions) + " continuous and " +
-                std::to_string(e.discrete_collision_rate.collisions) +
-                " discrete collisions but the runs hold " + std::to_string(continuous) + " and " +
-                std::to_string(discrete));
+    throw Error(fmt::format(
+        "{}: the summary counts {} continuous and {} discrete collisions but the runs hold {} and "
+        "{}",
+        source, e.continuous_collision_rate.collisions, e.discrete_collision_rate.collisions,
+        continuous, discrete));
   }
   return e;
 }
@@ -260,9 +261,9 @@ void CheckExecutionMatches(const ExecutionFile& execution, const Robot& robot,
   for (size_t i = 0; i < execution.runs.size(); ++i) {
     const auto& dev = execution.runs[i].waypoint_deviation;
     if (!dev.empty() && dev.front().size() != 2 * robot.dof()) {
-      throw Error(source + ": run " + std::to_string(i) + " has " +
-                  std::to_string(dev.front().size()) + " state components per waypoint, not " +
-                  std::to_string(2 * robot.dof()) + " (2 x the scene's arm joints)");
+      throw Error(fmt::format(
+          "{}: run {} has {} state components per waypoint, not {} (2 x the scene's arm joints)",
+          source, i, dev.front().size(), 2 * robot.dof()));
     }
   }
 }
