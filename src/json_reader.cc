@@ -1,5 +1,7 @@
 #include "json_reader.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <cmath>
 
 namespace pchekov {
@@ -93,12 +95,13 @@ std::vector<double> JsonReader::Numbers(const Json& object, const std::string& n
 
 Eigen::VectorXd JsonReader::VectorValue(const Json& v, int size, const std::string& field) const {
   if (!v.is_array() || (size >= 0 && static_cast<int>(v.size()) != size)) {
-    Fail(field, "must be an array of " + (size >= 0 ? std::to_string(size) + " " : "") + "numbers");
+    Fail(field, size >= 0 ? fmt::format("must be an array of {} numbers", size)
+                          : "must be an array of numbers");
   }
   Eigen::VectorXd out(v.size());
   for (int i = 0; i < static_cast<int>(v.size()); ++i) {
     if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
-      Fail(field + "[" + std::to_string(i) + "]", "is not a finite number");
+      Fail(fmt::format("{}[{}]", field, i), "is not a finite number");
     }
     out[i] = v[i].get<double>();
   }
@@ -108,12 +111,11 @@ Eigen::VectorXd JsonReader::VectorValue(const Json& v, int size, const std::stri
 Eigen::MatrixXd JsonReader::MatrixValue(const Json& v, int rows, int cols,
                                         const std::string& field) const {
   if (!v.is_array() || static_cast<int>(v.size()) != rows) {
-    Fail(field, "must be a " + std::to_string(rows) + " x " + std::to_string(cols) +
-                    " matrix (an array of rows)");
+    Fail(field, fmt::format("must be a {} x {} matrix (an array of rows)", rows, cols));
   }
   Eigen::MatrixXd out(rows, cols);
   for (int i = 0; i < rows; ++i) {
-    out.row(i) = VectorValue(v[i], cols, field + "[" + std::to_string(i) + "]").transpose();
+    out.row(i) = VectorValue(v[i], cols, fmt::format("{}[{}]", field, i)).transpose();
   }
   return out;
 }
@@ -122,11 +124,11 @@ std::vector<Eigen::MatrixXd> JsonReader::Matrices(const Json& object, const std:
                                                   int count, int rows, int cols) const {
   const Json& v = Field(object, name, "");
   if (!v.is_array() || static_cast<int>(v.size()) != count) {
-    Fail(name, "must hold " + std::to_string(count) + " matrices");
+    Fail(name, fmt::format("must hold {} matrices", count));
   }
   std::vector<Eigen::MatrixXd> out;
   for (int k = 0; k < count; ++k) {
-    out.push_back(MatrixValue(v[k], rows, cols, name + "[" + std::to_string(k) + "]"));
+    out.push_back(MatrixValue(v[k], rows, cols, fmt::format("{}[{}]", name, k)));
   }
   return out;
 }

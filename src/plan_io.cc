@@ -1,5 +1,7 @@
 #include "pchekov/plan_io.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -196,7 +198,7 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
     throw Error(source + ": a successful plan needs at least 2 waypoints and dt > 0");
   }
   for (size_t t = 0; t < waypoints.size(); ++t) {
-    const std::string where = "waypoints[" + std::to_string(t) + "].";
+    const std::string where = fmt::format("waypoints[{}].", t);
     plan.trajectory.q.push_back(r.Vector(waypoints[t], "q", dof, where));
     plan.trajectory.qd.push_back(r.Vector(waypoints[t], "qd", dof, where));
     plan.trajectory.qdd.push_back(r.Vector(waypoints[t], "qdd", dof, where));
@@ -222,7 +224,7 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   const json& iterations = r.Field(in, "iterations", "");
   if (!iterations.is_array()) throw Error(source + ": field 'iterations' must be an array");
   for (size_t k = 0; k < iterations.size(); ++k) {
-    const std::string where = "iterations[" + std::to_string(k) + "].";
+    const std::string where = fmt::format("iterations[{}].", k);
     PChekovIteration it;
     it.risk = r.Numbers(iterations[k], "risk", where);
     it.bound = r.Numbers(iterations[k], "bound", where);
@@ -258,8 +260,8 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   if (lqg.contains("control_period")) {
     plan.lqg.control_period = r.Number(lqg, "control_period", "lqg.");
     if (!(plan.lqg.control_period >= 0)) {
-      throw Error(source + ": field 'lqg.control_period' must be >= 0 (s), got " +
-                  std::to_string(plan.lqg.control_period));
+      throw Error(fmt::format("{}: field 'lqg.control_period' must be >= 0 (s), got {:g}", source,
+                              plan.lqg.control_period));
     }
   }
   plan.total_risk = r.Number(in, "total_risk");
@@ -271,7 +273,7 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   plan.lqr_gains = r.Matrices(in, "lqr_gains", J - 1, dof, 2 * dof);
   plan.kalman_gains = r.Matrices(in, "kalman_gains", T == 0 ? 0 : J, 2 * dof, m);
   for (int t = 0; t < T; ++t) {
-    const std::string where = "waypoints[" + std::to_string(t) + "].";
+    const std::string where = fmt::format("waypoints[{}].", t);
     plan.covariance.push_back(r.MatrixValue(r.Field(waypoints[t], "covariance", where), dof, dof,
                                        where + "covariance"));
     plan.risk.push_back(r.Number(waypoints[t], "risk", where));
@@ -283,11 +285,11 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   if (in.contains("segments")) {
     const json& segments = in["segments"];
     if (!segments.is_array() || static_cast<int>(segments.size()) != T - 1) {
-      throw Error(source + ": field 'segments' must be an array of " + std::to_string(T - 1) +
-                  " objects");
+      throw Error(
+          fmt::format("{}: field 'segments' must be an array of {} objects", source, T - 1));
     }
     for (int i = 0; i < T - 1; ++i) {
-      const std::string where = "segments[" + std::to_string(i) + "].";
+      const std::string where = fmt::format("segments[{}].", i);
       plan.segment_risk.push_back(r.Number(segments[i], "risk", where));
       if (segments[i].contains("bound")) {
         plan.segment_bound.push_back(r.Number(segments[i], "bound", where));
@@ -302,9 +304,8 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
 
 void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::string& source) {
   if (plan.arm != robot.arm() || plan.joints != robot.joint_names()) {
-    throw Error(source + ": the plan is for arm '" + plan.arm + "' with " +
-                std::to_string(plan.joints.size()) + " joints, not the scene's '" + robot.arm() +
-                "' arm");
+    throw Error(fmt::format("{}: the plan is for arm '{}' with {} joints, not the scene's '{}' arm",
+                            source, plan.arm, plan.joints.size(), robot.arm()));
   }
   if (plan.model_hash != robot.model_hash()) {
     throw Error(source + ": the plan was made in another scene ('" + plan.scene + "', model " +

@@ -1,5 +1,6 @@
 #include "pchekov/queries.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -90,10 +91,10 @@ class Sampler {
         if (clear && !checker_.InCollision(data_.get(), *q)) return *q;
       }
     }
-    throw Error("SampleQueries: scene '" + robot_.scene_path() + "': no collision-free " +
-                what + " found in " + std::to_string(settings_.max_poses) +
-                " sampled poses in " + region + "; check that the arm reaches it with its " +
-                "approach axis within max_tilt of approach_direction");
+    throw Error(fmt::format(
+        "SampleQueries: scene '{}': no collision-free {} found in {} sampled poses in {}; check "
+        "that the arm reaches it with its approach axis within max_tilt of approach_direction",
+        robot_.scene_path(), what, settings_.max_poses, region));
   }
 
   Eigen::Vector3d EndEffector(const Eigen::VectorXd& q) {
@@ -204,7 +205,7 @@ QueryRegions SceneQueryRegions(const Robot& robot) {
 
 std::vector<Query> SampleQueries(const CollisionChecker& checker, int count, unsigned seed,
                                  const QuerySettings& settings) {
-  if (count < 0) throw Error("SampleQueries: count must be >= 0, got " + std::to_string(count));
+  if (count < 0) throw Error(fmt::format("SampleQueries: count must be >= 0, got {}", count));
   const QueryRegions regions = SceneQueryRegions(checker.robot());
   Sampler sampler(checker, regions, settings, seed);
   std::vector<Query> queries;
@@ -250,7 +251,7 @@ std::vector<Query> QueriesFromJson(const std::string& text, const Robot& robot,
   if (!in.is_array()) throw Error(source + ": expected a JSON array of queries");
   std::vector<Query> queries;
   for (size_t k = 0; k < in.size(); ++k) {
-    const std::string where = source + ": query " + std::to_string(k);
+    const std::string where = fmt::format("{}: query {}", source, k);
     if (!in[k].is_object()) throw Error(where + " is not an object");
     const internal::JsonReader r(where);
     Query q;
