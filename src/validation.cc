@@ -18,14 +18,11 @@
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
-#include "text.h"
 
 namespace pchekov {
 namespace {
 
 using Json = nlohmann::ordered_json;
-
-std::string Percent(double v) { return internal::Num(100 * v, 3) + "%"; }
 
 double RelativeError(const Eigen::MatrixXd& actual, const Eigen::MatrixXd& expected,
                      double scale) {
@@ -39,7 +36,7 @@ Eigen::Vector3d RotationVector(const Eigen::Matrix3d& R) {
 
 void CheckSettings(const ValidationSettings& s) {
   if (s.runs < 30) {
-    throw Error("ValidateModels: field runs = " + std::to_string(s.runs) + " must be >= 30");
+    throw Error(fmt::format("ValidateModels: field runs = {} must be >= 30", s.runs));
   }
   const std::pair<const char*, double> positive[] = {
       {"fd_step", s.fd_step},
@@ -52,8 +49,8 @@ void CheckSettings(const ValidationSettings& s) {
       {"risk_tolerance", s.risk_tolerance}};
   for (const auto& [name, value] : positive) {
     if (!(value > 0) || !std::isfinite(value)) {
-      throw Error(std::string("ValidateModels: field ") + name + " = " + internal::Num(value) +
-                  " must be finite and > 0");
+      throw Error(
+          fmt::format("ValidateModels: field {} = {:g} must be finite and > 0", name, value));
     }
   }
 }
@@ -424,9 +421,9 @@ Json Number(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 double ChiSquareQuantile(double p, double k) {
   if (!(k > 0) || !std::isfinite(k)) {
-    throw Error("ChiSquareQuantile: degrees of freedom k = " + internal::Num(k) + " must be > 0");
+    throw Error(fmt::format("ChiSquareQuantile: degrees of freedom k = {:g} must be > 0", k));
   }
-  if (!(p > 0 && p < 1)) throw Error("ChiSquareQuantile: p = " + internal::Num(p) + " not in (0, 1)");
+  if (!(p > 0 && p < 1)) throw Error(fmt::format("ChiSquareQuantile: p = {:g} not in (0, 1)", p));
   // Boost.Math reports through errno and the value it returns instead of throwing
   namespace policies = boost::math::policies;
   using NoThrow = policies::policy<policies::domain_error<policies::errno_on_error>,
@@ -437,8 +434,7 @@ double ChiSquareQuantile(double p, double k) {
   const double x =
       boost::math::quantile(boost::math::chi_squared_distribution<double, NoThrow>(k), p);
   if (!std::isfinite(x)) {
-    throw Error("ChiSquareQuantile: no finite quantile p = " + internal::Num(p) + " for k = " +
-                internal::Num(k));
+    throw Error(fmt::format("ChiSquareQuantile: no finite quantile p = {:g} for k = {:g}", p, k));
   }
   return x;
 }
@@ -448,11 +444,11 @@ namespace {
 // the validation identifies the dynamics between waypoints: one control step per interval
 void CheckOneControlStepPerInterval(const LqgResult& lqg, const LqgSettings& lqg_settings) {
   if (lqg.substeps > 1) {
-    throw Error("ValidateModels: the controller acts " + std::to_string(lqg.substeps) +
-                " times per waypoint interval (control_period " +
-                std::to_string(lqg_settings.control_period) +
-                " s); the validation identifies the dynamics between waypoints and needs one "
-                "control step per interval (control_period 0)");
+    throw Error(fmt::format(
+        "ValidateModels: the controller acts {} times per waypoint interval (control_period {:g} "
+        "s); the validation identifies the dynamics between waypoints and needs one control step "
+        "per interval (control_period 0)",
+        lqg.substeps, lqg_settings.control_period));
   }
 }
 
@@ -548,14 +544,16 @@ bool DynamicsAgree(const DynamicsValidation& dyn, double tol) {
 void SayDynamicsDisagreements(const DynamicsValidation& dyn, double tol,
                               std::vector<std::string>& say) {
   if (dyn.max_step_error > tol) {
-    say.push_back("dynamics: one physics step of the full model under computed torque differs "
-                  "from the double integrator by " + Percent(dyn.max_step_error) + " (bound " +
-                  Percent(tol) + ")");
+    say.push_back(fmt::format(
+        "dynamics: one physics step of the full model under computed torque differs from the "
+        "double integrator by {:.3g}% (bound {:.3g}%)",
+        100 * dyn.max_step_error, 100 * tol));
   }
   if (dyn.max_interval_error > tol) {
-    say.push_back("dynamics: the full model's map over a waypoint interval differs from "
-                  "LQG-MP's A, B by " + Percent(dyn.max_interval_error) + " (bound " +
-                  Percent(tol) + ")");
+    say.push_back(fmt::format(
+        "dynamics: the full model's map over a waypoint interval differs from LQG-MP's A, B by "
+        "{:.3g}% (bound {:.3g}%)",
+        100 * dyn.max_interval_error, 100 * tol));
   }
   const IdentifiedDynamics& id = dyn.identified;
   if (id.samples == 0) {
@@ -568,9 +566,10 @@ void SayDynamicsDisagreements(const DynamicsValidation& dyn, double tol,
       {"process noise M", {id.m_error, id.m_sampling}}};
   for (const auto& [name, e] : parts) {
     if (e.first > tol + 2 * e.second) {
-      say.push_back(std::string("dynamics: the ") + name + " identified from the executions "
-                    "differs from LQG-MP's by " + Percent(e.first) + " (bound " +
-                    Percent(tol) + " + 2 x sampling " + Percent(e.second) + ")");
+      say.push_back(fmt::format(
+          "dynamics: the {} identified from the executions differs from LQG-MP's by {:.3g}% "
+          "(bound {:.3g}% + 2 x sampling {:.3g}%)",
+          name, 100 * e.first, 100 * tol, 100 * e.second));
     }
   }
 }
@@ -579,15 +578,16 @@ void SayObservationDisagreements(const ObservationValidation& obs,
                                  const ValidationSettings& settings,
                                  std::vector<std::string>& say) {
   if (obs.max_jacobian_error > settings.jacobian_tolerance) {
-    say.push_back("observation: H_t differs from finite differences of the end-effector pose "
-                  "by " + internal::Num(obs.max_jacobian_error, 3) + " relative (bound " +
-                  internal::Num(settings.jacobian_tolerance, 3) + ")");
+    say.push_back(fmt::format(
+        "observation: H_t differs from finite differences of the end-effector pose by {:.3g} "
+        "relative (bound {:.3g})",
+        obs.max_jacobian_error, settings.jacobian_tolerance));
   }
   if (obs.max_nonlinearity > settings.nonlinearity_tolerance) {
-    say.push_back("observation: the pose is not linear over the predicted spread: first-order "
-                  "error " + Percent(obs.max_nonlinearity) + " of the spread at " +
-                  internal::Num(settings.probe_sigmas, 3) + " sigma (bound " +
-                  Percent(settings.nonlinearity_tolerance) + ")");
+    say.push_back(fmt::format(
+        "observation: the pose is not linear over the predicted spread: first-order error "
+        "{:.3g}% of the spread at {:.3g} sigma (bound {:.3g}%)",
+        100 * obs.max_nonlinearity, settings.probe_sigmas, 100 * settings.nonlinearity_tolerance));
   }
 }
 
@@ -599,11 +599,10 @@ void SayDistributionDisagreements(const DistributionValidation& dist, int T,
     if (!dist.waypoints[t].ok) bad.push_back(t);
   }
   if (!bad.empty()) {
-    std::string list;
-    for (int t : bad) list += (list.empty() ? "" : ", ") + std::to_string(t);
-    say.push_back("distribution: LQG-MP's state covariance disagrees with the executions at " +
-                  std::to_string(bad.size()) + " of " + std::to_string(T) + " waypoints (" +
-                  list + "); max relative Frobenius error " + Percent(dist.max_covariance_error));
+    say.push_back(fmt::format(
+        "distribution: LQG-MP's state covariance disagrees with the executions at {} of {} "
+        "waypoints ({}); max relative Frobenius error {:.3g}%",
+        bad.size(), T, fmt::join(bad, ", "), 100 * dist.max_covariance_error));
   }
   int worst_offset = 0;
   for (int t = 0; t < T; ++t) {
@@ -613,20 +612,20 @@ void SayDistributionDisagreements(const DistributionValidation& dist, int T,
   }
   if (dist.waypoints[worst_offset].offset_mahalanobis > 1) {
     const DistributionWaypoint& w = dist.waypoints[worst_offset];
-    say.push_back("executor: a noise-free execution deviates from the nominal by up to " +
-                  internal::Num(w.offset_velocity, 3) + " rad/s in velocity and " +
-                  internal::Num(w.offset_position, 3) + " rad in position at waypoint " +
-                  std::to_string(worst_offset) + " (" + internal::Num(std::sqrt(w.offset_mahalanobis), 3) +
-                  " predicted std): waypoint_deviation is measured against the spline's qd* while "
-                  "the executor tracks backward-difference velocities; the checks above subtract "
-                  "this offset");
+    say.push_back(fmt::format(
+        "executor: a noise-free execution deviates from the nominal by up to {:.3g} rad/s in "
+        "velocity and {:.3g} rad in position at waypoint {} ({:.3g} predicted std): "
+        "waypoint_deviation is measured against the spline's qd* while the executor tracks "
+        "backward-difference velocities; the checks above subtract this offset",
+        w.offset_velocity, w.offset_position, worst_offset, std::sqrt(w.offset_mahalanobis)));
   }
   int biased = 0;
   for (const DistributionWaypoint& w : dist.waypoints) biased += w.mean_mahalanobis > w.mean_bound;
   if (biased > 1 + T / 10) {
-    say.push_back("distribution: the executions' mean deviation is not zero at " +
-                  std::to_string(biased) + " of " + std::to_string(T) +
-                  " waypoints (Mahalanobis norm above its 99% chi-square quantile)");
+    say.push_back(fmt::format(
+        "distribution: the executions' mean deviation is not zero at {} of {} waypoints "
+        "(Mahalanobis norm above its 99% chi-square quantile)",
+        biased, T));
   }
 }
 
@@ -638,16 +637,17 @@ void SayRiskDisagreements(const RiskValidation& risk, const ValidationSettings& 
     int outside = 0;
     for (const RiskWaypoint& w : risk.waypoints) outside += !w.ok;
     if (outside > 0) {
-      say.push_back("risk: the predicted waypoint risk is outside the executions' 95% interval "
-                    "(+- " + internal::Num(settings.risk_tolerance, 3) + ") at " + std::to_string(outside) +
-                    " of " + std::to_string(T) + " waypoints; predicted sum " +
-                    internal::Num(risk.predicted_sum, 3) + ", empirical sum " + internal::Num(risk.empirical_sum, 3));
+      say.push_back(fmt::format(
+          "risk: the predicted waypoint risk is outside the executions' 95% interval (+- {:.3g}) "
+          "at {} of {} waypoints; predicted sum {:.3g}, empirical sum {:.3g}",
+          settings.risk_tolerance, outside, T, risk.predicted_sum, risk.empirical_sum));
     }
   }
   if (risk.checker_mismatches > 0) {
-    say.push_back("risk: the executor's waypoint contact flags and CollisionChecker::InCollision "
-                  "at the same configurations disagree " +
-                  std::to_string(risk.checker_mismatches) + " times");
+    say.push_back(fmt::format(
+        "risk: the executor's waypoint contact flags and CollisionChecker::InCollision at the "
+        "same configurations disagree {} times",
+        risk.checker_mismatches));
   }
 }
 
@@ -816,12 +816,13 @@ std::string ValidationToJson(const ValidationReport& r) {
 std::string ValidationToText(const ValidationReport& r) {
   std::ostringstream out;
   const ValidationSettings& s = r.settings;
-  out << "model validation: " << r.waypoints << " waypoints, dt " << internal::Num(r.dt, 3)
-      << " s, " << r.runs << " runs, seed " << r.seed << "\n\n";
+  out << fmt::format("model validation: {} waypoints, dt {:.3g} s, {} runs, seed {}\n\n",
+                     r.waypoints, r.dt, r.runs, r.seed);
 
   const DynamicsValidation& dyn = r.dynamics;
-  out << "dynamics (full model under computed torque vs double integrator; bound "
-      << Percent(s.dynamics_tolerance) << "): " << (dyn.ok ? "ok" : "DISAGREES") << "\n";
+  out << fmt::format(
+      "dynamics (full model under computed torque vs double integrator; bound {:.3g}%): {}\n",
+      100 * s.dynamics_tolerance, dyn.ok ? "ok" : "DISAGREES");
   out << fmt::format("  physics step h {:.4g} s, {} steps per interval\n", dyn.physics_timestep,
                      dyn.steps_per_interval);
   out << "     t   step A   step B   interval A   interval B\n";
@@ -836,9 +837,11 @@ std::string ValidationToText(const ValidationReport& r) {
       id.samples, id.a_error, id.a_sampling, id.b_error, id.b_sampling, id.m_error, id.m_sampling);
 
   const ObservationValidation& obs = r.observation;
-  out << "observation (H_t vs finite differences, bound " << internal::Num(s.jacobian_tolerance, 3)
-      << "; first-order error at " << internal::Num(s.probe_sigmas, 3) << " sigma, bound "
-      << Percent(s.nonlinearity_tolerance) << "): " << (obs.ok ? "ok" : "DISAGREES") << "\n";
+  out << fmt::format(
+      "observation (H_t vs finite differences, bound {:.3g}; first-order error at {:.3g} sigma, "
+      "bound {:.3g}%): {}\n",
+      s.jacobian_tolerance, s.probe_sigmas, 100 * s.nonlinearity_tolerance,
+      obs.ok ? "ok" : "DISAGREES");
   out << "     t   J pos    J rot    nonlin pos  nonlin rot\n";
   for (size_t t = 0; t < obs.waypoints.size(); ++t) {
     const ObservationWaypoint& w = obs.waypoints[t];
@@ -848,9 +851,10 @@ std::string ValidationToText(const ValidationReport& r) {
   out << "\n";
 
   const DistributionValidation& dist = r.distribution;
-  out << "distribution (LQG-MP state covariance vs executions; Frobenius bound 2 x sampling + "
-      << Percent(s.covariance_tolerance) << ", NEES 95% chi-square band +- "
-      << Percent(s.nees_tolerance) << " of 2dof): " << (dist.ok ? "ok" : "DISAGREES") << "\n";
+  out << fmt::format(
+      "distribution (LQG-MP state covariance vs executions; Frobenius bound 2 x sampling + "
+      "{:.3g}%, NEES 95% chi-square band +- {:.3g}% of 2dof): {}\n",
+      100 * s.covariance_tolerance, 100 * s.nees_tolerance, dist.ok ? "ok" : "DISAGREES");
   out << "     t  runs  std pred  std emp  cov err  bound    NEES  [band]            mean  "
          "offset(std)  ok\n";
   for (size_t t = 0; t < dist.waypoints.size(); ++t) {
@@ -866,12 +870,13 @@ std::string ValidationToText(const ValidationReport& r) {
                      dist.waypoints_outside_nees_band, dist.waypoints.size());
 
   const RiskValidation& risk = r.risk;
-  out << "risk (predicted waypoint risk vs fraction of runs in contact, Clopper-Pearson 95% +- "
-      << internal::Num(s.risk_tolerance, 3) << "): "
-      << (!risk.available ? "not available"
-          : risk.ok       ? "ok"
-                          : "DISAGREES")
-      << "\n";
+  out << fmt::format(
+      "risk (predicted waypoint risk vs fraction of runs in contact, Clopper-Pearson 95% +- "
+      "{:.3g}): {}\n",
+      s.risk_tolerance,
+      !risk.available ? "not available"
+      : risk.ok       ? "ok"
+                      : "DISAGREES");
   out << "     t  predicted  empirical  [95% interval]\n";
   for (size_t t = 0; t < risk.waypoints.size(); ++t) {
     const RiskWaypoint& w = risk.waypoints[t];
