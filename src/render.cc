@@ -24,7 +24,6 @@
 #include "pchekov/error.h"
 #include "pchekov/io.h"
 #include "subprocess.h"
-#include "text.h"
 
 extern char** environ;
 
@@ -44,9 +43,15 @@ std::string CameraNames(const mjModel* m) {
   std::string names;
   for (int i = 0; i < m->ncam; ++i) {
     const char* name = mj_id2name(m, mjOBJ_CAMERA, i);
-    names += (names.empty() ? "" : ", ") + std::string(name ? name : "camera" + std::to_string(i));
+    names += (names.empty() ? "" : ", ") + (name ? std::string(name) : fmt::format("camera{}", i));
   }
   return names.empty() ? "none" : names;
+}
+
+// `text` into one of MuJoCo's fixed-size figure strings, cut to fit and terminated
+template <size_t N>
+void SetText(char (&out)[N], const std::string& text) {
+  *fmt::format_to_n(out, N - 1, "{}", text).out = '\0';
 }
 
 int FontScale(int height) {
@@ -58,8 +63,8 @@ int FontScale(int height) {
 void CheckSize(const std::string& where, int width, int height) {
   for (auto [name, v] : {std::pair<const char*, int>{"width", width}, {"height", height}}) {
     if (v < 1 || v > kMaxRenderSize) {
-      throw Error(where + ": " + name + " " + std::to_string(v) + " is outside [1, " +
-                  std::to_string(kMaxRenderSize) + "] pixels");
+      throw Error(
+          fmt::format("{}: {} {} is outside [1, {}] pixels", where, name, v, kMaxRenderSize));
     }
   }
 }
@@ -79,7 +84,7 @@ bool IsDirectory(const std::string& path) {
 // a fresh temporary name beside `path`
 std::string TempPath(const std::string& path) {
   static int counter = 0;
-  return path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+  return fmt::format("{}.tmp.{}.{}", path, ::getpid(), counter++);
 }
 
 // fails early, with the reason, when nothing can be created in `path`'s folder
@@ -139,9 +144,8 @@ void WritePngDirect(const Image& image, const std::string& path, const std::stri
 void CheckImage(const Image& image, const std::string& where) {
   if (image.width < 1 || image.height < 1 ||
       image.rgb.size() != static_cast<size_t>(3 * image.width * image.height)) {
-    throw Error(where + ": image of " + std::to_string(image.width) + "x" +
-                std::to_string(image.height) + " has " + std::to_string(image.rgb.size()) +
-                " bytes");
+    throw Error(fmt::format("{}: image of {}x{} has {} bytes", where, image.width, image.height,
+                            image.rgb.size()));
   }
 }
 
@@ -171,7 +175,7 @@ class FfmpegWriter {
     const std::vector<std::string> args = {
         "ffmpeg", "-nostdin", "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo",
         "-pix_fmt", "rgb24", "-s", fmt::format("{}x{}", width, height), "-r",
-        internal::Num(fps), "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
+        fmt::format("{:g}", fps), "-i", "pipe:0", "-an", "-c:v", "libx264", "-preset",
         "veryfast", "-crf", "20", "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4",
         path};
     try {
@@ -334,11 +338,13 @@ CameraSpec ParseCamera(const std::string& text, const mjModel* model) {
     const std::string value = item.substr(eq + 1);
     const Eigen::VectorXd v = ParseVector(value, "camera " + key);
     if (key == "lookat") {
-      if (v.size() != 3) throw Error("camera lookat: needs 3 values, got " + std::to_string(v.size()));
+      if (v.size() != 3) {
+        throw Error(fmt::format("camera lookat: needs 3 values, got {}", v.size()));
+      }
       camera.lookat = v;
       continue;
     }
-    if (v.size() != 1) throw Error("camera " + key + ": needs 1 value, got " + std::to_string(v.size()));
+    if (v.size() != 1) throw Error(fmt::format("camera {}: needs 1 value, got {}", key, v.size()));
     if (key == "distance") {
       if (!(v[0] > 0)) throw Error("camera distance: " + value + " is not positive");
       camera.distance = v[0];
@@ -389,8 +395,7 @@ struct Renderer::Impl {
     mjr_makeContext(render_model.get(), &con, FontScale(h));
     made_context = true;
     if (!con.offFBO || con.offWidth != w || con.offHeight != h) {
-      throw Error("Renderer: MuJoCo could not make a " + std::to_string(w) + "x" +
-                  std::to_string(h) + " off-screen buffer");
+      throw Error(fmt::format("Renderer: MuJoCo could not make a {}x{} off-screen buffer", w, h));
     }
     mjr_setBuffer(mjFB_OFFSCREEN, &con);
     if (con.currentBuffer != mjFB_OFFSCREEN) {
@@ -453,13 +458,14 @@ Renderer::Renderer(const mjModel* model, int width, int height, int max_geoms,
                    RenderQuality quality) {
   if (!model) throw Error("Renderer: null model");
   CheckSize("Renderer", width, height);
-  if (max_geoms < 1) throw Error("Renderer: max_geoms " + std::to_string(max_geoms) + " < 1");
+  if (max_geoms < 1) throw Error(fmt::format("Renderer: max_geoms {} < 1", max_geoms));
   auto bad = [](int v, int lo, int hi, int unset) { return v != unset && (v < lo || v > hi); };
   if (bad(quality.slices, 3, 100, 0) || bad(quality.stacks, 3, 100, 0) ||
       bad(quality.samples, 0, 16, -1)) {
-    throw Error("Renderer: quality slices " + std::to_string(quality.slices) + ", stacks " +
-                std::to_string(quality.stacks) + ", samples " + std::to_string(quality.samples) +
-                " (slices and stacks 3..100 or 0, samples 0..16 or -1)");
+    throw Error(fmt::format(
+        "Renderer: quality slices {}, stacks {}, samples {} (slices and stacks 3..100 or 0, "
+        "samples 0..16 or -1)",
+        quality.slices, quality.stacks, quality.samples));
   }
   impl_ = std::make_unique<Impl>(model, width, height, max_geoms, quality);
   spdlog::debug("renderer: OSMesa context {}x{}, {} geoms, GL renderer {}", width, height,
@@ -493,9 +499,9 @@ std::vector<Ghost> MakeGhosts(const CollisionChecker& checker, const Eigen::Vect
   const Robot& robot = checker.robot();
   const int dof = robot.dof();
   if (mean.size() != dof || covariance.rows() != dof || covariance.cols() != dof) {
-    throw Error("MakeGhosts: mean (" + std::to_string(mean.size()) + ") and covariance (" +
-                std::to_string(covariance.rows()) + "x" + std::to_string(covariance.cols()) +
-                ") must have the arm's " + std::to_string(dof) + " joints");
+    throw Error(
+        fmt::format("MakeGhosts: mean ({}) and covariance ({}x{}) must have the arm's {} joints",
+                    mean.size(), covariance.rows(), covariance.cols(), dof));
   }
   if (!covariance.allFinite() || !mean.allFinite()) throw Error("MakeGhosts: non-finite input");
   std::vector<Ghost> ghosts;
@@ -542,20 +548,21 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
   const mjModel* m = robot.model();
   const RiskVideoSettings& s = settings_;
   if (panels.empty() || panels.size() > 2) {
-    throw Error("RiskRenderer: " + std::to_string(panels.size()) + " plans given; 1 or 2 supported");
+    throw Error(fmt::format("RiskRenderer: {} plans given; 1 or 2 supported", panels.size()));
   }
   CheckSize("RiskRenderer", s.width, s.height);
-  if (!(s.fps >= 1 && s.fps <= 240)) throw Error("RiskRenderer: fps " + internal::Num(s.fps) + " is outside [1, 240]");
+  if (!(s.fps >= 1 && s.fps <= 240)) {
+    throw Error(fmt::format("RiskRenderer: fps {:g} is outside [1, 240]", s.fps));
+  }
   if (!(s.hold_seconds >= 0 && s.hold_seconds <= 60)) {
-    throw Error("RiskRenderer: hold_seconds " + internal::Num(s.hold_seconds) + " is outside [0, 60]");
+    throw Error(fmt::format("RiskRenderer: hold_seconds {:g} is outside [0, 60]", s.hold_seconds));
   }
   if (!(s.ghost_sigma >= 0 && s.ghost_sigma <= 10) || s.ghost_axes < 0 ||
       s.summary_waypoints < 0 || s.trace_segments < 1 || !(s.risk_floor > 0 && s.risk_floor < 1)) {
-    throw Error("RiskRenderer: bad ghost, trace or figure settings (sigma " +
-                internal::Num(s.ghost_sigma) + ", axes " + std::to_string(s.ghost_axes) +
-                ", summary waypoints " +
-                std::to_string(s.summary_waypoints) + ", trace segments " +
-                std::to_string(s.trace_segments) + ", risk floor " + internal::Num(s.risk_floor) + ")");
+    throw Error(fmt::format(
+        "RiskRenderer: bad ghost, trace or figure settings (sigma {:g}, axes {}, summary waypoints "
+        "{}, trace segments {}, risk floor {:g})",
+        s.ghost_sigma, s.ghost_axes, s.summary_waypoints, s.trace_segments, s.risk_floor));
   }
   const CameraSpec camera = ParseCamera(s.camera, m);  // throws for an unknown camera
   (void)camera;
@@ -570,25 +577,25 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
   for (int g = 0; g < m->ngeom; ++g) arm_geoms += robot.IsArmBody(m->geom_bodyid[g]);
   long max_geoms = 4 * m->ngeom + 1000;
   for (size_t p = 0; p < panels.size(); ++p) {
-    const std::string where = "RiskRenderer: plan " + std::to_string(p + 1) + ": ";
+    const std::string where = fmt::format("RiskRenderer: plan {}: ", p + 1);
     const RiskPanel* plan = &panels[p];
     const Trajectory& traj = plan->trajectory;
     const int n = traj.size();
     if (n < 2 || !(traj.dt > 0)) {
-      throw Error(where + "needs at least 2 waypoints and dt > 0 (has " + std::to_string(n) +
-                  ", dt " + internal::Num(traj.dt) + ")");
+      throw Error(fmt::format("{}needs at least 2 waypoints and dt > 0 (has {}, dt {:g})", where, n,
+                              traj.dt));
     }
     for (int t = 0; t < n; ++t) {
       if (traj.q[t].size() != robot.dof()) {
-        throw Error(where + "waypoint " + std::to_string(t) + " has " +
-                    std::to_string(traj.q[t].size()) + " joints, not " + std::to_string(robot.dof()));
+        throw Error(fmt::format("{}waypoint {} has {} joints, not {}", where, t, traj.q[t].size(),
+                                robot.dof()));
       }
     }
     if (traj.qd.size() != traj.q.size()) throw Error(where + "qd and q differ in length");
     auto check_size = [&](const char* field, size_t size, size_t expected) {
       if (size != 0 && size != expected) {
-        throw Error(where + "field '" + field + "' has " + std::to_string(size) +
-                    " entries, expected " + std::to_string(expected));
+        throw Error(
+            fmt::format("{}field '{}' has {} entries, expected {}", where, field, size, expected));
       }
     };
     check_size("covariance", plan->covariance.size(), n);
@@ -621,7 +628,7 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     // decimated execution traces
     if (const ExecutionResult* e = panel->execution) {
       if (!e->runs.empty() && !(e->trace_dt > 0)) {
-        throw Error(where + "execution trace_dt " + internal::Num(e->trace_dt) + " is not positive");
+        throw Error(fmt::format("{}execution trace_dt {:g} is not positive", where, e->trace_dt));
       }
       for (const ExecutionRun& run : e->runs) {
         const int points = static_cast<int>(run.end_effector_trace.size());
@@ -647,12 +654,12 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
     const float pane_rgba[4] = {0.14f, 0.14f, 0.17f, 0.85f};
     std::copy(figure_rgba, figure_rgba + 4, fig->figurergba);
     std::copy(pane_rgba, pane_rgba + 4, fig->panergba);
-    std::snprintf(fig->title, sizeof(fig->title), "%s",
-                  panel->continuous ? "collision risk (bound: per segment)" : "collision risk");
-    std::snprintf(fig->xlabel, sizeof(fig->xlabel), "%s", "waypoint");
-    std::snprintf(fig->xformat, sizeof(fig->xformat), "%s", "%.0f");
-    std::snprintf(fig->yformat, sizeof(fig->yformat), "%s", s.log_risk ? "1e%.0f" : "%.3f");
-    std::snprintf(fig->minwidth, sizeof(fig->minwidth), "%s", s.log_risk ? "1e-0" : "0.000");
+    SetText(fig->title,
+            panel->continuous ? "collision risk (bound: per segment)" : "collision risk");
+    SetText(fig->xlabel, "waypoint");
+    SetText(fig->xformat, "%.0f");  // printf formats: MuJoCo's own tick labels
+    SetText(fig->yformat, s.log_risk ? "1e%.0f" : "%.3f");
+    SetText(fig->minwidth, s.log_risk ? "1e-0" : "0.000");
     const float colors[3][3] = {{1.0f, 0.55f, 0.10f}, {0.30f, 0.85f, 1.0f}, {1.0f, 0.40f, 0.90f}};
     std::vector<std::pair<float, float>> lines[3];
     const std::string names[3] = {"waypoint", panel->continuous ? "segment" : "", "bound"};
@@ -707,7 +714,7 @@ RiskRenderer::RiskRenderer(const CollisionChecker& checker, std::vector<RiskPane
         fig->linedata[line_id][2 * i + 1] = lines[l][i].second;
       }
       std::copy(colors[l], colors[l] + 3, fig->linergb[line_id]);
-      std::snprintf(fig->linename[line_id], sizeof(fig->linename[line_id]), "%s", names[l].c_str());
+      SetText(fig->linename[line_id], names[l]);
       ++line_id;
     }
     fig->range[0][0] = 0;
@@ -740,8 +747,7 @@ int RiskRenderer::frame_count() const {
 
 Image RiskRenderer::Frame(int i) {
   if (i < 0 || i >= frame_count()) {
-    throw Error("RiskRenderer::Frame: frame " + std::to_string(i) + " is outside [0, " +
-                std::to_string(frame_count()) + ")");
+    throw Error(fmt::format("RiskRenderer::Frame: frame {} is outside [0, {})", i, frame_count()));
   }
   Draw(std::min(i / settings_.fps, duration_), false);
   return renderer_->impl_->Read();
@@ -887,12 +893,12 @@ void RiskRenderer::Draw(double time, bool summary) {
     std::string labels = "planner\n", values = plan.planner.empty() ? "?\n" : plan.planner + "\n";
     if (summary) {
       labels += "duration\nwaypoints\n";
-      values += fmt::format("{:.2f} s\n", panel.duration) + std::to_string(n) + "\n";
+      values += fmt::format("{:.2f} s\n{}\n", panel.duration, n);
       labels += "riskiest waypoint\n";
-      values += std::to_string(current) + "\n";
+      values += fmt::format("{}\n", current);
     } else {
       labels += "time\nwaypoint\n";
-      values += fmt::format("{:.2f} s\n", t) + std::to_string(current) + " / " + std::to_string(n - 1) + "\n";
+      values += fmt::format("{:.2f} s\n{} / {}\n", t, current, n - 1);
     }
     if (!plan.risk.empty()) {
       labels += "waypoint risk\n";
@@ -913,11 +919,11 @@ void RiskRenderer::Draw(double time, bool summary) {
     }
     if (plan.chance > 0 || !plan.risk.empty()) {
       labels += "total risk / chance\n";
-      values += fmt::format("{:.3f}", plan.total_risk) + " / " + fmt::format("{:.3f}\n", plan.chance);
+      values += fmt::format("{:.3f} / {:.3f}\n", plan.total_risk, plan.chance);
     }
     if (panel.execution) {
       labels += "runs collided\n";
-      values += std::to_string(collided) + " / " + std::to_string(runs) + "\n";
+      values += fmt::format("{} / {}\n", collided, runs);
     }
     labels.pop_back();
     values.pop_back();
@@ -974,9 +980,7 @@ std::string RenderOutput::FramePath(int i) const {
   const size_t pct = video.find('%');
   const size_t d = video.find('d', pct);
   const int width = d > pct + 1 ? std::stoi(video.substr(pct + 1, d - pct - 1)) : 0;
-  char number[32];
-  std::snprintf(number, sizeof(number), "%0*d", width, i);
-  return video.substr(0, pct) + number + video.substr(d + 1);
+  return video.substr(0, pct) + fmt::format("{:0{}d}", i, width) + video.substr(d + 1);
 }
 
 void WriteRiskVideo(RiskRenderer& renderer, const RenderOutput& output,
@@ -986,8 +990,9 @@ void WriteRiskVideo(RiskRenderer& renderer, const RenderOutput& output,
   Cleanup cleanup;
   // everything is checked before the first frame is rendered
   if (output.kind == RenderOutput::Kind::kMp4 && (s.width % 2 || s.height % 2)) {
-    throw Error("WriteRiskVideo: an MP4 (H.264, yuv420p) needs an even width and height, not " +
-                std::to_string(s.width) + "x" + std::to_string(s.height));
+    throw Error(fmt::format(
+        "WriteRiskVideo: an MP4 (H.264, yuv420p) needs an even width and height, not {}x{}",
+        s.width, s.height));
   }
   CheckWritable(output.summary);
   if (output.kind == RenderOutput::Kind::kPngFolder) {
