@@ -9,15 +9,14 @@
 #include <cmath>
 
 #include "pchekov/error.h"
-#include "text.h"
 
 namespace pchekov {
 namespace {
 
 void CheckWeight(double w, const std::string& field, bool positive) {
   if (!std::isfinite(w) || w < 0 || (positive && w == 0)) {
-    throw Error("ComputeLqgMp: field LqgSettings::" + field + " = " + internal::Num(w) +
-                (positive ? " must be finite and > 0" : " must be finite and >= 0"));
+    throw Error(fmt::format("ComputeLqgMp: field LqgSettings::{} = {:g} must be finite and {} 0",
+                            field, w, positive ? ">" : ">="));
   }
 }
 
