@@ -1,6 +1,7 @@
 // The Table I experiment: one case at a time (plans, filter, executions) and its records.
 #include "pchekov/experiment.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -11,7 +12,6 @@
 #include "hash.h"
 #include "json_reader.h"
 #include "rate_json.h"
-#include "text.h"
 #include "pchekov/error.h"
 #include "pchekov/executor.h"
 #include "pchekov/lqg.h"
@@ -91,14 +91,14 @@ PlannerOutcome OutcomeFromJson(const internal::JsonReader& r, const json& record
 
 void CheckSettings(const ExperimentSettings& s) {
   auto fail = [](const std::string& what) { throw Error("Experiment: " + what); };
-  if (s.cases < 1) fail("cases = " + std::to_string(s.cases) + " must be >= 1");
-  if (s.runs < 1) fail("runs = " + std::to_string(s.runs) + " must be >= 1");
+  if (s.cases < 1) fail(fmt::format("cases = {} must be >= 1", s.cases));
+  if (s.runs < 1) fail(fmt::format("runs = {} must be >= 1", s.runs));
   if (!(s.tolerance >= 1) || !std::isfinite(s.tolerance)) {
-    fail("tolerance = " + std::to_string(s.tolerance) + " must be a number >= 1");
+    fail(fmt::format("tolerance = {:g} must be a number >= 1", s.tolerance));
   }
-  if (!(s.time_limit > 0)) fail("time_limit = " + internal::Num(s.time_limit) + " s must be > 0");
+  if (!(s.time_limit > 0)) fail(fmt::format("time_limit = {:g} s must be > 0", s.time_limit));
   if (!(s.noise_scale > 0) || !std::isfinite(s.noise_scale)) {
-    fail("noise_scale = " + std::to_string(s.noise_scale) + " must be finite and > 0");
+    fail(fmt::format("noise_scale = {:g} must be finite and > 0", s.noise_scale));
   }
   if (s.scene.empty()) fail("no scene");
   if (s.cache_dir.empty()) fail("no roadmap cache folder");
@@ -199,8 +199,8 @@ std::vector<Query> Experiment::MakeCases() const {
   std::vector<Query> all =
       QueriesFromJson(ReadFile(s.queries_file), impl_->robot, s.queries_file);
   if (static_cast<int>(all.size()) < s.cases) {
-    throw Error(s.queries_file + ": holds " + std::to_string(all.size()) + " queries, " +
-                std::to_string(s.cases) + " cases asked for");
+    throw Error(fmt::format("{}: holds {} queries, {} cases asked for", s.queries_file, all.size(),
+                            s.cases));
   }
   all.resize(s.cases);
   return all;
@@ -316,10 +316,8 @@ CaseRecord Experiment::RunCase(int index, const Query& query, const Context& con
     const double limit = s.tolerance * s.pchekov.chance;
     if (r.start_risk > limit || r.goal_risk > limit) {
       r.status = CaseStatus::kFiltered;
-      char text[160];
-      std::snprintf(text, sizeof text, "start risk %.4f, goal risk %.4f: above %.4f", r.start_risk,
-                    r.goal_risk, limit);
-      r.message = text;
+      r.message = fmt::format("start risk {:.4f}, goal risk {:.4f}: above {:.4f}", r.start_risk,
+                              r.goal_risk, limit);
       r.seconds = Since(t0);
       return r;
     }
