@@ -1,5 +1,6 @@
 // The experiment's results folder: its configuration, its cases and the records of finished cases.
 #include <fcntl.h>
+#include <spdlog/fmt/fmt.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -73,7 +74,7 @@ int CheckConfig(const std::string& dir, const std::string& found_text,
   if (diffs.empty()) return found.at("cases").get<int>();
   std::string list;
   for (size_t i = 0; i < diffs.size() && i < 4; ++i) list += (i ? "; " : "") + diffs[i];
-  if (diffs.size() > 4) list += "; and " + std::to_string(diffs.size() - 4) + " more";
+  if (diffs.size() > 4) list += fmt::format("; and {} more", diffs.size() - 4);
   throw Error(dir + ": holds results of another configuration (" + list +
               "); use another --out folder or delete this one");
 }
@@ -103,12 +104,13 @@ std::vector<Query> Grow(const std::string& dir, const std::vector<Query>& held, 
   bool prefix = held.size() <= all.size();
   for (size_t i = 0; prefix && i < held.size(); ++i) prefix = SameQuery(held[i], all[i]);
   if (!prefix) {
-    throw Error(queries_path + ": its " + std::to_string(held.size()) +
-                " cases are not the first of the " + std::to_string(all.size()) +
-                " cases now asked for; use another --out folder");
+    throw Error(fmt::format(
+        "{}: its {} cases are not the first of the {} cases now asked for; use another --out "
+        "folder",
+        queries_path, held.size(), all.size()));
   }
-  std::fprintf(stderr, "note: %s: growing from %d to %zu cases; finished cases are kept\n",
-               dir.c_str(), configured, all.size());
+  fmt::print(stderr, "note: {}: growing from {} to {} cases; finished cases are kept\n", dir,
+             configured, all.size());
   WriteFileAtomic(queries_path, QueriesToJson(all) + "\n");
   WriteFileAtomic(dir + "/" + kConfig, config_json);
   return all;
@@ -131,10 +133,10 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
   if (Exists(config_path)) {
     configured = CheckConfig(dir, ReadFile(config_path), config_json);
     if (configured > wanted) {
-      throw Error(dir + ": holds results of another configuration (cases " +
-                  std::to_string(configured) + " there, " + std::to_string(wanted) +
-                  " now); a folder grows to more cases, never fewer: use --cases " +
-                  std::to_string(configured) + " or another --out folder");
+      throw Error(fmt::format(
+          "{}: holds results of another configuration (cases {} there, {} now); a folder grows "
+          "to more cases, never fewer: use --cases {} or another --out folder",
+          dir, configured, wanted, configured));
     }
   } else if (Exists(records_path)) {
     throw Error(dir + ": has " + kRecords + " but no " + kConfig +
@@ -152,8 +154,8 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
     f.cases_ = Grow(dir, f.cases_, configured, config_json, make_cases, robot);
   }
   if (static_cast<int>(f.cases_.size()) != wanted) {
-    throw Error(queries_path + ": holds " + std::to_string(f.cases_.size()) + " cases, the "
-                "configuration " + std::to_string(wanted));
+    throw Error(fmt::format("{}: holds {} cases, the configuration {}", queries_path,
+                            f.cases_.size(), wanted));
   }
 
   // records; a last line without its newline was cut short by an interruption
@@ -166,8 +168,10 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
       const size_t end = text.find('\n', begin);
       ++line_number;
       if (end == std::string::npos) {
-        std::fprintf(stderr, "note: %s: dropping an incomplete last line (an interrupted write); "
-                     "that case is redone\n", records_path.c_str());
+        fmt::print(stderr,
+                   "note: {}: dropping an incomplete last line (an interrupted write); that case "
+                   "is redone\n",
+                   records_path);
         WriteFileAtomic(records_path, text.substr(0, kept));
         break;
       }
@@ -177,14 +181,13 @@ ResultsFolder ResultsFolder::Open(const std::string& dir, const std::string& con
         kept = begin;
         continue;
       }
-      const std::string where = records_path + ":" + std::to_string(line_number);
+      const std::string where = fmt::format("{}:{}", records_path, line_number);
       CaseRecord r = CaseRecordFromJson(line, where);
       if (r.index < 0 || r.index >= wanted) {
-        throw Error(where + ": case " + std::to_string(r.index) + " outside 0.." +
-                    std::to_string(wanted - 1));
+        throw Error(fmt::format("{}: case {} outside 0..{}", where, r.index, wanted - 1));
       }
       if (!seen.insert(r.index).second) {
-        throw Error(where + ": a second record of case " + std::to_string(r.index));
+        throw Error(fmt::format("{}: a second record of case {}", where, r.index));
       }
       f.records_.push_back(std::move(r));
       kept = begin;
