@@ -265,8 +265,8 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
     const std::string subject = r.subject == last_subject && r.group == last_group ? "" : r.subject;
     last_group = r.group;
     last_subject = r.subject;
-    md += "| " + group + " | " + subject + " | " + r.measure + " | " + Format(r.value, r.percent) +
-          " | " + std::to_string(r.n) + " | " + Format(r.paper, r.percent) + " |\n";
+    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", group, subject, r.measure,
+                      Format(r.value, r.percent), r.n, Format(r.paper, r.percent));
   }
   md += "\nCollision rates are continuous-time (any contact at any physics step) except in the "
         "discrete rows (contacts at waypoints). Risk reduction: Chekov's collision rate minus "
