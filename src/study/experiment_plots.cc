@@ -1,5 +1,6 @@
 // The experiment's plots, drawn by gnuplot (pngcairo) from data files in a temporary folder.
 #include <fcntl.h>
+#include <spdlog/fmt/fmt.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,7 +17,6 @@
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "subprocess.h"
-#include "text.h"
 
 namespace pchekov {
 namespace {
@@ -114,9 +114,9 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
       std::sort(v.begin(), v.end());
       std::string data;
       for (size_t i = 0; i < v.size(); ++i) {
-        data += internal::Num(v[i]) + " " + internal::Num(static_cast<double>(i + 1) / v.size()) + "\n";
+        data += fmt::format("{:g} {:g}\n", v[i], static_cast<double>(i + 1) / v.size());
       }
-      const std::string file = "planning_" + std::to_string(k) + ".dat";
+      const std::string file = fmt::format("planning_{}.dat", k);
       Write(t + "/" + file, data);
       series += std::string(series.empty() ? "" : ", ") + "'" + file +
                 "' using 1:2 with steps lw 2 lc rgb '" + kColors[k] + "' title " +
@@ -125,8 +125,9 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     begin_plot("planning_time.png");
     gp << "set logscale x\nset xlabel 'planning time (s)'\nset ylabel 'fraction of cases'\n"
        << "set yrange [0:1.02]\nset key bottom right\n"
-       << "set title " << Quote("Planning time distribution, " + summary.scene_name + " (" +
-                                std::to_string(done.size()) + " cases)")
+       << "set title "
+       << Quote(fmt::format("Planning time distribution, {} ({} cases)", summary.scene_name,
+                            done.size()))
        << "\nplot " << series << "\n";
   }
 
@@ -145,25 +146,28 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     }
     std::string data;
     for (int b = 0; b < bins; ++b) {
-      data += internal::Num((b + 0.5) / bins);
-      for (int k = 0; k < 2; ++k) data += " " + internal::Num(n[k] ? double(counts[k][b]) / n[k] : 0.0);
+      data += fmt::format("{:g}", (b + 0.5) / bins);
+      for (int k = 0; k < 2; ++k) {
+        data += fmt::format(" {:g}", n[k] ? double(counts[k][b]) / n[k] : 0.0);
+      }
       data += "\n";
     }
     Write(t + "/rates.dat", data);
-    const double w = 1.0 / bins;
+    const double w = 1.0 / bins, limit = summary.tolerance * summary.chance;
     begin_plot("collision_rates.png");
     gp << "set xlabel 'continuous-time collision rate of the case (" << summary.runs
        << " runs)'\nset ylabel 'fraction of cases'\nset xrange [0:1]\nset yrange [0:*]\n"
        << "set style fill solid 0.6 border -1\nset key top right\n"
-       << "set arrow from " << internal::Num(summary.tolerance * summary.chance) << ", graph 0 to "
-       << internal::Num(summary.tolerance * summary.chance) << ", graph 1 nohead dt 2 lw 2 lc 'black'\n"
-       << "set label " << Quote(internal::Num(100 * summary.tolerance) + "% of chance") << " at "
-       << internal::Num(summary.tolerance * summary.chance + 0.01) << ", graph 0.95\n"
+       << fmt::format(
+              "set arrow from {0:g}, graph 0 to {0:g}, graph 1 nohead dt 2 lw 2 lc 'black'\n",
+              limit)
+       << fmt::format("set label {} at {:g}, graph 0.95\n",
+                      Quote(fmt::format("{:g}% of chance", 100 * summary.tolerance)), limit + 0.01)
        << "set title " << Quote("Collision rates per case, " + summary.scene_name) << "\n"
-       << "plot 'rates.dat' using ($1-" << internal::Num(w / 4) << "):2:(" << internal::Num(w / 2)
-       << ") with boxes lc rgb '" << kColors[0] << "' title " << Quote(kPlanners[0])
-       << ", 'rates.dat' using ($1+" << internal::Num(w / 4) << "):3:(" << internal::Num(w / 2)
-       << ") with boxes lc rgb '" << kColors[1] << "' title " << Quote(kPlanners[1]) << "\n";
+       << fmt::format(
+              "plot 'rates.dat' using ($1-{0:g}):2:({1:g}) with boxes lc rgb '{2}' title {3}, "
+              "'rates.dat' using ($1+{0:g}):3:({1:g}) with boxes lc rgb '{4}' title {5}\n",
+              w / 4, w / 2, kColors[0], Quote(kPlanners[0]), kColors[1], Quote(kPlanners[1]));
   }
 
   // calibration: estimated total risk against the measured rate of the same mode
@@ -176,12 +180,12 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
         const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
         if (!o.executed) continue;
         const double measured = pc == "discrete" ? o.discrete.rate : o.continuous.rate;
-        data += internal::Num(o.estimated_risk) + " " + internal::Num(measured) + "\n";
+        data += fmt::format("{:g} {:g}\n", o.estimated_risk, measured);
         right = std::max(right, o.estimated_risk);
         top = std::max(top, measured);
       }
       if (data.empty()) continue;
-      const std::string file = "calibration_" + std::to_string(k) + ".dat";
+      const std::string file = fmt::format("calibration_{}.dat", k);
       Write(t + "/" + file, data);
       series += std::string(series.empty() ? "" : ", ") + "'" + file +
                 "' using 1:2 with points pt 7 ps 1 lc rgb '" + kColors[k] + "' title " +
@@ -191,8 +195,8 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     top = std::min(1.05 * top, 1.0);
     begin_plot("calibration.png");
     gp << "set xlabel 'estimated " << pc << " risk (planner)'\nset ylabel 'measured " << pc
-       << " collision rate (" << summary.runs << " runs)'\nset xrange [0:" << internal::Num(right)
-       << "]\nset yrange [0:" << internal::Num(top) << "]\nset key top left\n"
+       << " collision rate (" << summary.runs << " runs)'\n"
+       << fmt::format("set xrange [0:{:g}]\nset yrange [0:{:g}]\nset key top left\n", right, top)
        << "set title " << Quote("Predicted vs measured risk, " + summary.scene_name) << "\n"
        << "plot x with lines dt 2 lc 'black' title 'measured = estimated'"
        << (series.empty() ? "" : ", " + series) << "\n";
@@ -207,8 +211,8 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     const bool paper = std::isfinite(summary.paper_breakdown[0]);
     std::string data;
     for (int b = 0; b < 4; ++b) {
-      data += Quote(labels[b]) + " " + internal::Num(100 * ours[b]);
-      if (paper) data += " " + internal::Num(100 * summary.paper_breakdown[b]);
+      data += fmt::format("{} {:g}", Quote(labels[b]), 100 * ours[b]);
+      if (paper) data += fmt::format(" {:g}", 100 * summary.paper_breakdown[b]);
       data += "\n";
     }
     Write(t + "/breakdown.dat", data);
@@ -216,8 +220,9 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     gp << "set style data histograms\nset style histogram clustered gap 1\n"
        << "set style fill solid 0.7 border -1\nset boxwidth 0.9\nset ylabel 'cases (%)'\n"
        << "set yrange [0:100]\nset key top right\n"
-       << "set title " << Quote("p-Chekov breakdown (continuous time), " + summary.scene_name +
-                                ", " + std::to_string(done.size()) + " cases")
+       << "set title "
+       << Quote(fmt::format("p-Chekov breakdown (continuous time), {}, {} cases",
+                            summary.scene_name, done.size()))
        << "\nplot 'breakdown.dat' using 2:xtic(1) lc rgb '#1f77b4' title 'this run'"
        << (paper ? ", '' using 3 lc rgb '#999999' title 'paper'" : "") << "\n";
   }
