@@ -827,8 +827,8 @@ std::string ValidationToText(const ValidationReport& r) {
                      dyn.steps_per_interval);
   out << "     t   step A   step B   interval A   interval B\n";
   for (const StepLinearization& st : dyn.steps) {
-    out << fmt::format("  {:4} {:8.2e} {:8.2e} {:12.2e} {:12.2e}\n", st.waypoint, st.step_a_error,
-                       st.step_b_error, st.interval_a_error, st.interval_b_error);
+    out << fmt::format("  {:4} {:>8.2e} {:>8.2e} {:>12.2e} {:>12.2e}\n", st.waypoint,
+                       st.step_a_error, st.step_b_error, st.interval_a_error, st.interval_b_error);
   }
   const IdentifiedDynamics& id = dyn.identified;
   out << fmt::format(
@@ -845,8 +845,9 @@ std::string ValidationToText(const ValidationReport& r) {
   out << "     t   J pos    J rot    nonlin pos  nonlin rot\n";
   for (size_t t = 0; t < obs.waypoints.size(); ++t) {
     const ObservationWaypoint& w = obs.waypoints[t];
-    out << fmt::format("  {:4} {:8.1e} {:8.1e} {:11.2e} {:11.2e}\n", t, w.position_jacobian_error,
-                       w.rotation_jacobian_error, w.position_nonlinearity, w.rotation_nonlinearity);
+    out << fmt::format("  {:4} {:>8.1e} {:>8.1e} {:>11.2e} {:>11.2e}\n", t,
+                       w.position_jacobian_error, w.rotation_jacobian_error,
+                       w.position_nonlinearity, w.rotation_nonlinearity);
   }
   out << "\n";
 
@@ -860,8 +861,8 @@ std::string ValidationToText(const ValidationReport& r) {
   for (size_t t = 0; t < dist.waypoints.size(); ++t) {
     const DistributionWaypoint& w = dist.waypoints[t];
     out << fmt::format(
-        "  {:4} {:5}  {:8.5f} {:8.5f}  {:7.3f} {:6.3f}  {:6.2f} [{:6.2f}, {:6.2f}] {:7.1f}  "
-        "{:11.2f}  {}\n",
+        "  {:4} {:5}  {:>8.5f} {:>8.5f}  {:>7.3f} {:>6.3f}  {:>6.2f} [{:>6.2f}, {:>6.2f}] "
+        "{:>7.1f}  {:>11.2f}  {}\n",
         t, w.runs, w.position_std_predicted, w.position_std_empirical, w.covariance_error,
         w.covariance_bound, w.nees, w.nees_lower, w.nees_upper, w.mean_mahalanobis,
         std::sqrt(w.offset_mahalanobis), w.ok ? "yes" : "NO");
@@ -880,7 +881,7 @@ std::string ValidationToText(const ValidationReport& r) {
   out << "     t  predicted  empirical  [95% interval]\n";
   for (size_t t = 0; t < risk.waypoints.size(); ++t) {
     const RiskWaypoint& w = risk.waypoints[t];
-    out << fmt::format("  {:4}  {:9.4f}  {:9.4f}  [{:.4f}, {:.4f}]{}\n", t, w.predicted,
+    out << fmt::format("  {:4}  {:>9.4f}  {:>9.4f}  [{:.4f}, {:.4f}]{}\n", t, w.predicted,
                        w.empirical.rate, w.empirical.lower, w.empirical.upper,
                        risk.available && !w.ok ? "  <-" : "");
   }
