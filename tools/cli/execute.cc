@@ -54,17 +54,15 @@ double GainDifference(const std::vector<Eigen::MatrixXd>& a, const std::vector<E
 }
 
 std::string FormatRate(const CollisionRate& r) {
-  char text[128];
-  std::snprintf(text, sizeof(text), "%d/%d = %.3f [95%% CI %.3f, %.3f]", r.collisions, r.runs,
-                r.rate, r.lower, r.upper);
-  return text;
+  return fmt::format("{}/{} = {:.3f} [95% CI {:.3f}, {:.3f}]", r.collisions, r.runs, r.rate,
+                     r.lower, r.upper);
 }
 
 int RunExecute(const ExecuteOptions& o) {
-  if (o.runs < 1) throw Error("--runs: must be >= 1, got " + std::to_string(o.runs));
-  if (o.threads < 0) throw Error("--threads: must be >= 0, got " + std::to_string(o.threads));
+  if (o.runs < 1) throw Error(fmt::format("--runs: must be >= 1, got {}", o.runs));
+  if (o.threads < 0) throw Error(fmt::format("--threads: must be >= 0, got {}", o.threads));
   if (o.chance != 0 && !(o.chance > 0 && o.chance < 1)) {
-    throw Error("--chance: must be in (0, 1), got " + std::to_string(o.chance));
+    throw Error(fmt::format("--chance: must be in (0, 1), got {:g}", o.chance));
   }
   const PlanFile plan = PlanFromJson(ReadFile(o.plan), o.plan);
   if (plan.status != "success" || plan.trajectory.size() < 2) {
@@ -85,23 +83,20 @@ int RunExecute(const ExecuteOptions& o) {
     const double dl = GainDifference(plan.lqr_gains, lqg.L, &at_l);
     const double dk = GainDifference(plan.kalman_gains, lqg.K, &at_k);
     if (dl < 0 || dk < 0 || dl > 1e-6 || dk > 1e-6) {
-      char text[200];
-      std::snprintf(text, sizeof(text),
-                    "relative difference %.3g (L_%d) and %.3g (K_%d), tolerance 1e-6", dl, at_l, dk,
-                    at_k);
-      throw Error(o.plan +
-                  ": the plan's LQR/Kalman gains do not match LQG-MP of its trajectory "
-                  "and noise model (" +
-                  text + "); re-plan with this build");
+      throw Error(fmt::format(
+          "{}: the plan's LQR/Kalman gains do not match LQG-MP of its trajectory and noise model "
+          "(relative difference {:.3g} (L_{}) and {:.3g} (K_{}), tolerance 1e-6); re-plan with "
+          "this build",
+          o.plan, dl, at_l, dk, at_k));
     }
     lqg.L = plan.lqr_gains;
     lqg.K = plan.kalman_gains;
     gains = "plan";
   } else {
-    std::fprintf(stderr,
-                 "note: %s has no noise model or gains; executing with the default noise "
-                 "model and LQG-MP gains computed here\n",
-                 o.plan.c_str());
+    fmt::print(stderr,
+               "note: {} has no noise model or gains; executing with the default noise model and "
+               "LQG-MP gains computed here\n",
+               o.plan);
   }
 
   ExecutionSettings settings;
@@ -133,26 +128,22 @@ int RunExecute(const ExecuteOptions& o) {
 
   int warned = 0;
   for (const ExecutionRun& r : file.runs) warned += !r.warnings.empty();
-  std::printf("executed %s (%s, %d waypoints, %.2f s) %d times in %.1f s, seed %llu\n",
-              o.plan.c_str(), plan.planner.c_str(), plan.trajectory.size(),
-              plan.trajectory.duration(), o.runs, file.seconds,
-              static_cast<unsigned long long>(o.seed));
-  std::printf("  filter and controller every %.4f s (%d per waypoint interval)\n",
-              plan.trajectory.dt / lqg.substeps, lqg.substeps);
-  std::printf("  continuous-time collisions: %s\n",
-              FormatRate(file.continuous_collision_rate).c_str());
-  std::printf("  discrete-time collisions:   %s\n",
-              FormatRate(file.discrete_collision_rate).c_str());
-  std::printf(
-      "  chance constraint %.3g (satisfied when the rate is at most %.3g): continuous %s, "
-      "discrete %s\n",
-      chance, kPaperTolerance * chance,
-      file.satisfies_continuous ? "satisfied" : "NOT satisfied",
+  fmt::print("executed {} ({}, {} waypoints, {:.2f} s) {} times in {:.1f} s, seed {}\n", o.plan,
+             plan.planner, plan.trajectory.size(), plan.trajectory.duration(), o.runs, file.seconds,
+             o.seed);
+  fmt::print("  filter and controller every {:.4f} s ({} per waypoint interval)\n",
+             plan.trajectory.dt / lqg.substeps, lqg.substeps);
+  fmt::print("  continuous-time collisions: {}\n", FormatRate(file.continuous_collision_rate));
+  fmt::print("  discrete-time collisions:   {}\n", FormatRate(file.discrete_collision_rate));
+  fmt::print(
+      "  chance constraint {:.3g} (satisfied when the rate is at most {:.3g}): continuous {}, "
+      "discrete {}\n",
+      chance, kPaperTolerance * chance, file.satisfies_continuous ? "satisfied" : "NOT satisfied",
       file.satisfies_discrete ? "satisfied" : "NOT satisfied");
   if (warned > 0) {
-    std::printf("  %d runs raised MuJoCo warnings (see 'warnings' in the runs)\n", warned);
+    fmt::print("  {} runs raised MuJoCo warnings (see 'warnings' in the runs)\n", warned);
   }
-  std::printf("wrote %s\n", o.out.c_str());
+  fmt::print("wrote {}\n", o.out);
   return 0;
 }
 
