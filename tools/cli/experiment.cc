@@ -53,7 +53,7 @@ ExperimentSettings Resolve(ExperimentOptions& o) {
     if (!o.risk.samples->count()) s.pchekov.risk.samples = 128;
   }
   if (!(s.pchekov.chance > 0 && s.pchekov.chance < 1)) {
-    throw Error("--chance must be in (0, 1), got " + std::to_string(s.pchekov.chance));
+    throw Error(fmt::format("--chance must be in (0, 1), got {:g}", s.pchekov.chance));
   }
   s.scene = ResolveScene(o.scene);
   s.cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
@@ -89,12 +89,7 @@ class Progress {
   int total_, finished_;
 };
 
-std::string Pct(double v) {
-  char text[32];
-  if (!std::isfinite(v)) return "n/a";
-  std::snprintf(text, sizeof text, "%.1f%%", 100 * v);
-  return text;
-}
+std::string Pct(double v) { return std::isfinite(v) ? fmt::format("{:.1f}%", 100 * v) : "n/a"; }
 
 // summary, plots and the final report; the exit status
 int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots) {
@@ -111,22 +106,22 @@ int Finish(const ResultsFolder& folder, const Experiment& experiment, bool plots
     }
   }
   WriteSummary(folder.dir(), s);
-  std::printf("%s: %d cases, %d filtered (start or goal risk above %g), %d errors, %d evaluated\n",
-              s.scene_name.c_str(), s.finished, s.filtered, s.tolerance * s.chance, s.errors,
-              s.evaluated);
+  fmt::print("{}: {} cases, {} filtered (start or goal risk above {:g}), {} errors, {} evaluated\n",
+             s.scene_name, s.finished, s.filtered, s.tolerance * s.chance, s.errors, s.evaluated);
   if (!s.table.empty()) {
-    std::printf("  overall collision rate: Chekov %s, p-Chekov %s; p-Chekov satisfies the "
-                "chance constraint in %s of cases (continuous), %s (discrete)\n",
-                Pct(s.table[2].value).c_str(), Pct(s.table[3].value).c_str(),
-                Pct(s.table[6].value).c_str(), Pct(s.table[13].value).c_str());
+    fmt::print(
+        "  overall collision rate: Chekov {}, p-Chekov {}; p-Chekov satisfies the chance "
+        "constraint in {} of cases (continuous), {} (discrete)\n",
+        Pct(s.table[2].value), Pct(s.table[3].value), Pct(s.table[6].value),
+        Pct(s.table[13].value));
   }
-  std::printf("wrote %s/summary.md and summary.json\n", folder.dir().c_str());
-  if (plots && s.evaluated == 0) std::printf("no evaluated case: no plots\n");
+  fmt::print("wrote {}/summary.md and summary.json\n", folder.dir());
+  if (plots && s.evaluated == 0) fmt::print("no evaluated case: no plots\n");
   if (!plot_error.empty()) throw Error(plot_error);
   if (!s.plots.empty()) {
     std::string names;
     for (const std::string& name : s.plots) names += (names.empty() ? "" : ", ") + name;
-    std::printf("wrote %s/%s\n", folder.dir().c_str(), names.c_str());
+    fmt::print("wrote {}/{}\n", folder.dir(), names);
   }
   return s.errors > 0 ? 6 : 0;
 }
@@ -137,8 +132,8 @@ int RunSingle(const ExperimentSettings& settings, const Context& context, const 
   ResultsFolder folder = ResultsFolder::Open(
       out, experiment.ConfigJson(), [&] { return experiment.MakeCases(); }, experiment.robot());
   const std::vector<int> pending = folder.Pending();
-  std::fprintf(stderr, "experiment: %zu cases, %zu finished before, %zu to run\n",
-               folder.cases().size(), folder.records().size(), pending.size());
+  fmt::print(stderr, "experiment: {} cases, {} finished before, {} to run\n", folder.cases().size(),
+             folder.records().size(), pending.size());
   Progress progress(static_cast<int>(folder.cases().size()),
                     static_cast<int>(folder.records().size()));
   for (int index : pending) {
@@ -182,7 +177,7 @@ void Broadcast(std::string& text) {
 
 std::string JoinInts(const std::vector<int>& v) {
   std::string s;
-  for (int i : v) s += std::to_string(i) + " ";
+  for (int i : v) s += fmt::format("{} ", i);
   return s;
 }
 
@@ -203,8 +198,10 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
   MpiSession mpi;
   // a stub MPI_Comm_rank (see cmake/mpi.cmake) would make every process rank 0
   if (const char* env = std::getenv("OMPI_COMM_WORLD_RANK"); env && std::atoi(env) != mpi.rank) {
-    throw Error("MPI reports rank " + std::to_string(mpi.rank) + " where mpirun started rank " +
-                env + ": the MPI calls reach another library's stubs (see cmake/mpi.cmake)");
+    throw Error(
+        fmt::format("MPI reports rank {} where mpirun started rank {}: the MPI calls reach "
+                    "another library's stubs (see cmake/mpi.cmake)",
+                    mpi.rank, env));
   }
   // rank 0 first: it builds the roadmap when it is not cached yet, and checks the folder
   std::unique_ptr<Experiment> experiment;
@@ -241,7 +238,7 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
   int ok = error.empty() ? 1 : 0, all_ok = 0;
   MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
   if (!all_ok) {
-    if (!error.empty()) std::fprintf(stderr, "pchekov: error: rank %d: %s\n", mpi.rank, error.c_str());
+    if (!error.empty()) fmt::print(stderr, "pchekov: error: rank {}: {}\n", mpi.rank, error);
     if (mpi.rank == 0) throw Error("a rank could not load the experiment (see its message)");
     return 1;
   }
@@ -266,8 +263,8 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
       return 0;
     }
 
-    std::fprintf(stderr, "experiment: %zu cases, %zu finished before, %zu to run on %d ranks\n",
-                 folder->cases().size(), folder->records().size(), pending.size(), mpi.size);
+    fmt::print(stderr, "experiment: {} cases, {} finished before, {} to run on {} ranks\n",
+               folder->cases().size(), folder->records().size(), pending.size(), mpi.size);
     Progress progress(static_cast<int>(folder->cases().size()),
                       static_cast<int>(folder->records().size()));
     int workers_done = 0;
@@ -290,7 +287,7 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
         ++workers_done;
       } else {
         const CaseRecord r =
-            CaseRecordFromJson(text, "a record from rank " + std::to_string(status.MPI_SOURCE));
+            CaseRecordFromJson(text, fmt::format("a record from rank {}", status.MPI_SOURCE));
         folder->Append(r);
         progress.Update(r);
       }
@@ -307,7 +304,7 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
     return Finish(*folder, *experiment, plots);
   } catch (const std::exception& e) {
     // another rank may be waiting on this one: end them all
-    std::fprintf(stderr, "pchekov: error: rank %d: %s\n", mpi.rank, e.what());
+    fmt::print(stderr, "pchekov: error: rank {}: {}\n", mpi.rank, e.what());
     std::fflush(stderr);
     MPI_Abort(MPI_COMM_WORLD, 1);
     return 1;
@@ -325,9 +322,10 @@ int RunExperiment(ExperimentOptions& o) {
   if (LauncherSize() >= 1) return RunMpi(settings, context, o.out, !o.no_plots);
 #else
   if (LauncherSize() > 1) {
-    throw Error("started by mpirun with " + std::to_string(LauncherSize()) +
-                " processes, but this build has no MPI (install libopenmpi-dev and rebuild); "
-                "every process would run the whole experiment");
+    throw Error(fmt::format(
+        "started by mpirun with {} processes, but this build has no MPI (install libopenmpi-dev "
+        "and rebuild); every process would run the whole experiment",
+        LauncherSize()));
   }
 #endif
   return RunSingle(settings, context, o.out, !o.no_plots);
