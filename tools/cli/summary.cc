@@ -1,4 +1,6 @@
 // pchekov summary: plans and their executions side by side, as a table (or JSON).
+#include <spdlog/fmt/fmt.h>
+
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -19,20 +21,17 @@ struct SummaryOptions {
 };
 
 std::string Rate(const CollisionRate& r) {
-  char text[96];
-  std::snprintf(text, sizeof text, "%5.1f%% [%4.1f, %4.1f]", 100 * r.rate, 100 * r.lower,
-                100 * r.upper);
-  return text;
+  return fmt::format("{:>5.1f}% [{:>4.1f}, {:>4.1f}]", 100 * r.rate, 100 * r.lower, 100 * r.upper);
 }
 
 int RunSummary(const SummaryOptions& o) {
   if (o.plans.size() != o.executions.size()) {
-    throw Error("summary: give one --exec per --plan (" + std::to_string(o.plans.size()) +
-                " plans, " + std::to_string(o.executions.size()) + " executions)");
+    throw Error(fmt::format("summary: give one --exec per --plan ({} plans, {} executions)",
+                            o.plans.size(), o.executions.size()));
   }
   nlohmann::json rows = nlohmann::json::array();
-  std::printf("%-10s %9s %10s %8s %-26s %-26s %s\n", "planner", "plan (s)", "est. risk", "chance",
-              "continuous collisions", "discrete collisions", "satisfied (<= 1.5 chance)");
+  fmt::print("{:<10} {:>9} {:>10} {:>8} {:<26} {:<26} {}\n", "planner", "plan (s)", "est. risk",
+             "chance", "continuous collisions", "discrete collisions", "satisfied (<= 1.5 chance)");
   for (size_t k = 0; k < o.plans.size(); ++k) {
     const PlanFile plan = PlanFromJson(ReadFile(o.plans[k]), o.plans[k]);
     const ExecutionFile exec = ExecutionFromJson(ReadFile(o.executions[k]), o.executions[k]);
@@ -48,10 +47,9 @@ int RunSummary(const SummaryOptions& o) {
                                     }
                                     return s;
                                   }();
-    std::printf("%-10s %9.3f %10.4f %8.3f %-26s %-26s %s\n", plan.planner.c_str(), planning,
-                plan.total_risk, exec.chance, Rate(exec.continuous_collision_rate).c_str(),
-                Rate(exec.discrete_collision_rate).c_str(),
-                exec.satisfies_continuous ? "yes" : "no");
+    fmt::print("{:<10} {:>9.3f} {:>10.4f} {:>8.3f} {:<26} {:<26} {}\n", plan.planner, planning,
+               plan.total_risk, exec.chance, Rate(exec.continuous_collision_rate),
+               Rate(exec.discrete_collision_rate), exec.satisfies_continuous ? "yes" : "no");
     rows.push_back({{"plan", o.plans[k]},
                     {"planner", plan.planner},
                     {"planning_seconds", planning},
@@ -64,10 +62,11 @@ int RunSummary(const SummaryOptions& o) {
                     {"satisfies_continuous", exec.satisfies_continuous},
                     {"satisfies_discrete", exec.satisfies_discrete}});
   }
-  std::printf("(collision rates: measured in %d noisy executions each in full MuJoCo dynamics, "
-              "with Clopper-Pearson 95%% intervals)\n",
-              o.plans.empty() ? 0 : rows[0]["runs"].get<int>());
-  if (o.json) std::printf("%s\n", rows.dump(1).c_str());
+  fmt::print(
+      "(collision rates: measured in {} noisy executions each in full MuJoCo dynamics, with "
+      "Clopper-Pearson 95% intervals)\n",
+      o.plans.empty() ? 0 : rows[0]["runs"].get<int>());
+  if (o.json) fmt::print("{}\n", rows.dump(1));
   return 0;
 }
 
