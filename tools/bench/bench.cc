@@ -1,4 +1,6 @@
 // pchekov bench: benchmarks that print figures (medians and ratios from one run).
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -120,7 +122,7 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
                           {"free_configs", n_free},
                           {"c_per_s_free_1_thread", free_rate[0]}};
     for (size_t c = 0; c < caps.size(); ++c) {
-      out["min_distance_per_s_free_1_thread"][std::to_string(caps[c])] = free_rate[c + 1];
+      out["min_distance_per_s_free_1_thread"][fmt::format("{:g}", caps[c])] = free_rate[c + 1];
     }
     std::printf("%s\n", out.dump(2).c_str());
     return 0;
@@ -129,7 +131,7 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
   std::printf("  %d random arm configurations within limits (%.1f%% in collision), medians of %d "
               "runs (ratios: of per-run ratios), %u cores\n",
               o.configs, 100 * fraction, o.repeats, std::thread::hardware_concurrency());
-  std::printf("  %-44s %12s %12s\n", "", "1 thread", std::to_string(o.threads).append(" threads").c_str());
+  std::printf("  %-44s %12s %12s\n", "", "1 thread", fmt::format("{} threads", o.threads).c_str());
   std::printf("  %-44s %10.0f/s %10.0f/s\n", "raw mj_kinematics + mj_collision", r1, rall);
   std::printf("  %-44s %10.0f/s %10.0f/s\n", "c(q) = CollisionChecker::InCollision", i1, iall);
   std::printf("  %-44s %11.3f\n", "c(q) / raw, 1 thread (goal >= 0.90)", c_over_raw);
@@ -139,9 +141,8 @@ int RunCollisionBench(const CollisionBenchOptions& o) {
               checker.pair_count());
   std::printf("  %-44s %10.2f us\n", "c(q)", 1e6 / free_rate[0]);
   for (size_t c = 0; c < caps.size(); ++c) {
-    char label[64];
-    std::snprintf(label, sizeof(label), "MinDistance, query distance %.2f m", caps[c]);
-    std::printf("  %-44s %10.2f us\n", label, 1e6 / free_rate[c + 1]);
+    const std::string label = fmt::format("MinDistance, query distance {:.2f} m", caps[c]);
+    std::printf("  %-44s %10.2f us\n", label.c_str(), 1e6 / free_rate[c + 1]);
   }
   return 0;
 }

@@ -1,5 +1,7 @@
 // pchekov bench pchekov: p-Chekov's planning time and loop iterations beside deterministic
 // Chekov's, on the same sampled queries in one run.
+#include <spdlog/fmt/fmt.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -79,8 +81,9 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   for (int i = 0; i < o.queries;) {
     if (sampled == static_cast<int>(queries.size())) {
       if (sampled >= kMaxSampledPerQuery * o.queries) {
-        throw Error("bench pchekov --filter: only " + std::to_string(i) + " of " +
-                    std::to_string(sampled) + " sampled queries pass the experiment's filter");
+        throw Error(fmt::format(
+            "bench pchekov --filter: only {} of {} sampled queries pass the experiment's filter", i,
+            sampled));
       }
       queries = SampleQueries(checker, 2 * sampled, o.seed);
     }
@@ -181,22 +184,20 @@ int RunBenchPChekov(BenchPChekovOptions o) {
   // GH: n nodes per dimension; MC/QMC: sample points per waypoint
   const RiskSettings& risk = o.pchekov.risk;
   const std::string budget = risk.estimator == RiskEstimator::kGaussHermite
-                                 ? "n=" + std::to_string(risk.nodes)
-                                 : std::to_string(SamplePoints(risk, robot.dof())) + " samples";
-  char screen[64] = "no screen";
-  if (ScreenSettings(o.pchekov, robot.dof())) {
-    std::snprintf(screen, sizeof screen, "screen qmc %d samples above %.3gx chance",
-                  o.pchekov.screen_samples, o.pchekov.screen_factor);
-  }
-  char first[48] = "no initial hit-in";
-  if (o.pchekov.initial_hit_in > 0) {
-    std::snprintf(first, sizeof first, "initial hit-in %.3g m", o.pchekov.initial_hit_in);
-  }
+                                 ? fmt::format("n={}", risk.nodes)
+                                 : fmt::format("{} samples", SamplePoints(risk, robot.dof()));
+  const std::string screen = ScreenSettings(o.pchekov, robot.dof())
+                                 ? fmt::format("screen qmc {} samples above {:.3g}x chance",
+                                               o.pchekov.screen_samples, o.pchekov.screen_factor)
+                                 : "no screen";
+  const std::string first = o.pchekov.initial_hit_in > 0
+                                ? fmt::format("initial hit-in {:.3g} m", o.pchekov.initial_hit_in)
+                                : "no initial hit-in";
   std::printf(
       "p-Chekov benchmark: %s, %d queries (seed %u), chance %.3g, %s %s, %s, %s, %s mode, "
       "%u cores\n",
       robot.scene_path().c_str(), o.queries, o.seed, o.pchekov.chance,
-      ToString(o.pchekov.risk.estimator).c_str(), budget.c_str(), screen, first,
+      ToString(o.pchekov.risk.estimator).c_str(), budget.c_str(), screen.c_str(), first.c_str(),
       ToString(o.pchekov.risk.mode).c_str(), cores);
   if (o.filter) {
     std::printf(

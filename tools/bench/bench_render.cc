@@ -1,4 +1,6 @@
 // pchekov bench render: frames per second of the off-screen risk-video renderer.
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -152,8 +154,8 @@ int RunRenderBench(const RenderBenchOptions& o) {
               "with/without");
   for (const Row& row : rows) {
     std::printf("  %-10s %8.2f s %12.2f fps %13.2f fps %14.2f\n",
-                (std::to_string(row.width) + "x" + std::to_string(row.height)).c_str(), row.setup,
-                row.ghosts, row.plain, row.ratio);
+                fmt::format("{}x{}", row.width, row.height).c_str(), row.setup, row.ghosts,
+                row.plain, row.ratio);
   }
   std::printf("  (with ghosts: up to %d translucent ghost arms per frame, at +-2 sigma along 2 "
               "principal axes of two waypoints)\n", rows[0].ghost_arms);
