@@ -1,4 +1,6 @@
 // pchekov check: is a configuration in collision, with what, and how far from obstacles.
+#include <spdlog/fmt/fmt.h>
+
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -44,20 +46,20 @@ int RunCheck(const CheckOptions& options) {
       out["closest_pair"] = {checker.GeomName(c.geom_arm), checker.GeomName(c.geom_other)};
     }
     out["query_distance"] = options.query_distance;
-    std::printf("%s\n", out.dump(2).c_str());
+    fmt::print("{}\n", out.dump(2));
   } else {
-    std::printf("scene:      %s\n", robot.scene_path().c_str());
-    std::printf("q (rad):   ");
-    for (int i = 0; i < q.size(); ++i) std::printf(" %s=%.4f", robot.joint_names()[i].c_str(), q[i]);
-    std::printf("\ncollision:  %s\n", pairs.empty() ? "no" : "yes");
-    for (const auto& p : pairs) std::printf("  %s -- %s\n", p.first.c_str(), p.second.c_str());
+    fmt::print("scene:      {}\n", robot.scene_path());
+    fmt::print("q (rad):   ");
+    for (int i = 0; i < q.size(); ++i) fmt::print(" {}={:.4f}", robot.joint_names()[i], q[i]);
+    fmt::print("\ncollision:  {}\n", pairs.empty() ? "no" : "yes");
+    for (const auto& p : pairs) fmt::print("  {} -- {}\n", p.first, p.second);
     if (proximities.empty()) {
-      std::printf("min distance: > %.3f m (nothing within the query distance)\n",
-                  options.query_distance);
+      fmt::print("min distance: > {:.3f} m (nothing within the query distance)\n",
+                 options.query_distance);
     } else {
       const Proximity& c = proximities.front();
-      std::printf("min distance: %.4f m (%s -- %s)\n", c.distance,
-                  checker.GeomName(c.geom_arm).c_str(), checker.GeomName(c.geom_other).c_str());
+      fmt::print("min distance: {:.4f} m ({} -- {})\n", c.distance, checker.GeomName(c.geom_arm),
+                 checker.GeomName(c.geom_other));
     }
   }
   return pairs.empty() ? 0 : 3;

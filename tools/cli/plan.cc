@@ -33,11 +33,12 @@ struct PlanOptions {
 };
 
 void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
-  std::printf("risk (%s, %s): estimated total %.4f against chance %.3f: %s; %zu iteration%s, "
-              "%.3f s in all\n",
-              ToString(s.risk.mode).c_str(), ToString(s.risk.estimator).c_str(), r.risk.total,
-              s.chance, r.status == PChekovStatus::kSuccess ? "met" : "NOT met",
-              r.iterations.size(), r.iterations.size() == 1 ? "" : "s", r.seconds);
+  fmt::print(
+      "risk ({}, {}): estimated total {:.4f} against chance {:.3f}: {}; {} iteration{}, "
+      "{:.3f} s in all\n",
+      ToString(s.risk.mode), ToString(s.risk.estimator), r.risk.total, s.chance,
+      r.status == PChekovStatus::kSuccess ? "met" : "NOT met", r.iterations.size(),
+      r.iterations.size() == 1 ? "" : "s", r.seconds);
 }
 
 int RunPlan(PlanOptions o) {
@@ -54,8 +55,9 @@ int RunPlan(PlanOptions o) {
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
   if (!std::ifstream(cache).good()) {
-    std::fprintf(stderr, "building the scene's roadmap (%d milestones) on first use; it is cached "
-                 "in %s\n", o.roadmap.nodes, cache.c_str());
+    fmt::print(stderr,
+               "building the scene's roadmap ({} milestones) on first use; it is cached in {}\n",
+               o.roadmap.nodes, cache);
   }
   const Roadmap roadmap = Roadmap::LoadOrBuild(checker, o.roadmap, cache_dir);
   const Context context{o.threads, Termination::After(time_limit)};
@@ -70,21 +72,21 @@ int RunPlan(PlanOptions o) {
   WriteFileAtomic(o.out, PlanToJson(MakePlanFile(robot, assessed, o.pchekov,
                                                  o.deterministic ? "chekov" : "p-chekov")));
   if (result.status != PlanStatus::kSuccess) {
-    std::printf("%s: %s (%.3f s); wrote %s\n", ToString(result.status).c_str(),
-                result.message.c_str(), result.timings.total, o.out.c_str());
+    fmt::print("{}: {} ({:.3f} s); wrote {}\n", ToString(result.status), result.message,
+               result.timings.total, o.out);
     return 4;
   }
   double min_clearance = 1e9;
   for (double c : result.clearance) min_clearance = std::min(min_clearance, c);
-  std::printf("success %s: %d waypoints, dt %.3f s, duration %.2f s, path %.3f rad, min clearance "
-              "%.3f m, planned in %.3f s (roadmap %.3f s, TrajOpt %.3f s); wrote %s\n",
-              result.message.c_str(), result.trajectory.size(), result.trajectory.dt,
-              result.trajectory.duration(), PathLength(result.trajectory.q), min_clearance,
-              result.timings.total, result.timings.roadmap_query, result.timings.trajopt,
-              o.out.c_str());
+  fmt::print(
+      "success {}: {} waypoints, dt {:.3f} s, duration {:.2f} s, path {:.3f} rad, min clearance "
+      "{:.3f} m, planned in {:.3f} s (roadmap {:.3f} s, TrajOpt {:.3f} s); wrote {}\n",
+      result.message, result.trajectory.size(), result.trajectory.dt, result.trajectory.duration(),
+      PathLength(result.trajectory.q), min_clearance, result.timings.total,
+      result.timings.roadmap_query, result.timings.trajopt, o.out);
   PrintRisk(assessed, o.pchekov);
   if (!o.deterministic && assessed.status != PChekovStatus::kSuccess) {
-    std::printf("%s: %s\n", ToString(assessed.status).c_str(), assessed.message.c_str());
+    fmt::print("{}: {}\n", ToString(assessed.status), assessed.message);
     return 5;
   }
   return 0;

@@ -1,4 +1,6 @@
 // pchekov queries: sample start/goal pairs for experiments.
+#include <spdlog/fmt/fmt.h>
+
 #include <cstdio>
 
 #include "commands.h"
@@ -29,7 +31,7 @@ int RunQueries(const QueriesOptions& o) {
     std::fputs(json.c_str(), stdout);
   } else {
     WriteFileAtomic(o.out, json);
-    std::fprintf(stderr, "wrote %d queries to %s\n", o.count, o.out.c_str());
+    fmt::print(stderr, "wrote {} queries to {}\n", o.count, o.out);
   }
   return 0;
 }

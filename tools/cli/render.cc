@@ -1,4 +1,5 @@
 // pchekov render: risk videos and still summaries of plans and their executions (OSMesa).
+#include <spdlog/fmt/fmt.h>
 #include <sys/stat.h>
 
 #include <chrono>
@@ -64,9 +65,9 @@ int RunRender(const RenderOptions& o) {
   if (compare) panels.push_back(PanelOf(*compare, compare_exec ? &*compare_exec : nullptr));
   const auto start = std::chrono::steady_clock::now();
   RiskRenderer renderer(checker, panels, o.video);
-  std::fprintf(stderr, "render: %d frames (%.2f s at %g fps), %dx%d, camera %s\n",
-               renderer.frame_count(), renderer.duration(), o.video.fps, o.video.width,
-               o.video.height, o.video.camera.c_str());
+  fmt::print(stderr, "render: {} frames ({:.2f} s at {:g} fps), {}x{}, camera {}\n",
+             renderer.frame_count(), renderer.duration(), o.video.fps, o.video.width,
+             o.video.height, o.video.camera);
   int reported = 0;
   WriteRiskVideo(renderer, output, [&](int done, int total) {
     // about ten progress lines
@@ -74,14 +75,14 @@ int RunRender(const RenderOptions& o) {
       reported = done * 10 / total;
       const double s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::fprintf(stderr, "render: frame %d / %d (%.1f s)\n", done, total, s);
+      fmt::print(stderr, "render: frame {} / {} ({:.1f} s)\n", done, total, s);
     }
   });
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("wrote %s (%d frames, %dx%d, %g fps) and %s in %.1f s\n", output.video.c_str(),
-              renderer.frame_count(), o.video.width, o.video.height, o.video.fps,
-              output.summary.c_str(), seconds);
+  fmt::print("wrote {} ({} frames, {}x{}, {:g} fps) and {} in {:.1f} s\n", output.video,
+             renderer.frame_count(), o.video.width, o.video.height, o.video.fps, output.summary,
+             seconds);
   return 0;
 }
 

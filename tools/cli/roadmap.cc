@@ -2,6 +2,8 @@
 // it (the comparison is a benchmark: tools/bench/bench_roadmap.cc).
 #include "pchekov/roadmap.h"
 
+#include <spdlog/fmt/fmt.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -49,14 +51,14 @@ int RunRoadmap(const RoadmapOptions& o) {
   const auto load_start = Clock::now();
   Roadmap::Load(out, checker, o.settings);
   const double load_seconds = SecondsSince(load_start);
-  std::printf("scene:      %s\n", robot.scene_path().c_str());
-  std::printf(
-      "roadmap:    %d milestones, %d edges, %d components (%d neighbors, edge resolution "
-      "%.3g m, seed %u)\n",
+  fmt::print("scene:      {}\n", robot.scene_path());
+  fmt::print(
+      "roadmap:    {} milestones, {} edges, {} components ({} neighbors, edge resolution "
+      "{:.3g} m, seed {})\n",
       roadmap.size(), roadmap.edge_count(), RoadmapComponents(roadmap), o.settings.neighbors,
       o.settings.edge_resolution, o.settings.seed);
-  std::printf("build:      %.2f s (single-threaded)\n", build_seconds);
-  std::printf("saved:      %s (reloads in %.3f s)\n", out.c_str(), load_seconds);
+  fmt::print("build:      {:.2f} s (single-threaded)\n", build_seconds);
+  fmt::print("saved:      {} (reloads in {:.3f} s)\n", out, load_seconds);
   return 0;
 }
 

@@ -1,5 +1,7 @@
 // pchekov validate: the model-validation report of a plan (dynamics, observation, LQG-MP
 // distributions and risk calibration against noisy executions in full dynamics).
+#include <spdlog/fmt/fmt.h>
+
 #include <cstdio>
 
 #include "commands.h"
@@ -36,7 +38,7 @@ int RunValidate(const ValidateOptions& o) {
   std::fputs(ValidationToText(report).c_str(), stdout);
   if (!o.json.empty()) {
     WriteFileAtomic(o.json, ValidationToJson(report));
-    std::printf("wrote %s\n", o.json.c_str());
+    fmt::print("wrote {}\n", o.json);
   }
   return 0;
 }
