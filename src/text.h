@@ -1,5 +1,9 @@
 // Private: the one way the library writes numbers into messages and files (fmt, which spdlog
-// brings).
+// brings). Messages are one fmt::format each (#include <spdlog/fmt/fmt.h>):
+//   throw Error(fmt::format("Execute: runs = {} must be >= 1", settings.runs));
+// integers and strings with {} (as std::to_string), doubles with {:g} (6 significant digits, as
+// printf's %g), or a fixed precision such as {:.4f} where a table or a record wants one. fmt 9
+// aligns inf and nan left under a bare width: give numbers in columns an explicit '>' ({:>8.3f}).
 #pragma once
 
 #include <spdlog/fmt/fmt.h>
@@ -9,7 +13,8 @@
 namespace pchekov {
 namespace internal {
 
-// `v` with 6 significant digits, as printf's %g: "0.1", "1e-06", "inf".
+// `v` with 6 significant digits, as {:g} and printf's %g: "0.1", "1e-06", "inf"; for a number
+// on its own (a message formats it with {:g} itself).
 inline std::string Num(double v) { return fmt::format("{:g}", v); }
 
 // `v` with `digits` significant digits (%.*g).
