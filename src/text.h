@@ -8,17 +8,4 @@
 
 #include <spdlog/fmt/fmt.h>
 
-#include <string>
-
-namespace pchekov {
-namespace internal {
-
-// `v` with 6 significant digits, as {:g} and printf's %g: "0.1", "1e-06", "inf"; for a number
-// on its own (a message formats it with {:g} itself).
-inline std::string Num(double v) { return fmt::format("{:g}", v); }
-
-// `v` with `digits` significant digits (%.*g).
-inline std::string Num(double v, int digits) { return fmt::format("{:.{}g}", v, digits); }
-
-}  // namespace internal
-}  // namespace pchekov
+// (No helper of its own: fmt is the helper. Include this header for <spdlog/fmt/fmt.h>.)
