@@ -14,7 +14,7 @@ import sys
 
 LAYERS = [
     ("base", ["error", "context", "data", "mujoco_log", "io", "hash", "parallel", "timing",
-              "custom_entries", "subprocess", "json_reader", "text"]),
+              "custom_entries", "subprocess", "json_reader"]),
     ("model", ["noise", "robot", "collision", "path", "ik", "joint_drive"]),
     ("planning", ["roadmap", "ompl_roadmap", "trajopt", "ipopt_solver", "qp_solver", "planner",
                   "baseline", "queries", "time_scaling"]),
