@@ -1,6 +1,7 @@
 #include "pchekov/plan_io.h"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -26,6 +27,23 @@ json ToJson(const std::vector<Eigen::MatrixXd>& ms) {
   json out = json::array();
   for (const auto& m : ms) out.push_back(ToJson(m));
   return out;
+}
+
+// largest |a - b| / (1 + max |b|) over two lists of matrices; -1 for different shapes
+double GainDifference(const std::vector<Eigen::MatrixXd>& a, const std::vector<Eigen::MatrixXd>& b,
+                      int* where) {
+  if (a.size() != b.size()) return -1;
+  double worst = 0;
+  for (size_t t = 0; t < a.size(); ++t) {
+    if (a[t].rows() != b[t].rows() || a[t].cols() != b[t].cols()) return -1;
+    if (a[t].size() == 0) continue;
+    const double d = (a[t] - b[t]).cwiseAbs().maxCoeff() / (1 + b[t].cwiseAbs().maxCoeff());
+    if (d > worst) {
+      worst = d;
+      *where = static_cast<int>(t);
+    }
+  }
+  return worst;
 }
 
 json ToJson(const PChekovIteration& it) {
@@ -312,6 +330,31 @@ void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::strin
                 robot.model_hash() + "); plan again with pchekov plan in this scene (plans " +
                 "saved before the model hash became FNV-1a carry an older hash too)");
   }
+}
+
+PlanController PlanExecutionController(const PlanFile& plan, const Robot& robot,
+                                       const std::string& source) {
+  PlanController c;
+  const bool has_noise = plan.noise.acceleration_psd.size() > 0;
+  c.noise = has_noise ? plan.noise : robot.noise();
+  c.lqg = ComputeLqgMp(robot, plan.trajectory, c.noise, has_noise ? plan.lqg : LqgSettings{});
+  if (!has_noise || plan.lqr_gains.empty()) return c;
+  int at_l = 0, at_k = 0;
+  const double dl = GainDifference(plan.lqr_gains, c.lqg.L, &at_l);
+  const double dk = GainDifference(plan.kalman_gains, c.lqg.K, &at_k);
+  if (dl < 0 || dk < 0 || dl > 1e-6 || dk > 1e-6) {
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "relative difference %.3g (L_%d) and %.3g (K_%d), tolerance 1e-6", dl, at_l, dk,
+                  at_k);
+    throw Error(source +
+                ": the plan's LQR/Kalman gains do not match LQG-MP of its trajectory and noise "
+                "model (" + text + "); re-plan with this build");
+  }
+  c.lqg.L = plan.lqr_gains;
+  c.lqg.K = plan.kalman_gains;
+  c.plan_gains = true;
+  return c;
 }
 
 }  // namespace pchekov

@@ -65,4 +65,18 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source);
 // Throws pchekov::Error unless `plan` was made for `robot`'s scene (model hash, arm, joints).
 void CheckPlanMatches(const PlanFile& plan, const Robot& robot, const std::string& source);
 
+// What an execution of a saved plan runs with: the plan's noise model and LQG-MP of its
+// trajectory with its LQG settings (the robot's noise model and the default settings for a plan
+// that has none), with the plan's own LQR and Kalman gains when it has them.
+struct PlanController {
+  NoiseModel noise;
+  LqgResult lqg;
+  bool plan_gains = false;  // the gains are the plan's ("plan"), else recomputed ("recomputed")
+};
+// Throws pchekov::Error naming `source` when the plan's gains differ from LQG-MP's by more than
+// 1e-6 (relative): the plan was made by another build and must be planned again. `pchekov
+// execute` and the Python module's execute() use it.
+PlanController PlanExecutionController(const PlanFile& plan, const Robot& robot,
+                                       const std::string& source);
+
 }  // namespace pchekov

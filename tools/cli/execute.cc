@@ -36,23 +36,6 @@ struct ExecuteOptions {
   std::string out = "exec.json";
 };
 
-// largest |a - b| / (1 + max |b|) over two lists of matrices; -1 for different shapes
-double GainDifference(const std::vector<Eigen::MatrixXd>& a, const std::vector<Eigen::MatrixXd>& b,
-                      int* where) {
-  if (a.size() != b.size()) return -1;
-  double worst = 0;
-  for (size_t t = 0; t < a.size(); ++t) {
-    if (a[t].rows() != b[t].rows() || a[t].cols() != b[t].cols()) return -1;
-    if (a[t].size() == 0) continue;
-    const double d = (a[t] - b[t]).cwiseAbs().maxCoeff() / (1 + b[t].cwiseAbs().maxCoeff());
-    if (d > worst) {
-      worst = d;
-      *where = static_cast<int>(t);
-    }
-  }
-  return worst;
-}
-
 std::string FormatRate(const CollisionRate& r) {
   char text[128];
   std::snprintf(text, sizeof(text), "%d/%d = %.3f [95%% CI %.3f, %.3f]", r.collisions, r.runs,
@@ -75,29 +58,11 @@ int RunExecute(const ExecuteOptions& o) {
   CheckPlanMatches(plan, robot, o.plan);
 
   // the controller and filter: LQG-MP recomputed, and the plan's own gains when it has them
-  const bool has_noise = plan.noise.acceleration_psd.size() > 0;
-  const NoiseModel noise = has_noise ? plan.noise : robot.noise();
-  const LqgSettings lqg_settings = has_noise ? plan.lqg : LqgSettings{};
-  LqgResult lqg = ComputeLqgMp(robot, plan.trajectory, noise, lqg_settings);
-  std::string gains = "recomputed";
-  if (has_noise && !plan.lqr_gains.empty()) {
-    int at_l = 0, at_k = 0;
-    const double dl = GainDifference(plan.lqr_gains, lqg.L, &at_l);
-    const double dk = GainDifference(plan.kalman_gains, lqg.K, &at_k);
-    if (dl < 0 || dk < 0 || dl > 1e-6 || dk > 1e-6) {
-      char text[200];
-      std::snprintf(text, sizeof(text),
-                    "relative difference %.3g (L_%d) and %.3g (K_%d), tolerance 1e-6", dl, at_l, dk,
-                    at_k);
-      throw Error(o.plan +
-                  ": the plan's LQR/Kalman gains do not match LQG-MP of its trajectory "
-                  "and noise model (" +
-                  text + "); re-plan with this build");
-    }
-    lqg.L = plan.lqr_gains;
-    lqg.K = plan.kalman_gains;
-    gains = "plan";
-  } else {
+  const PlanController controller = PlanExecutionController(plan, robot, o.plan);
+  const NoiseModel& noise = controller.noise;
+  const LqgResult& lqg = controller.lqg;
+  const std::string gains = controller.plan_gains ? "plan" : "recomputed";
+  if (!controller.plan_gains) {
     std::fprintf(stderr,
                  "note: %s has no noise model or gains; executing with the default noise "
                  "model and LQG-MP gains computed here\n",
