@@ -106,6 +106,10 @@ if(PCHEKOV_BUILD_TESTS)
   gtest_discover_tests(pchekov_tests DISCOVERY_TIMEOUT 60)
 endif()
 
+# the Python module pchekov (python/, docs/python.md): PCHEKOV_BUILD_PYTHON, on when Debian's
+# pybind11 is found
+add_subdirectory(python)
+
 # cmake --install: the core library, its headers, data, the program and a CMake package that
 # exports pchekov::pchekov (examples/cpp uses it); the study, benchmarks and tests stay out
 include(cmake/install.cmake)

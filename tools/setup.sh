@@ -12,6 +12,7 @@ packages=(
 )
 packages+=(libopenmpi-dev openmpi-bin gnuplot-nox)  # experiment: MPI scale-out, plots
 packages+=(python3)  # tools/compare_runs.py and its test
+packages+=(pybind11-dev python3-numpy python3-pytest)  # the Python module (python/) and its tests
 packages+=(clang libclang-rt-14-dev)  # hardening: clang and libFuzzer for tools/fuzz.sh (gcc brings ASan, UBSan, TSan)
 
 missing=()
