@@ -64,7 +64,7 @@ using CheckerPtr = std::shared_ptr<CheckerHandle>;
 struct PlanHandle {
   PlanFile file;
   std::string path;
-  double seconds = 0;  // wall-clock time of the planning call (0 for a plan read from a file)
+  double seconds = 0;  // wall-clock time of the library's planning call (0 when read from a file)
   // how errors name the plan: its file, else "plan"
   std::string source() const { return path.empty() ? "plan" : path; }
 };

@@ -146,9 +146,9 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
       assessed = PChekov(checker, roadmap, s).Plan(start, goal, nullptr, context);
     }
     auto handle = std::make_shared<PlanHandle>();
-    handle->file = MakePlanFile(robot, assessed, s, deterministic ? "chekov" : "p-chekov");
     handle->seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    handle->file = MakePlanFile(robot, assessed, s, deterministic ? "chekov" : "p-chekov");
     return handle;
   });
   return plan;

@@ -147,3 +147,13 @@ def test_validate_equals_the_clis(robot, pchekov_plans, tmp):
         pchekov.validate(robot, pchekov.read_plan(str(cli_plan)), runs=10)
     with pytest.raises(TypeError, match="unknown keyword 'tolerance'"):
         pchekov.validate(robot, pchekov.read_plan(str(cli_plan)), runs=30, tolerance=1)
+
+
+def test_summary_table_is_the_clis(executions, pchekov_plans):
+    _, cli_plan = pchekov_plans
+    _, cli_exec = executions
+    expected = cli("summary", "--plan", cli_plan, "--exec", cli_exec).stdout
+    pair = (pchekov.read_plan(str(cli_plan)), pchekov.read_execution(str(cli_exec)))
+    assert pchekov.summary_table([pair]) + "\n" == expected
+    assert pchekov.planning_seconds(pair[0]) == pytest.approx(
+        sum(it["planning_seconds"] + it["risk_seconds"] for it in pair[0].iterations))
