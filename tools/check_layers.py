@@ -5,8 +5,10 @@ Usage: tools/check_layers.py [ROOT]
 
 Every header of include/pchekov/ and src/ has a layer below; a file may include headers of its
 own layer and of lower ones only, and a public header only public ones. A .cc file has the
-layer of its header (src/study/ is the study layer, tools/cli/ and tools/bench/ the top).
-A header missing from the table is an error too, so that the table stays complete.
+layer of its header (src/study/ is the study layer, tools/cli/, tools/bench/ and the Python
+module's python/src/ the top). The CLI and the Python module, like any user of the library,
+include public headers only (the benchmarks may reach into private ones). A header missing
+from the table is an error too, so that the table stays complete.
 """
 import pathlib
 import re
@@ -28,12 +30,14 @@ LAYERS = [
 ]
 LEVEL = {name: level for level, (_, names) in enumerate(LAYERS) for name in names}
 TOP = len(LAYERS) - 1
+# users of the library: public headers only
+PUBLIC_ONLY = ("tools/cli/", "python/src/")
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
 def layer_of(path, root):
     rel = path.relative_to(root).as_posix()
-    if rel.startswith(("tools/", "tests/")):
+    if rel.startswith(("tools/", "tests/", "python/")):
         return TOP
     if rel.startswith("src/study/"):
         return LEVEL["experiment"]
@@ -44,7 +48,8 @@ def main():
     root = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else ".").resolve()
     files = [*root.glob("include/pchekov/*.h"), *root.glob("src/*.h"), *root.glob("src/*.cc"),
              *root.glob("src/study/*.cc"), *root.glob("tools/cli/*.cc"),
-             *root.glob("tools/cli/*.h"), *root.glob("tools/bench/*.cc")]
+             *root.glob("tools/cli/*.h"), *root.glob("tools/bench/*.cc"),
+             *root.glob("python/src/*.cc"), *root.glob("python/src/*.h")]
     problems = []
     for path in files:
         rel = path.relative_to(root).as_posix()
@@ -59,13 +64,16 @@ def main():
             public = included.startswith("pchekov/")
             if rel.startswith("include/") and not public:
                 problems.append(f"{rel}: the public header includes the private \"{included}\"")
+            if rel.startswith(PUBLIC_ONLY) and not public:
+                problems.append(f"{rel}: includes the library's private \"{included}\"; use "
+                                f"the public headers (include/pchekov/)")
             if LEVEL[stem] > level:
                 problems.append(f"{rel} ({LAYERS[level][0]}) includes \"{included}\" "
                                 f"({LAYERS[LEVEL[stem]][0]}), a higher layer")
     for p in problems:
         print(p)
     if problems:
-        print(f"check_layers: {len(problems)} includes point up (above)", file=sys.stderr)
+        print(f"check_layers: {len(problems)} bad includes (above)", file=sys.stderr)
         return 1
     print(f"check_layers: {len(files)} files, every include points down or across")
     return 0

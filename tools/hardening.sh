@@ -78,11 +78,11 @@ step_static() {
   # the code knows no robot: Baxter's and the iiwa's joint, site and geom names live in models/
   # and scenes/ only (docs/scenes.md)
   if grep -rnE '"(right|left)_[a-z0-9_]+"|_gripper"|"iiwa_[a-z0-9_]+"|mjOBJ_(GEOM|JOINT|SITE|BODY), *"' \
-       "$root/src" "$root/include" "$root/tools/cli" "$root/tools/bench"; then
+       "$root/src" "$root/include" "$root/tools/cli" "$root/tools/bench" "$root/python/src"; then
     echo "hardening: the code names a robot's joint, site or geom (above); declare it in the scene" >&2
     return 1
   fi
-  echo "hardening: no robot's joint, site or geom names in src/, include/ and tools/"
+  echo "hardening: no robot's joint, site or geom names in src/, include/, tools/ and python/src/"
   # layers point down (docs/architecture.md)
   python3 "$root/tools/check_layers.py" "$root"
 }
