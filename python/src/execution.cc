@@ -2,6 +2,8 @@
 // run them.
 #include <mujoco/mujoco.h>
 
+#include <mutex>
+
 #include "common.h"
 #include "pchekov/error.h"
 #include "pchekov/evaluation.h"
@@ -14,17 +16,29 @@
 namespace pchekov::python {
 namespace {
 
-// MuJoCo's warnings silenced while it lives: the executor records them per run (as the CLI's
-// execute does)
+// MuJoCo's warnings silenced while any of these lives: the executor records them per run (as
+// the CLI's execute does). Counted, so that executions on several Python threads restore the
+// handler once, when the last ends.
 class QuietMujocoWarnings {
  public:
-  QuietMujocoWarnings() : previous_(mju_user_warning) { mju_user_warning = [](const char*) {}; }
-  ~QuietMujocoWarnings() { mju_user_warning = previous_; }
+  QuietMujocoWarnings() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (depth_++ == 0) {
+      previous_ = mju_user_warning;
+      mju_user_warning = [](const char*) {};
+    }
+  }
+  ~QuietMujocoWarnings() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (--depth_ == 0) mju_user_warning = previous_;
+  }
   QuietMujocoWarnings(const QuietMujocoWarnings&) = delete;
   QuietMujocoWarnings& operator=(const QuietMujocoWarnings&) = delete;
 
  private:
-  void (*previous_)(const char*);
+  static inline std::mutex mutex_;
+  static inline int depth_ = 0;
+  static inline void (*previous_)(const char*) = nullptr;
 };
 
 py::object JsonLoads(const std::string& text) {

@@ -4,7 +4,10 @@ import json
 import os
 import pathlib
 import re
+import signal
 import subprocess
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -57,6 +60,19 @@ def without_times(value):
     if isinstance(value, list):
         return [without_times(v) for v in value]
     return value
+
+
+def interrupted(call, after=0.5):
+    """Seconds from a SIGINT sent `after` seconds into call() to its KeyboardInterrupt."""
+    timer = threading.Timer(after, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            call()
+    finally:
+        timer.cancel()
+    return time.monotonic() - start - after
 
 
 def load_json(path):

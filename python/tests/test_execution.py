@@ -1,7 +1,5 @@
 """Executions, their files and rates, validation, and how long calls release the GIL and stop on
 Ctrl-C."""
-import os
-import signal
 import threading
 import time
 
@@ -9,7 +7,7 @@ import numpy as np
 import pytest
 
 import pchekov
-from conftest import cli, cli_error, load_json, without_times
+from conftest import cli, cli_error, interrupted, load_json, without_times
 
 RUNS = 6
 
@@ -104,19 +102,6 @@ def test_execute_releases_the_gil(robot, plan):
     assert len(done[0]) == 8
     assert ticks > 20 and refused == 1
     robot.noise = robot.noise  # free again
-
-
-def interrupted(call, after=0.5):
-    """Seconds from a SIGINT sent `after` seconds into call() to its KeyboardInterrupt."""
-    timer = threading.Timer(after, os.kill, (os.getpid(), signal.SIGINT))
-    start = time.monotonic()
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            call()
-    finally:
-        timer.cancel()
-    return time.monotonic() - start - after
 
 
 def test_ctrl_c_stops_an_execution(robot, plan):

@@ -4,7 +4,7 @@ import struct
 import pytest
 
 import pchekov
-from conftest import cli, cli_error
+from conftest import cli, cli_error, interrupted
 
 SIZE = ["--width", 32, "--height", 24, "--fps", 4, "--hold", 0]
 
@@ -50,3 +50,10 @@ def test_render_errors_are_the_clis(pchekov_plans, tmp):
                                      "--width", 33)
     with pytest.raises(pchekov.Error, match="camera"):
         pchekov.render(plan, out=str(tmp / "y.png"), camera="nope")
+
+
+def test_ctrl_c_stops_a_render_and_leaves_no_files(plan, tmp):
+    folder = tmp / "stopped"
+    call = lambda: pchekov.render(plan, out="%s/" % folder, width=320, height=240, fps=60)
+    assert interrupted(call, after=1.0) < 2.0
+    assert not folder.exists() and not (tmp / "stopped.png").exists()
