@@ -169,3 +169,12 @@ def test_trajectory_from_path():
         pchekov.Trajectory(t.q, t.qd[:, :3], t.qdd, t.dt)
     with pytest.raises(pchekov.Error, match="dt"):
         pchekov.Trajectory(t.q, t.qd, t.qdd, 0.0)
+
+
+def test_a_failed_plan_is_returned_not_raised(planner, robot):
+    plan = planner.plan(START, GOAL, time_limit=1e-9)  # the deadline comes before any seed
+    assert not plan.succeeded and plan.status == "time limit"
+    assert plan.pchekov_status == "planning failure" and "time limit" in plan.message
+    assert len(plan.trajectory) == 0 and plan.covariances.shape == (0, 7, 7)
+    with pytest.raises(pchekov.Error, match=r"^plan: the plan has no trajectory to execute \(status 'time limit'"):
+        pchekov.execute(robot, plan)
