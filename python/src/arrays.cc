@@ -1,4 +1,6 @@
 // numpy conversions of the Python module: checked inputs, read-only outputs.
+#include <spdlog/fmt/fmt.h>
+
 #include <sstream>
 
 #include "common.h"
@@ -36,12 +38,12 @@ py::array_t<double> CheckedArray(py::handle value, const std::string& name,
 
 Eigen::VectorXd ToVector(py::handle value, const std::string& name, int size) {
   const auto a =
-      CheckedArray(value, name, {size}, "(" + (size < 0 ? "n" : std::to_string(size)) + ",)");
+      CheckedArray(value, name, {size}, size < 0 ? "(n,)" : fmt::format("({},)", size));
   return Eigen::Map<const Eigen::VectorXd>(a.data(), a.shape(0));
 }
 
 std::vector<Eigen::VectorXd> ToRows(py::handle value, const std::string& name, int cols) {
-  const auto a = CheckedArray(value, name, {-1, cols}, "(T, " + std::to_string(cols) + ")");
+  const auto a = CheckedArray(value, name, {-1, cols}, fmt::format("(T, {})", cols));
   std::vector<Eigen::VectorXd> rows(a.shape(0));
   for (size_t t = 0; t < rows.size(); ++t) {
     rows[t] = Eigen::Map<const Eigen::VectorXd>(a.data(t, 0), cols);
@@ -52,8 +54,7 @@ std::vector<Eigen::VectorXd> ToRows(py::handle value, const std::string& name, i
 std::vector<Eigen::MatrixXd> ToMatrices(py::handle value, const std::string& name, int count,
                                         int rows, int cols) {
   const auto a = CheckedArray(value, name, {count, rows, cols},
-                              "(" + std::to_string(count) + ", " + std::to_string(rows) + ", " +
-                                  std::to_string(cols) + ")");
+                              fmt::format("({}, {}, {})", count, rows, cols));
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   std::vector<Eigen::MatrixXd> ms(count);
   for (int t = 0; t < count; ++t) ms[t] = Eigen::Map<const RowMajor>(a.data(t, 0, 0), rows, cols);
@@ -123,7 +124,7 @@ Trajectory TrajectoryArgument(py::handle value, const std::string& caller, int d
 }
 
 int ThreadsArgument(int threads) {
-  if (threads < 0) throw Error("threads: must be >= 0 (0: all cores), got " + std::to_string(threads));
+  if (threads < 0) throw Error(fmt::format("threads: must be >= 0 (0: all cores), got {}", threads));
   return threads;
 }
 

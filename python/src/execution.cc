@@ -1,5 +1,7 @@
 // Execution, evaluation and validation in Python, as `pchekov execute` and `pchekov validate`
 // run them.
+#include <spdlog/fmt/fmt.h>
+
 #include <mujoco/mujoco.h>
 
 #include <mutex>
@@ -49,10 +51,10 @@ std::shared_ptr<ExecutionHandle> Execute(const RobotPtr& robot, const PlanHandle
                                          std::uint64_t seed, int threads,
                                          bool stop_at_first_collision, bool contact_forces,
                                          std::optional<double> chance_arg) {
-  if (runs < 1) throw Error("runs: must be >= 1, got " + std::to_string(runs));
+  if (runs < 1) throw Error(fmt::format("runs: must be >= 1, got {}", runs));
   const int nthreads = ThreadsArgument(threads);
   if (chance_arg && !(*chance_arg > 0 && *chance_arg < 1)) {
-    throw Error("chance: must be in (0, 1) (None: the plan's), got " + std::to_string(*chance_arg));
+    throw Error(fmt::format("chance: must be in (0, 1) (None: the plan's), got {:g}", *chance_arg));
   }
   const PlanFile& file = plan.file;
   const std::string source = plan.source();
@@ -171,10 +173,8 @@ void RegisterExecution(py::module_& m) {
       .def_readonly("lower", &CollisionRate::lower)
       .def_readonly("upper", &CollisionRate::upper)
       .def("__repr__", [](const CollisionRate& r) {
-        char text[128];
-        std::snprintf(text, sizeof text, "CollisionRate(%d/%d = %.3f, 95%% CI [%.3f, %.3f])",
-                      r.collisions, r.runs, r.rate, r.lower, r.upper);
-        return std::string(text);
+        return fmt::format("CollisionRate({}/{} = {:.3f}, 95% CI [{:.3f}, {:.3f}])", r.collisions,
+                           r.runs, r.rate, r.lower, r.upper);
       });
   m.def("clopper_pearson", &ClopperPearson, py::arg("collisions"), py::arg("runs"),
         py::arg("confidence") = 0.95, "The exact binomial interval of collisions / runs.");
@@ -228,8 +228,8 @@ void RegisterExecution(py::module_& m) {
       .def("run",
            [](const ExecutionHandle& e, int i) {
              if (i < 0 || i >= static_cast<int>(e.file.runs.size())) {
-               throw py::index_error("run: index " + std::to_string(i) + " is outside [0, " +
-                                     std::to_string(e.file.runs.size()) + ")");
+               throw py::index_error(
+                   fmt::format("run: index {} is outside [0, {})", i, e.file.runs.size()));
              }
              return RunDict(e.file.runs[i], StateSize(e.file));
            },
@@ -246,8 +246,8 @@ void RegisterExecution(py::module_& m) {
            py::arg("path"), "Writes the execution JSON that `pchekov execute --out` writes.")
       .def("__repr__", [](const ExecutionHandle& e) {
         const CollisionRate& c = e.file.continuous_collision_rate;
-        return "<pchekov.Execution of " + e.file.planner + ": " + std::to_string(c.collisions) +
-               "/" + std::to_string(c.runs) + " runs collide (continuous time)>";
+        return fmt::format("<pchekov.Execution of {}: {}/{} runs collide (continuous time)>",
+                           e.file.planner, c.collisions, c.runs);
       });
 
   const ExecutionSettings es;
@@ -282,8 +282,8 @@ void RegisterExecution(py::module_& m) {
            py::arg("path"), "Writes the JSON report (`pchekov validate --json`).")
       .def("__str__", &ValidationToText)
       .def("__repr__", [](const ValidationReport& r) {
-        return "<pchekov.ValidationReport " + std::to_string(r.runs) + " runs, " +
-               std::to_string(r.disagreements.size()) + " disagreements>";
+        return fmt::format("<pchekov.ValidationReport {} runs, {} disagreements>", r.runs,
+                           r.disagreements.size());
       });
 
   const ValidationSettings vs;

@@ -1,5 +1,7 @@
 // The model layer in Python: scenes and robots, noise models, collision and distance queries,
 // sampled queries.
+#include <spdlog/fmt/fmt.h>
+
 #include <limits>
 
 #include "common.h"
@@ -140,8 +142,8 @@ void RegisterModel(py::module_& m) {
            },
            py::arg("q"), "(6, dof): linear (rows 0-2) and angular (3-5) velocity per joint.")
       .def("__repr__", [](const RobotHandle& r) {
-        return "<pchekov.Robot '" + r.robot.title() + "', arm '" + r.robot.arm() + "', " +
-               std::to_string(r.robot.dof()) + " joints, " + r.robot.scene_path() + ">";
+        return fmt::format("<pchekov.Robot '{}', arm '{}', {} joints, {}>", r.robot.title(),
+                           r.robot.arm(), r.robot.dof(), r.robot.scene_path());
       });
 
   m.def("load_scene", &LoadScene, py::arg("scene") = "pole", py::arg("arm") = "",
@@ -156,9 +158,8 @@ void RegisterModel(py::module_& m) {
       .def_readonly("states_checked", &EdgeCheck::states_checked)
       .def("__bool__", [](const EdgeCheck& e) { return e.valid; })
       .def("__repr__", [](const EdgeCheck& e) {
-        return "EdgeCheck(valid=" + std::string(e.valid ? "True" : "False") +
-               ", first_hit=" + std::to_string(e.first_hit) +
-               ", states_checked=" + std::to_string(e.states_checked) + ")";
+        return fmt::format("EdgeCheck(valid={}, first_hit={}, states_checked={})",
+                           e.valid ? "True" : "False", e.first_hit, e.states_checked);
       });
 
   py::class_<CheckerHandle, CheckerPtr>(m, "CollisionChecker",
@@ -226,15 +227,15 @@ void RegisterModel(py::module_& m) {
            "Checks the straight joint-space segment a -> b at states no arm point moves more "
            "than `resolution` (m) between.")
       .def("__repr__", [](const CheckerHandle& c) {
-        return "<pchekov.CollisionChecker of '" + c.robot->robot.title() + "', " +
-               std::to_string(c.checker.pair_count()) + " geom pairs>";
+        return fmt::format("<pchekov.CollisionChecker of '{}', {} geom pairs>",
+                           c.robot->robot.title(), c.checker.pair_count());
       });
 
   m.def(
       "sample_queries",
       [](const CheckerPtr& checker, int count, unsigned seed, double near_limit_share,
          double limit_clearance, int ik_seeds, int max_poses) {
-        if (count < 1) throw Error("count: must be >= 1, got " + std::to_string(count));
+        if (count < 1) throw Error(fmt::format("count: must be >= 1, got {}", count));
         QuerySettings s;
         s.near_limit_share = near_limit_share;
         s.limit_clearance = limit_clearance;

@@ -212,8 +212,7 @@ void RegisterPlanning(py::module_& m) {
       .def_property_readonly("duration", &Trajectory::duration)
       .def("__len__", &Trajectory::size)
       .def("__repr__", [](const Trajectory& t) {
-        return "<pchekov.Trajectory " + std::to_string(t.size()) + " waypoints, dt " +
-               std::to_string(t.dt) + " s>";
+        return fmt::format("<pchekov.Trajectory {} waypoints, dt {:g} s>", t.size(), t.dt);
       });
 
   py::class_<PlanHandle, std::shared_ptr<PlanHandle>>(
@@ -282,9 +281,8 @@ void RegisterPlanning(py::module_& m) {
            },
            py::arg("path"), "Writes the plan JSON that `pchekov plan --out` writes (atomically).")
       .def("__repr__", [](const PlanHandle& p) {
-        return "<pchekov.Plan " + p.file.planner + " " + p.file.status + ", " +
-               std::to_string(p.file.trajectory.size()) + " waypoints, total risk " +
-               std::to_string(p.file.total_risk) + ">";
+        return fmt::format("<pchekov.Plan {} {}, {} waypoints, total risk {:g}>", p.file.planner,
+                           p.file.status, p.file.trajectory.size(), p.file.total_risk);
       });
   m.def("read_plan", &ReadPlan, py::arg("path"), "Reads a plan JSON (`pchekov plan --out`).");
 
@@ -316,8 +314,9 @@ void RegisterPlanning(py::module_& m) {
              p->cache_path = Roadmap::CachePath(p->checker->checker, p->settings, dir);
              if (!std::ifstream(p->cache_path).good()) {
                py::module_::import("sys").attr("stderr").attr("write")(
-                   "building the scene's roadmap (" + std::to_string(roadmap_nodes) +
-                   " milestones) on first use; it is cached in " + p->cache_path + "\n");
+                   fmt::format("building the scene's roadmap ({} milestones) on first use; it is "
+                               "cached in {}\n",
+                               roadmap_nodes, p->cache_path));
              }
              Busy busy(*p->checker->robot);
              py::gil_scoped_release release;
@@ -352,8 +351,8 @@ void RegisterPlanning(py::module_& m) {
       .def("_bench_plan_cpp", &BenchPlanCpp, py::arg("start"), py::arg("goal"),
            py::arg("repeats"))
       .def("__repr__", [](const PlannerHandle& p) {
-        return "<pchekov.Planner of '" + p.checker->robot->robot.title() + "', roadmap of " +
-               std::to_string(p.roadmap->size()) + " milestones>";
+        return fmt::format("<pchekov.Planner of '{}', roadmap of {} milestones>",
+                           p.checker->robot->robot.title(), p.roadmap->size());
       });
 
   m.def(
@@ -390,8 +389,8 @@ void RegisterPlanning(py::module_& m) {
       .def_readonly("distance_queries", &TrajectoryRisk::distance_queries)
       .def_readonly("seconds", &TrajectoryRisk::seconds)
       .def("__repr__", [](const TrajectoryRisk& r) {
-        return "<pchekov.TrajectoryRisk total " + std::to_string(r.total) + ", " +
-               std::to_string(r.waypoint.size()) + " waypoints>";
+        return fmt::format("<pchekov.TrajectoryRisk total {:g}, {} waypoints>", r.total,
+                           r.waypoint.size());
       });
 
   const RiskSettings rs;

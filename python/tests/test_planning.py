@@ -116,7 +116,7 @@ def test_plan_errors_are_the_clis(planner, robot):
         planner.plan(START, GOAL, chance=1.5)
     assert str(e.value) == cli_error("plan", "--start", START_TEXT, "--goal", GOAL_TEXT,
                                      "--chance", 1.5, "--roadmap-nodes", NODES, "--cache-dir", CACHE)
-    assert str(e.value) == "PChekov: chance must be in (0, 1), got 1.500000"
+    assert str(e.value) == "PChekov: chance must be in (0, 1), got 1.5"
     with pytest.raises(ValueError, match=r"^goal: expected a float64 array of shape \(7,\), got shape \(6,\)$"):
         planner.plan(START, GOAL[:6])
     with pytest.raises(pchekov.Error, match="unknown estimator 'magic'"):
