@@ -73,4 +73,15 @@ std::string FindScene(const std::string& name_or_path) {
               "those names, or set PCHEKOV_DATA_DIR to a folder with scenes/");
 }
 
+std::string DefaultCacheDir() {
+  if (const char* dir = std::getenv("PCHEKOV_CACHE_DIR"); dir && *dir) return dir;
+  if (const char* dir = std::getenv("XDG_CACHE_HOME"); dir && *dir) {
+    return std::string(dir) + "/pchekov";
+  }
+  if (const char* home = std::getenv("HOME"); home && *home) {
+    return std::string(home) + "/.cache/pchekov";
+  }
+  throw Error("no roadmap cache folder: name one, or set PCHEKOV_CACHE_DIR or HOME");
+}
+
 }  // namespace pchekov

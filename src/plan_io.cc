@@ -355,4 +355,21 @@ PlanController PlanExecutionController(const PlanFile& plan, const Robot& robot,
   return c;
 }
 
+RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution) {
+  RiskPanel panel;
+  panel.planner = plan.planner;
+  panel.trajectory = plan.trajectory;
+  panel.covariance = plan.covariance;
+  panel.risk = plan.risk;
+  panel.bound = plan.bound;
+  if (plan.risk_settings.mode == RiskMode::kContinuous) {
+    panel.segment_risk = plan.segment_risk;
+    panel.segment_bound = plan.segment_bound;
+  }
+  panel.total_risk = plan.total_risk;
+  panel.chance = plan.chance;
+  panel.execution = execution;
+  return panel;
+}
+
 }  // namespace pchekov

@@ -17,4 +17,9 @@ std::string DataDir();
 // searched and the scenes it holds otherwise.
 std::string FindScene(const std::string& name_or_path);
 
+// The default roadmap cache folder of the CLI and the Python module: $PCHEKOV_CACHE_DIR, else
+// $XDG_CACHE_HOME/pchekov, else ~/.cache/pchekov (tools/demo.sh and tools/test.sh set
+// PCHEKOV_CACHE_DIR to the repository's cache/). Throws pchekov::Error when none is set.
+std::string DefaultCacheDir();
+
 }  // namespace pchekov

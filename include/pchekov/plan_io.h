@@ -8,6 +8,7 @@
 #include "pchekov/path.h"
 #include "pchekov/pchekov.h"
 #include "pchekov/planner.h"
+#include "pchekov/render.h"
 #include "pchekov/robot.h"
 
 namespace pchekov {
@@ -78,5 +79,8 @@ struct PlanController {
 // execute` and the Python module's execute() use it.
 PlanController PlanExecutionController(const PlanFile& plan, const Robot& robot,
                                        const std::string& source);
+
+// What the renderer shows of a saved plan, with its executions when given (null: none).
+RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution = nullptr);
 
 }  // namespace pchekov

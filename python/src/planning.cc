@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "common.h"
+#include "pchekov/data.h"
 #include "pchekov/error.h"
 #include "pchekov/io.h"
 #include "pchekov/lqg.h"
@@ -17,19 +18,6 @@
 
 namespace pchekov::python {
 namespace {
-
-// The CLI's roadmap cache folder (tools/cli/main.cc DefaultCacheDir): $PCHEKOV_CACHE_DIR, else
-// $XDG_CACHE_HOME/pchekov, else ~/.cache/pchekov.
-std::string DefaultCacheDir() {
-  if (const char* dir = std::getenv("PCHEKOV_CACHE_DIR"); dir && *dir) return dir;
-  if (const char* dir = std::getenv("XDG_CACHE_HOME"); dir && *dir) {
-    return std::string(dir) + "/pchekov";
-  }
-  if (const char* home = std::getenv("HOME"); home && *home) {
-    return std::string(home) + "/.cache/pchekov";
-  }
-  throw Error("no roadmap cache folder: give cache_dir, or set PCHEKOV_CACHE_DIR or HOME");
-}
 
 // A scene's roadmap, loaded from the cache or built (and cached) as `pchekov plan` does.
 struct PlannerHandle {

@@ -5,28 +5,11 @@
 #include "pchekov/collision.h"
 #include "pchekov/data.h"
 #include "pchekov/error.h"
+#include "pchekov/plan_io.h"
 #include "pchekov/render.h"
 
 namespace pchekov::python {
 namespace {
-
-// what the renderer shows of a plan (tools/cli/main.cc PanelOf)
-RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution) {
-  RiskPanel panel;
-  panel.planner = plan.planner;
-  panel.trajectory = plan.trajectory;
-  panel.covariance = plan.covariance;
-  panel.risk = plan.risk;
-  panel.bound = plan.bound;
-  if (plan.risk_settings.mode == RiskMode::kContinuous) {
-    panel.segment_risk = plan.segment_risk;
-    panel.segment_bound = plan.segment_bound;
-  }
-  panel.total_risk = plan.total_risk;
-  panel.chance = plan.chance;
-  panel.execution = execution;
-  return panel;
-}
 
 std::string Stem(const std::string& path) {
   const size_t slash = path.find_last_of('/');

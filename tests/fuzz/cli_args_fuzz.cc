@@ -10,7 +10,7 @@
 #include "commands.h"
 #include "pchekov/error.h"
 
-// main.cc holds AddCommands, ResolveScene, DefaultCacheDir and AddSceneOption
+// main.cc holds AddCommands, ResolveScene and AddSceneOption
 #define main pchekov_cli_main
 #include "main.cc"
 #undef main

@@ -14,6 +14,7 @@
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
+#include "pchekov/data.h"
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "pchekov/pchekov.h"

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "pchekov/baseline.h"
 #include "pchekov/collision.h"
+#include "pchekov/data.h"
 #include "pchekov/experiment.h"
 #include "pchekov/path.h"
 #include "pchekov/planner.h"

@@ -51,9 +51,6 @@ std::string ResolveScene(const std::string& scene);
 // The robot a plan belongs to: `scene` and `arm` when given (--scene, --arm), else the plan's.
 Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::string& arm);
 
-// What the renderer shows of a saved plan, with its executions when given (null: none).
-RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution);
-
 // `roadmap --compare`: OMPL's planners (prm, lazyprm, spars) grow the scene's roadmap and answer
 // the same `queries` random collision-free pairs; prints a table (tools/bench/bench_roadmap.cc).
 struct RoadmapComparison {
@@ -63,11 +60,6 @@ struct RoadmapComparison {
 };
 int RunRoadmapComparison(const CollisionChecker& checker, const RoadmapSettings& settings,
                          const RoadmapComparison& comparison);
-
-// The roadmap cache folder: $PCHEKOV_CACHE_DIR, else $XDG_CACHE_HOME/pchekov, else
-// ~/.cache/pchekov (tools/demo.sh and tools/test.sh set PCHEKOV_CACHE_DIR to the repository's
-// cache/).
-std::string DefaultCacheDir();
 
 // Accepts a positive (non-negative) finite number; names the offending value otherwise.
 const CLI::Validator& PositiveFinite();

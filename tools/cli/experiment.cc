@@ -14,6 +14,7 @@
 
 #include "commands.h"
 #include "progress.h"
+#include "pchekov/data.h"
 #include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "pchekov/queries.h"

@@ -24,37 +24,9 @@ std::string ResolveScene(const std::string& scene) {
   }
 }
 
-RiskPanel PanelOf(const PlanFile& plan, const ExecutionResult* execution) {
-  RiskPanel panel;
-  panel.planner = plan.planner;
-  panel.trajectory = plan.trajectory;
-  panel.covariance = plan.covariance;
-  panel.risk = plan.risk;
-  panel.bound = plan.bound;
-  if (plan.risk_settings.mode == RiskMode::kContinuous) {
-    panel.segment_risk = plan.segment_risk;
-    panel.segment_bound = plan.segment_bound;
-  }
-  panel.total_risk = plan.total_risk;
-  panel.chance = plan.chance;
-  panel.execution = execution;
-  return panel;
-}
-
 Robot LoadPlanRobot(const PlanFile& plan, const std::string& scene, const std::string& arm) {
   return Robot::Load(ResolveScene(scene.empty() ? plan.scene : scene),
                      arm.empty() ? plan.arm : arm);
-}
-
-std::string DefaultCacheDir() {
-  if (const char* dir = std::getenv("PCHEKOV_CACHE_DIR"); dir && *dir) return dir;
-  if (const char* dir = std::getenv("XDG_CACHE_HOME"); dir && *dir) {
-    return std::string(dir) + "/pchekov";
-  }
-  if (const char* home = std::getenv("HOME"); home && *home) {
-    return std::string(home) + "/.cache/pchekov";
-  }
-  throw Error("no roadmap cache folder: give --cache-dir, or set PCHEKOV_CACHE_DIR or HOME");
 }
 
 void AddSceneOption(CLI::App& cmd, std::string& scene, std::string& arm) {

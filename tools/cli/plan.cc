@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "commands.h"
+#include "pchekov/data.h"
 #include "pchekov/collision.h"
 #include "pchekov/error.h"
 #include "pchekov/io.h"

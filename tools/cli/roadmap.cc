@@ -18,6 +18,7 @@
 #include "bench_stats.h"
 #include "commands.h"
 #include "pchekov/collision.h"
+#include "pchekov/data.h"
 #include "pchekov/path.h"
 #include "pchekov/robot.h"
 
