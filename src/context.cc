@@ -1,7 +1,6 @@
 #include "pchekov/context.h"
 
 #include <algorithm>
-#include <cmath>
 #include <limits>
 
 #include "pchekov/error.h"
