@@ -28,8 +28,6 @@ constexpr long kMaxPoints = 1000000;
 constexpr int kMaxThreads = 1024;
 // nominal sweep (m) between consecutive clearance centres along a segment
 constexpr double kCenterSpacing = 0.02;
-// distance query along segments (m): a query costs more the farther it looks
-constexpr double kNodeQuery = 0.06;
 // most straight pieces a segment's spline is split into
 constexpr int kMaxPieces = 16;
 
@@ -405,7 +403,7 @@ class RiskIntegral {
   std::vector<Center> centers_;  // every waypoint mean, then nominal states along the segments
   std::vector<long> wp_offset_, seg_offset_;  // first node of each waypoint and segment
   std::vector<char> wp_hit_, seg_hit_;        // per node
-  std::atomic<long> checks_{0}, skipped_{0}, queries_{0};
+  std::atomic<long> checks_{0}, skipped_{0}, queries_{0}, center_queries_{0};
 };
 
 // clearance centres: every waypoint mean, and nominal states along each segment, each with
@@ -425,6 +423,7 @@ void RiskIntegral::PlaceClearanceCenters() {
   };
   internal::ParallelFor(static_cast<long>(centers_.size()), threads_, 1, worker_, query);
   queries_ += static_cast<long>(centers_.size());
+  center_queries_ += static_cast<long>(centers_.size());
 }
 
 // centres spaced at most kCenterSpacing of nominal sweep apart along the pieces, between the
@@ -547,7 +546,7 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
       if (step < spacing) {
         ++evaluated;
         ++queries_;
-        last = checker_.Clearance(w.d.get(), w.q, kNodeQuery);
+        last = checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance);
         last_q = w.q;
         step = std::max(step, checker_.FreeStep(last, w.zero, u));
         if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
@@ -600,6 +599,7 @@ TrajectoryRisk RiskIntegral::Sums() const {
   risk.collision_checks = checks_;
   risk.skipped_checks = skipped_;
   risk.distance_queries = queries_;
+  risk.center_queries = center_queries_;
   return risk;
 }
 

@@ -268,6 +268,10 @@ TEST_F(RiskProbeTest, ShortcutChangesNoEstimate) {
       checks_off += b.collision_checks;
       EXPECT_EQ(b.skipped_checks, 0);
       EXPECT_EQ(a.collision_checks + a.skipped_checks, b.collision_checks);
+      // one waypoint, no segment: its mean is the only clearance centre and the only query
+      EXPECT_EQ(a.center_queries, 1);
+      EXPECT_EQ(a.distance_queries, 1);
+      EXPECT_EQ(b.distance_queries, 0);
     }
   }
   EXPECT_GT(skipped, 0.2 * checks_off);  // the shortcut is exercised
@@ -288,6 +292,10 @@ TEST_F(RiskProbeTest, ShortcutChangesNoEstimate) {
     ExpectSameRisk(a, b, "segments " + ToString(estimator));
     EXPECT_GT(a.skipped_checks, 0);
     EXPECT_LT(a.collision_checks, b.collision_checks);
+    // every waypoint mean is a centre, node states near the block query too
+    EXPECT_GE(a.center_queries, 3);
+    EXPECT_LT(a.center_queries, a.distance_queries);
+    EXPECT_EQ(b.distance_queries, 0);
     ASSERT_EQ(a.segment.size(), 2u);
     EXPECT_GT(a.total, 0);
   }

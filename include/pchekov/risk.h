@@ -46,6 +46,10 @@ struct RiskSettings {
 // `samples`, or nodes^dof when it is 0 (as many as the Gauss-Hermite grid).
 long SamplePoints(const RiskSettings& settings, int dof);
 
+// How far a distance query at a segment node state looks (m): a query costs more the farther
+// it looks, and a node state needs only its nearby clearance.
+inline constexpr double kNodeQueryDistance = 0.06;
+
 // Risk of the arm at N(mean, covariance) (dof, dof x dof joint positions): the estimate of
 // P(c(q) = 1), integrated in the Cholesky basis of the covariance. Throws pchekov::Error for
 // wrong sizes, a covariance that is not symmetric positive semi-definite, or bad settings, and
@@ -62,7 +66,10 @@ struct TrajectoryRisk {
   long collision_checks = 0;     // c(q) evaluations made
   long skipped_checks = 0;       // waypoint nodes, and segment states a discretized edge check
                                  // would test, that clearance bounds proved free
-  long distance_queries = 0;     // CollisionChecker::MinDistance calls (bound centres, nodes)
+  long distance_queries = 0;     // CollisionChecker::Clearance calls, both kinds:
+  long center_queries = 0;       //   of them at clearance centres (waypoint means and nominal
+                                 //   states), looking up to max_query_distance; the others at
+                                 //   segment node states, looking kNodeQueryDistance
   double seconds = 0;
 };
 

@@ -375,6 +375,7 @@ void RegisterPlanning(py::module_& m) {
       .def_readonly("collision_checks", &TrajectoryRisk::collision_checks)
       .def_readonly("skipped_checks", &TrajectoryRisk::skipped_checks)
       .def_readonly("distance_queries", &TrajectoryRisk::distance_queries)
+      .def_readonly("center_queries", &TrajectoryRisk::center_queries)
       .def_readonly("seconds", &TrajectoryRisk::seconds)
       .def("__repr__", [](const TrajectoryRisk& r) {
         return fmt::format("<pchekov.TrajectoryRisk total {:g}, {} waypoints>", r.total,
