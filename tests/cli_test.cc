@@ -123,7 +123,7 @@ TEST(Cli, SubproblemSolverIsIpoptOrInteriorPoint) {
     const std::string help_command =
         std::string(command).substr(0, std::string(command).find(" -"));
     const Result help = RunCli(help_command + " --help");
-    EXPECT_NE(help.out.find("--subproblem-solver TEXT:{ipopt,interior-point}=ipopt"),
+    EXPECT_NE(help.out.find("--subproblem-solver TEXT:{ipopt,interior-point}=interior-point"),
               std::string::npos)
         << help_command << "\n"
         << help.out;

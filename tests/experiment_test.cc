@@ -357,13 +357,15 @@ TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {
   EXPECT_NE(r.err.find("another configuration"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("risk.nodes 2 there, 3 now"), std::string::npos) << r.err;
   EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
-  // the subproblem solver is recorded when it is not the default Ipopt (so that folders from
-  // before the option stay valid)
-  EXPECT_EQ(ReadText(smoke_ + "/config.json").find("ipopt_subproblems"), std::string::npos);
+  // the built-in subproblem solver (the default) is recorded and Ipopt is not, so that folders
+  // made when Ipopt was the default stay valid under --subproblem-solver ipopt
+  EXPECT_NE(ReadText(smoke_ + "/config.json").find("\"ipopt_subproblems\": false"),
+            std::string::npos);
   const Result q =
-      Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--subproblem-solver interior-point"));
+      Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--subproblem-solver ipopt"));
   EXPECT_EQ(q.status, 1) << q.err;
-  EXPECT_NE(q.err.find("planner.ipopt_subproblems missing there"), std::string::npos) << q.err;
+  EXPECT_NE(q.err.find("planner.ipopt_subproblems false there, absent now"), std::string::npos)
+      << q.err;
   EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
   // the same for the control period (0: one control step per waypoint interval)
   EXPECT_EQ(ReadText(smoke_ + "/config.json").find("control_period"), std::string::npos);

@@ -41,9 +41,10 @@ struct TrajOptSettings {
                                    // of the cost
   bool whole_nlp = false;          // instead of SCO, one Ipopt NLP with exact distances per
                                    // round of constraint-set updates (slower; for comparison)
-  bool ipopt_subproblems = true;   // SCO's convex subproblems in Ipopt, as specified;
-                                   // false: the built-in sparse interior-point QP solver
-                                   // (src/qp_solver.h), nearly the same steps, 30-40x faster
+  bool ipopt_subproblems = false;  // SCO's convex subproblems in the built-in sparse
+                                   // interior-point QP solver (src/qp_solver.h); true: in
+                                   // Ipopt, as TrajOpt specifies (the same steps within
+                                   // rounding, 30-40x slower)
 };
 
 // A configuration p-Chekov wants waypoint `waypoint` to move away from (Plist).

@@ -265,7 +265,8 @@ std::string Experiment::ConfigJson() const {
         {"neighbors", s.roadmap.neighbors},
         {"edge_resolution", s.roadmap.edge_resolution},
         {"seed", s.roadmap.seed}}}};
-  // only when not the default, so that folders made before the option stay their command's
+  // the built-in solver (the default) is recorded and Ipopt is not, so that folders made when
+  // Ipopt was the default and had no key stay those of `--subproblem-solver ipopt`
   if (!t.ipopt_subproblems) j["planner"]["ipopt_subproblems"] = false;
   if (p.lqg.control_period > 0) j["lqg"]["control_period"] = p.lqg.control_period;
   return j.dump(2) + "\n";

@@ -91,8 +91,8 @@ void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s) {
   cmd.add_option_function<std::string>(
          "--subproblem-solver",
          [&s](const std::string& name) { s.ipopt_subproblems = name == "ipopt"; },
-         "TrajOpt's convex subproblems: ipopt (as the TrajOpt issue prescribes) or "
-         "interior-point (built in: nearly the same steps, 30-40x faster)")
+         "TrajOpt's convex subproblems: interior-point (built in) or ipopt (as TrajOpt "
+         "specifies: the same steps within rounding, 30-40x slower)")
       ->check(CLI::IsMember({"ipopt", "interior-point"}))
       ->default_str(s.ipopt_subproblems ? "ipopt" : "interior-point");
 }
