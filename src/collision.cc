@@ -202,6 +202,7 @@ std::vector<CollisionChecker::GeomPair> CollisionChecker::ArmPairs(
       p.g2 = p.g1 == a ? b : a;
       p.collide = mjCOLLISIONFUNC[m->geom_type[p.g1]][m->geom_type[p.g2]];
       if (!p.collide) continue;
+      p.both_arm = arm_geom[b];
       // mj_collideGeoms' margin, with the override of <option><flag override>
       p.margin = (m->opt.enableflags & mjENBL_OVERRIDE)
                      ? m->opt.o_margin
@@ -272,12 +273,14 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
   }
   home_ = HomePoses::Make(robot);
   // which arm joints move each arm geom: those on the geom's body or an ancestor of it
-  moved_by_.assign(arm_geoms_.size(), std::vector<bool>(robot.dof(), false));
+  moved_by_.assign(arm_geoms_.size(), {});
   for (size_t k = 0; k < arm_geoms_.size(); ++k) {
+    std::vector<bool> moves(robot.dof(), false);
     for (int b = m->geom_bodyid[arm_geoms_[k]]; b > 0; b = m->body_parentid[b]) {
-      for (int i = 0; i < robot.dof(); ++i) {
-        if (m->jnt_bodyid[joints_[i]] == b) moved_by_[k][i] = true;
-      }
+      for (int i = 0; i < robot.dof(); ++i) moves[i] = moves[i] || m->jnt_bodyid[joints_[i]] == b;
+    }
+    for (int i = robot.dof() - 1; i >= 0; --i) {
+      if (moves[i]) moved_by_[k].push_back(i);
     }
   }
 }
@@ -488,7 +491,7 @@ CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen:
   // pairs of two arm geoms (both move) are queried twice as far and split evenly
   mjContact con[mjMAXCONPAIR];
   for (const GeomPair& pair : pairs_) {
-    const bool both = arm_geom_[pair.g1] && arm_geom_[pair.g2];
+    const bool both = pair.both_arm;
     const int n = Collide(d, pair, both ? 2 * query_distance : query_distance, con);
     for (int i = 0; i < n; ++i) {
       const double dist = con[i].dist;
@@ -505,8 +508,7 @@ CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen:
   for (size_t k = 0; k < arm_geoms_.size(); ++k) {
     const int g = arm_geoms_[k];
     const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * g);
-    for (int i = 0; i < dof; ++i) {
-      if (!moved_by_[k][i]) continue;
+    for (int i : moved_by_[k]) {
       const int j = joints_[i];
       const Eigen::Vector3d a = Eigen::Map<const Eigen::Vector3d>(d->xanchor + 3 * j);
       const Eigen::Vector3d axis = Eigen::Map<const Eigen::Vector3d>(d->xaxis + 3 * j);
@@ -517,16 +519,14 @@ CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen:
 }
 
 double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorXd& offset,
-                                  const Eigen::VectorXd& direction) const {
-  const int dof = robot_.dof();
+                                  const Eigen::VectorXd& direction, double at_least) const {
   // the bound is increasing in every |dq_i| and |offset + t direction| <= |offset| + t |direction|,
   // so for each geom it is a quadratic c0 + c1 t + c2 t^2 in t
   double tau = std::numeric_limits<double>::infinity();
   for (int k = 0; k < region.rho.rows(); ++k) {
     double A0 = 0, A1 = 0, B00 = 0, B01 = 0, B11 = 0;
     double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|
-    for (int i = dof - 1; i >= 0; --i) {
-      if (!moved_by_[k][i]) continue;
+    for (int i : moved_by_[k]) {
       const double rho = region.rho(k, i);
       const double a = std::abs(offset[i]), b = std::abs(direction[i]);
       A0 += rho * a;
@@ -538,14 +538,17 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
       later1 += sweep_radii_[i] * b;
     }
     const double c0 = region.budget[k] - A0 - B00;
-    if (!(c0 > 0)) return 0;
+    if (!(c0 > 0)) return std::max(at_least, 0.0);
     const double c1 = A1 + B01, c2 = B11;
-    // largest t with c1 t + c2 t^2 <= c0
-    const double t = c2 > 0 ? 2 * c0 / (c1 + std::sqrt(c1 * c1 + 4 * c2 * c0))
-                            : (c1 > 0 ? c0 / c1 : std::numeric_limits<double>::infinity());
-    tau = std::min(tau, t);
+    // this geom's t, the largest with c1 t + c2 t^2 <= c0, is below at_least (the answer is
+    // at_least) or at least tau (no change) when the quadratic says so, without the root
+    auto allows = [&](double t) { return c1 * t + c2 * t * t <= c0; };
+    if (at_least > 0 && !allows(at_least)) return at_least;
+    if (std::isfinite(tau) && allows(tau)) continue;
+    tau = c2 > 0 ? 2 * c0 / (c1 + std::sqrt(c1 * c1 + 4 * c2 * c0))
+                 : (c1 > 0 ? c0 / c1 : std::numeric_limits<double>::infinity());
   }
-  return tau;
+  return std::max(at_least, tau);
 }
 
 int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,

@@ -548,7 +548,7 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
         ++queries_;
         last = checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance);
         last_q = w.q;
-        step = std::max(step, checker_.FreeStep(last, w.zero, u));
+        step = checker_.FreeStep(last, w.zero, u, step);
         if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
           ++checks_;
           if (checker_.InCollision(w.d.get(), w.q)) return true;
@@ -573,7 +573,7 @@ double RiskIntegral::CentersStep(const Segment& seg, int b, double s, const Eige
     const int c = r % 2 == 0 ? above - 1 - r / 2 : above + r / 2;
     if (c < 0 || c >= count) continue;
     w.a = w.q - centers_[seg.centers[c]].q;
-    step = std::max(step, checker_.FreeStep(centers_[seg.centers[c]].region, w.a, u));
+    step = checker_.FreeStep(centers_[seg.centers[c]].region, w.a, u, step);
   }
   return step;
 }

@@ -437,7 +437,13 @@ TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
     }
     const auto region = checker.Clearance(d.get(), q, 0.1);
     ASSERT_NEAR(region.min_distance, checker.MinDistance(q, 0.1), 1e-12);
-    const double tau = std::min(1.0, checker.FreeStep(region, offset, u));
+    const double exact = checker.FreeStep(region, offset, u);
+    // a lower limit raises the answer to it and leaves a larger one as it is
+    for (double at_least : {0.0, 0.5 * exact, exact, 2 * exact + 1e-3}) {
+      ASSERT_EQ(checker.FreeStep(region, offset, u, at_least), std::max(at_least, exact))
+          << "configuration " << k << ", at_least " << at_least;
+    }
+    const double tau = std::min(1.0, exact);
     if (tau <= 0) continue;
     ++stretches;
     for (int i = 0; i <= 50; ++i) {

@@ -94,9 +94,11 @@ class CollisionChecker {
   // infinite when direction is zero and it is). Exact bound: a point of arm geom g moves at
   // most sum_i |dq_i| rho_gi + 1/2 sum_i |dq_i| sum_{j > i} R_j |dq_j| on the straight motion
   // from region.q to region.q + dq, with R the sweep radii (only later joints move a point
-  // relative to joint i's axis), and it is in collision only after moving budget_g.
+  // relative to joint i's axis), and it is in collision only after moving budget_g. With
+  // `at_least` > 0 it returns max(at_least, tau), and stops at the first geom that shows tau is
+  // no more (a caller raising a step it already has over several regions needs no more).
   double FreeStep(const FreeRegion& region, const Eigen::VectorXd& offset,
-                  const Eigen::VectorXd& direction) const;
+                  const Eigen::VectorXd& direction, double at_least = 0) const;
 
   // Number of geom pairs c(q) tests: every arm geom against every geom MuJoCo's filters
   // (contype/conaffinity, same or parent body, <exclude>) let it collide with.
@@ -128,6 +130,7 @@ class CollisionChecker {
     int g1 = -1, g2 = -1;          // geom_type[g1] <= geom_type[g2]
     mjfCollision collide = nullptr;
     double margin = 0;             // mj_collision's margin for the pair (m)
+    bool both_arm = false;         // both geoms are the arm's (both move)
   };
 
   static std::vector<GeomPair> ArmPairs(const mjModel* m, const std::vector<bool>& arm_geom);
@@ -150,7 +153,8 @@ class CollisionChecker {
   std::vector<int> joints_;     // (dof) mjModel joint ids of the arm's joints
   std::vector<int> arm_geoms_;  // colliding arm geoms, in FreeRegion's order
   std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
-  std::vector<std::vector<bool>> moved_by_;  // [arm geom k][i]: arm joint i moves it
+  std::vector<std::vector<int>> moved_by_;  // [arm geom k]: the arm joints that move it,
+                                           // descending (FreeStep's order)
   Eigen::VectorXd sweep_radii_;
   std::unique_ptr<HomePoses> home_;  // null: ArmKinematics always runs mj_kinematics
 };
