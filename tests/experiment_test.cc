@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -200,6 +201,63 @@ TEST(ExperimentSummary, SaysWhatTheFirstPlanWasWithAnInitialHitIn) {
   EXPECT_EQ(json::parse(SummaryToJson(s)).at("initial_hit_in"), 0.04);
   EXPECT_NE(SummaryToMarkdown(s).find(hit_in), std::string::npos) << SummaryToMarkdown(s);
   EXPECT_EQ(SummaryToMarkdown(s).find(paper), std::string::npos);
+}
+
+// the calibration table bins each planner's executed plans by estimate, with the mean estimate,
+// the mean measured rate and the plans whose measured interval lies above their estimate
+TEST(ExperimentSummary, CalibrationBinsPlansByTheirEstimate) {
+  auto outcome = [](double estimate, int collisions, bool executed = true) {
+    PlannerOutcome o;
+    o.ran = o.executed = executed;
+    o.estimated_risk = estimate;
+    o.continuous = o.discrete = ClopperPearson(collisions, 100);
+    return o;
+  };
+  std::vector<CaseRecord> records(4);
+  for (CaseRecord& r : records) r.status = CaseStatus::kDone;
+  records[0].chekov = outcome(0, 0), records[0].pchekov = outcome(0, 2);
+  records[1].chekov = outcome(0.005, 3), records[1].pchekov = outcome(0.05, 5);
+  records[2].chekov = outcome(2.0, 40), records[2].pchekov = outcome(0.05, 20);
+  records[3].chekov = outcome(0.5, 0, false), records[3].pchekov = outcome(0.5, 0, false);
+  records.push_back(records[2]);
+  records.back().status = CaseStatus::kFiltered;  // not evaluated: not binned
+  const ExperimentSummary s = Summarize(records, ExperimentSettings(), PaperScenario::kPole, "t");
+  ASSERT_EQ(s.calibration.size(), 14u);  // 7 bins per planner
+  auto bin = [&](int planner, int b) { return s.calibration[7 * planner + b]; };
+  // Chekov: one plan at exactly 0, one in (0, 0.01], one above 1 whose interval is below 2
+  EXPECT_EQ(bin(0, 0).plans, 1);
+  EXPECT_EQ(bin(0, 0).high, 0);
+  EXPECT_EQ(bin(0, 1).plans, 1);
+  EXPECT_DOUBLE_EQ(bin(0, 1).mean_rate, 0.03);
+  EXPECT_EQ(bin(0, 1).above, 1);  // 3 of 100: the interval's lower end is above 0.005
+  EXPECT_EQ(bin(0, 6).plans, 1);
+  EXPECT_TRUE(std::isinf(bin(0, 6).high));
+  EXPECT_DOUBLE_EQ(bin(0, 6).mean_estimate, 2.0);
+  EXPECT_EQ(bin(0, 6).above, 0);
+  EXPECT_EQ(bin(0, 5).plans, 0);  // the unexecuted 0.5
+  EXPECT_TRUE(std::isnan(bin(0, 5).mean_estimate));
+  // p-Chekov: 2 of 100 at an estimate of 0, and two plans at 0.05 of which 20 of 100 is above
+  EXPECT_EQ(bin(1, 0).plans, 1);
+  EXPECT_EQ(bin(1, 0).above, 1);
+  EXPECT_EQ(bin(1, 3).plans, 2);
+  EXPECT_DOUBLE_EQ(bin(1, 3).low, 0.03);
+  EXPECT_DOUBLE_EQ(bin(1, 3).high, 0.1);
+  EXPECT_DOUBLE_EQ(bin(1, 3).mean_estimate, 0.05);
+  EXPECT_DOUBLE_EQ(bin(1, 3).mean_rate, 0.125);
+  EXPECT_EQ(bin(1, 3).above, 1);
+  int plans = 0;
+  for (const CalibrationBin& b : s.calibration) plans += b.plans;
+  EXPECT_EQ(plans, 6);
+  const std::string md = SummaryToMarkdown(s);
+  EXPECT_NE(md.find("| p-Chekov | (0.03, 0.1] | 2 | 0.0500 | 0.1250 | 1 |"), std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| deterministic Chekov | > 1 | 1 | 2.0000 | 0.4000 | 0 |"), std::string::npos)
+      << md;
+  EXPECT_EQ(md.find("| (0.3, 1] |"), std::string::npos) << "empty bins are left out";
+  const json j = json::parse(SummaryToJson(s)).at("calibration");
+  ASSERT_EQ(j.size(), 14u);
+  EXPECT_TRUE(j[6].at("high").is_null());
+  EXPECT_EQ(j[10].at("measured_interval_above_estimate"), 1);
 }
 
 // a results folder given relative to the working directory: gnuplot runs in a temporary folder

@@ -173,6 +173,20 @@ struct TableRow {
   bool percent = false;  // value and paper are fractions shown as percentages
 };
 
+// The two planners of a case, as the summary names them.
+inline constexpr const char* kPlannerNames[2] = {"deterministic Chekov", "p-Chekov"};
+
+// Calibration: one planner's executed plans whose estimated total risk (the risk mode's) falls
+// in [low, high] (low == high == 0: estimated at exactly 0; otherwise low < estimate <= high),
+// against their measured collision rates in the same mode.
+struct CalibrationBin {
+  std::string planner;       // "deterministic Chekov" or "p-Chekov"
+  double low = 0, high = 0;  // high may be infinite: union sums exceed 1
+  int plans = 0;
+  double mean_estimate = 0, mean_rate = 0;  // NaN when no plan
+  int above = 0;  // plans whose measured interval lies wholly above their estimate
+};
+
 // The summary of a results folder.
 struct ExperimentSummary {
   std::string scene;
@@ -202,9 +216,14 @@ struct ExperimentSummary {
   double path_length_ratio = 0;            // mean p-Chekov / Chekov path length (both planned)
   int pchekov_no_plan = 0;                 // evaluated cases where p-Chekov had no trajectory
   int pchekov_time_limit = 0;              // ... whose plan hit a time limit
+  std::vector<CalibrationBin> calibration;  // per planner, by estimate (kCalibrationEdges)
   std::vector<std::string> plots;          // figures written next to the summary (set by the
                                            // caller from WritePlots; listed only when written)
 };
+
+// The calibration bins' upper edges: an estimate of exactly 0, then (0, 0.01], ..., (0.3, 1],
+// and above 1.
+inline constexpr double kCalibrationEdges[] = {0, 0.01, 0.03, 0.1, 0.3, 1};
 
 // The table from the records (any order) of an experiment with `settings` in the scene called
 // `scene_name`, with the paper's figures of `scenario` beside it.

@@ -21,7 +21,6 @@
 namespace pchekov {
 namespace {
 
-const char* kPlanners[2] = {"deterministic Chekov", "p-Chekov"};
 const char* kColors[2] = {"#d62728", "#1f77b4"};
 
 // a temporary folder inside `dir`, removed with everything in it at destruction
@@ -93,7 +92,11 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
   const TempDir tmp(dir);
   const std::string& t = tmp.path();
   std::ostringstream gp;
-  gp << "set terminal pngcairo size 900,560 font 'sans,11'\nset encoding utf8\n";
+  auto terminal = [&](int width) {
+    gp << "set terminal pngcairo size " << width << ",560 font 'sans,11'\n";
+  };
+  terminal(900);
+  gp << "set encoding utf8\n";
   std::vector<std::string> outputs;
   auto begin_plot = [&](const std::string& name) {
     gp << "reset\nset output '" << name << "'\nset grid\n";
@@ -120,7 +123,7 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
       Write(t + "/" + file, data);
       series += std::string(series.empty() ? "" : ", ") + "'" + file +
                 "' using 1:2 with steps lw 2 lc rgb '" + kColors[k] + "' title " +
-                Quote(kPlanners[k]);
+                Quote(kPlannerNames[k]);
     }
     begin_plot("planning_time.png");
     gp << "set logscale x\nset xlabel 'planning time (s)'\nset ylabel 'fraction of cases'\n"
@@ -167,15 +170,19 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
        << fmt::format(
               "plot 'rates.dat' using ($1-{0:g}):2:({1:g}) with boxes lc rgb '{2}' title {3}, "
               "'rates.dat' using ($1+{0:g}):3:({1:g}) with boxes lc rgb '{4}' title {5}\n",
-              w / 4, w / 2, kColors[0], Quote(kPlanners[0]), kColors[1], Quote(kPlanners[1]));
+              w / 4, w / 2, kColors[0], Quote(kPlannerNames[0]), kColors[1], Quote(kPlannerNames[1]));
   }
 
-  // calibration: estimated total risk against the measured rate of the same mode
+  // calibration: estimated total risk against the measured rate of the same mode, one panel
+  // per planner, each on its own axes (Chekov's union sums reach far past p-Chekov's risks)
   {
-    std::string series;
-    double right = 0.2, top = 0.2;  // the estimate is a sum of risks and may exceed 1
+    terminal(1300);
+    begin_plot("calibration.png");
+    gp << "set multiplot layout 1,2 title "
+       << Quote("Predicted vs measured risk, " + summary.scene_name) << "\n";
     for (int k = 0; k < 2; ++k) {
       std::string data;
+      double right = 0.02, top = 0.02;
       for (const CaseRecord* r : done) {
         const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
         if (!o.executed) continue;
@@ -184,22 +191,20 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
         right = std::max(right, o.estimated_risk);
         top = std::max(top, measured);
       }
-      if (data.empty()) continue;
       const std::string file = fmt::format("calibration_{}.dat", k);
-      Write(t + "/" + file, data);
-      series += std::string(series.empty() ? "" : ", ") + "'" + file +
-                "' using 1:2 with points pt 7 ps 1 lc rgb '" + kColors[k] + "' title " +
-                Quote(kPlanners[k]);
+      Write(t + "/" + file, data.empty() ? "0 0\n" : data);
+      const double range = 1.05 * std::max(right, top);
+      gp << "set xlabel 'estimated " << pc << " risk'\nset ylabel 'measured " << pc
+         << " collision rate (" << summary.runs << " runs)'\n"
+         << fmt::format("set xrange [0:{0:g}]\nset yrange [0:{1:g}]\nset key top left\n", range,
+                        std::min(range, 1.0))
+         << "set title " << Quote(kPlannerNames[k]) << "\n"
+         << "plot x with lines dt 2 lc 'black' title 'measured = estimated', '" << file
+         << "' using 1:2 with points pt 7 ps 0.8 lc rgb '" << kColors[k] << "' "
+         << (data.empty() ? "notitle" : "title 'plans'") << "\n";
     }
-    right *= 1.05;
-    top = std::min(1.05 * top, 1.0);
-    begin_plot("calibration.png");
-    gp << "set xlabel 'estimated " << pc << " risk (planner)'\nset ylabel 'measured " << pc
-       << " collision rate (" << summary.runs << " runs)'\n"
-       << fmt::format("set xrange [0:{:g}]\nset yrange [0:{:g}]\nset key top left\n", right, top)
-       << "set title " << Quote("Predicted vs measured risk, " + summary.scene_name) << "\n"
-       << "plot x with lines dt 2 lc 'black' title 'measured = estimated'"
-       << (series.empty() ? "" : ", " + series) << "\n";
+    gp << "unset multiplot\nset output\n";
+    terminal(900);
   }
 
   // the breakdown of p-Chekov's cases

@@ -75,6 +75,43 @@ std::string Format(double v, bool percent) {
   return percent ? fmt::format("{:.2f}%", 100 * v) : fmt::format("{:.2f}", v);
 }
 
+// the executed plans of both planners by estimate, in the risk mode's measured rate
+std::vector<CalibrationBin> Calibrate(const std::vector<const CaseRecord*>& done,
+                                      bool discrete) {
+  constexpr int kEdges = sizeof(kCalibrationEdges) / sizeof(kCalibrationEdges[0]);
+  std::vector<CalibrationBin> bins;
+  for (int k = 0; k < 2; ++k) {
+    for (int b = 0; b <= kEdges; ++b) {
+      CalibrationBin bin;
+      bin.planner = kPlannerNames[k];
+      bin.low = b == 0 ? 0 : kCalibrationEdges[b - 1];
+      bin.high = b < kEdges ? kCalibrationEdges[b] : std::numeric_limits<double>::infinity();
+      Stat estimate, rate;
+      for (const CaseRecord* r : done) {
+        const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+        const double e = o.estimated_risk;
+        const bool in = b == 0 ? e == 0 : e > bin.low && e <= bin.high;
+        if (!o.executed || !in) continue;
+        const CollisionRate& measured = discrete ? o.discrete : o.continuous;
+        estimate.Add(e);
+        rate.Add(measured.rate);
+        bin.above += measured.lower > e;
+      }
+      bin.plans = estimate.n;
+      bin.mean_estimate = estimate.Mean();
+      bin.mean_rate = rate.Mean();
+      bins.push_back(bin);
+    }
+  }
+  return bins;
+}
+
+std::string BinLabel(const CalibrationBin& b) {
+  if (b.high == 0) return "0";
+  if (std::isinf(b.high)) return fmt::format("> {:g}", b.low);
+  return fmt::format("({:g}, {:g}]", b.low, b.high);
+}
+
 }  // namespace
 
 PaperScenario PaperScenarioOf(const Robot& robot) {
@@ -198,6 +235,7 @@ ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
   s.chekov_satisfaction = frac(chekov_satisfied);
   s.satisfied_mean_rate_over_chance = group_rate[0][0].Mean() / s.chance;
   s.path_length_ratio = c_length.n && c_length.sum > 0 ? p_length.sum / c_length.sum : kNaN;
+  s.calibration = Calibrate(done, s.risk_mode == ToString(RiskMode::kDiscrete));
   return s;
 }
 
@@ -221,6 +259,16 @@ std::string SummaryToJson(const ExperimentSummary& s) {
     breakdown[names[b]] = Number(ours[b]);
     paper[names[b]] = Number(s.paper_breakdown[b]);
   }
+  json calibration = json::array();
+  for (const CalibrationBin& b : s.calibration) {
+    calibration.push_back({{"planner", b.planner},
+                           {"low", b.low},
+                           {"high", Number(b.high)},
+                           {"plans", b.plans},
+                           {"mean_estimate", Number(b.mean_estimate)},
+                           {"mean_rate", Number(b.mean_rate)},
+                           {"measured_interval_above_estimate", b.above}});
+  }
   const json j = {
       {"scene", s.scene},
       {"scene_name", s.scene_name},
@@ -242,6 +290,7 @@ std::string SummaryToJson(const ExperimentSummary& s) {
         {"path_length_ratio_pchekov_over_chekov", Number(s.path_length_ratio)},
         {"pchekov_no_plan", s.pchekov_no_plan},
         {"pchekov_time_limit", s.pchekov_time_limit}}},
+      {"calibration", calibration},
       {"plots", s.plots}};
   return j.dump(2) + "\n";
 }
@@ -307,6 +356,19 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
       Format(s.median_planning_chekov, false), Format(s.median_planning_pchekov, false),
       Format(s.chekov_satisfaction, true), Format(s.satisfied_mean_rate_over_chance, true),
       Format(s.path_length_ratio, false), s.pchekov_no_plan, s.pchekov_time_limit);
+  md += fmt::format(
+      "\n## Calibration ({} risk)\n\n"
+      "Executed plans by their estimated total risk, against their measured collision rates "
+      "({} runs each; high: plans whose rate's 95% interval lies wholly above their estimate). "
+      "An estimate above 1 is a union sum, not a probability.\n\n"
+      "| planner | estimate | plans | mean estimate | mean measured rate | high |\n"
+      "|---|---|---:|---:|---:|---:|\n",
+      s.risk_mode, s.runs);
+  for (const CalibrationBin& b : s.calibration) {
+    if (b.plans == 0) continue;
+    md += fmt::format("| {} | {} | {} | {:.4f} | {:.4f} | {} |\n", b.planner, BinLabel(b), b.plans,
+                      b.mean_estimate, b.mean_rate, b.above);
+  }
   if (!s.plots.empty()) {
     md += "\nPlots:";
     for (size_t i = 0; i < s.plots.size(); ++i) md += (i ? ", " : " ") + s.plots[i];
