@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -21,6 +22,20 @@ void CheckWeight(double w, const std::string& field, bool positive) {
 }
 
 Eigen::MatrixXd Symmetrized(const Eigen::MatrixXd& X) { return 0.5 * (X + X.transpose()); }
+
+// a factor C with C C^T = X for a symmetric positive semi-definite X; rounding-level negative
+// eigenvalues count as 0
+Eigen::MatrixXd SquareRootFactor(const Eigen::MatrixXd& X) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Symmetrized(X));
+  const Eigen::VectorXd root = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  return eigen.eigenvectors() * root.asDiagonal();
+}
+
+void CheckStep(int j, int steps, const char* caller) {
+  if (j < 0 || j >= steps) {
+    throw Error(fmt::format("LqgResult::{}: control step {} outside [0, {})", caller, j, steps));
+  }
+}
 
 }  // namespace
 
@@ -70,6 +85,70 @@ Eigen::MatrixXd LqgResult::PositionCovariance(int t) const {
 std::vector<Eigen::MatrixXd> LqgResult::PositionCovariances() const {
   std::vector<Eigen::MatrixXd> out;
   for (int t = 0; t < size(); ++t) out.push_back(PositionCovariance(t));
+  return out;
+}
+
+Eigen::MatrixXd LqgResult::CrossCovariance(int k, int j) const {
+  CheckStep(k, control_steps(), "CrossCovariance");
+  CheckStep(j, control_steps(), "CrossCovariance");
+  if (k < j) return CrossCovariance(j, k).transpose();
+  Eigen::MatrixXd C = R[j];
+  for (int i = j + 1; i <= k; ++i) C = F[i] * C;
+  return C;
+}
+
+Eigen::MatrixXd LqgResult::StateCrossCovariance(int s, int t) const {
+  if (s < 0 || s >= size() || t < 0 || t >= size()) {
+    throw Error(fmt::format("LqgResult::StateCrossCovariance: waypoints {} and {} must be in [0, {})",
+                            s, t, size()));
+  }
+  const Eigen::Index n = A.rows();
+  return CrossCovariance(s * substeps, t * substeps).topLeftCorner(n, n);
+}
+
+int LqgResult::InputSize() const {
+  const int n = static_cast<int>(A.rows());
+  return n + (control_steps() - 1) * static_cast<int>(noise_factor.rows());
+}
+
+Eigen::MatrixXd LqgResult::SampleDeviations(const Eigen::Ref<const Eigen::VectorXd>& z) const {
+  if (z.size() != InputSize()) {
+    throw Error(fmt::format("LqgResult::SampleDeviations: z must have InputSize() = {} entries, got {}",
+                            InputSize(), z.size()));
+  }
+  const Eigen::Index n = A.rows(), w = noise_factor.rows();
+  const int J = control_steps();
+  Eigen::MatrixXd y = Eigen::MatrixXd::Zero(2 * n, J);
+  y.col(0).head(n).noalias() = initial_factor * z.head(n);
+  for (int j = 1; j < J; ++j) {
+    y.col(j).noalias() = F[j] * y.col(j - 1);
+    y.col(j).noalias() += G[j] * (noise_factor * z.segment(n + (j - 1) * w, w));
+  }
+  return y;
+}
+
+Eigen::VectorXd LqgResult::DeviationAt(const Eigen::MatrixXd& y, double time) const {
+  const Eigen::Index n = A.rows(), dof = B.cols();
+  const int J = control_steps();
+  if (y.rows() != 2 * n || y.cols() != J) {
+    throw Error(fmt::format("LqgResult::DeviationAt: y must be {} x {} (SampleDeviations), got {} x {}",
+                            2 * n, J, y.rows(), y.cols()));
+  }
+  if (J == 1) return y.col(0).head(n);
+  const double dc = dt / substeps;  // control step (s)
+  const int j = std::clamp(static_cast<int>(std::floor(time / dc)), 0, J - 2);
+  const double s = std::clamp(time - j * dc, 0.0, dc);
+  const Eigen::VectorXd xb = y.col(j).head(n);
+  const Eigen::VectorXd u = L[j] * y.col(j).tail(n);
+  const Eigen::VectorXd m = y.col(j + 1).head(n) - A * xb - B * u;  // the step's process noise
+  // cubic hermite basis from 0 to (m_pos, m_vel) over the step, and its derivative
+  const double r = s / dc;
+  const double h01 = r * r * (3 - 2 * r), h11 = dc * r * r * (r - 1);
+  const double d01 = 6 * r * (1 - r) / dc, d11 = r * (3 * r - 2);
+  Eigen::VectorXd out(n);
+  out.head(dof) = xb.head(dof) + s * xb.tail(dof) + 0.5 * s * s * u + h01 * m.head(dof) +
+                  h11 * m.tail(dof);
+  out.tail(dof) = xb.tail(dof) + s * u + d01 * m.head(dof) + d11 * m.tail(dof);
   return out;
 }
 
@@ -157,9 +236,13 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
   R0.topLeftCorner(n, n) = out.P[0];
   out.R.reserve(J);
   out.R.push_back(R0);
+  out.F.assign(1, Eigen::MatrixXd());
+  out.G.assign(1, Eigen::MatrixXd());
   Eigen::MatrixXd noise_cov = Eigen::MatrixXd::Zero(n + m, n + m);  // diag(M, N)
   noise_cov.topLeftCorner(n, n) = out.M;
   noise_cov.bottomRightCorner(m, m) = out.N;
+  out.initial_factor = SquareRootFactor(out.P[0]);
+  out.noise_factor = SquareRootFactor(noise_cov);
   for (int t = 1; t < J; ++t) {
     const Eigen::MatrixXd& K = out.K[t];
     const Eigen::MatrixXd KHA = K * out.H[t] * A;
@@ -172,6 +255,8 @@ LqgResult ComputeLqgMp(const Robot& robot, const Trajectory& trajectory, const N
     G.bottomRightCorner(n, m) = K;
     out.R.push_back(
         Symmetrized(F * out.R[t - 1] * F.transpose() + G * noise_cov * G.transpose()));
+    out.F.push_back(std::move(F));
+    out.G.push_back(std::move(G));
   }
 
   double max_std = 0;

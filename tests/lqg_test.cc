@@ -1,6 +1,7 @@
 #include "pchekov/lqg.h"
 
 #include <gtest/gtest.h>
+#include <spdlog/fmt/fmt.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -670,6 +671,172 @@ TEST(NoiseModel, ScaledMultipliesStdsAndTheDensityBySquare) {
       FAIL() << "expected pchekov::Error for " << bad;
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find("positive and finite"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// --- the joint distribution of the whole motion ---------------------------------------------
+
+// a noise model whose transient matters, with distinct values per joint
+NoiseModel TransientNoise() {
+  NoiseModel noise = NoiseModel::Default(7);
+  noise.initial_position_std << 0.02, 0.01, 0.03, 0.015, 0.01, 0.02, 0.025;
+  noise.initial_velocity_std << 0.01, 0.02, 0.01, 0.03, 0.02, 0.01, 0.02;
+  return noise;
+}
+
+// control-step pairs (k, j), k >= j, that the joint checks look at: neighbours, far apart, the
+// whole motion
+std::vector<std::pair<int, int>> StepPairs(int J) {
+  return {{1, 0}, {J / 2, J / 2 - 1}, {J / 2, 0}, {J - 1, J / 2}, {J - 1, 0}, {J - 1, J - 2}};
+}
+
+// the empirical cross-covariances E[y_k y_j^T] of `draws` (each 28 x J, zero mean) against
+// CrossCovariance, entry by entry within 5.5 standard errors sqrt((C_kk(a,a) C_jj(b,b) +
+// C(a,b)^2) / n) of a Gaussian product's mean; about 4700 entries, so a false alarm has
+// probability ~1e-4
+void ExpectCrossCovariancesMatch(const LqgResult& lqg, const std::vector<Eigen::MatrixXd>& draws,
+                                 const std::string& what) {
+  const int J = lqg.control_steps();
+  const double n = static_cast<double>(draws.size());
+  std::vector<std::pair<int, int>> pairs = StepPairs(J);
+  pairs.push_back({J / 2, J / 2});
+  for (const auto& [k, j] : pairs) {
+    Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(28, 28);
+    for (const Eigen::MatrixXd& y : draws) sum.noalias() += y.col(k) * y.col(j).transpose();
+    const Eigen::MatrixXd empirical = sum / n;
+    const Eigen::MatrixXd C = lqg.CrossCovariance(k, j);
+    for (int a = 0; a < 28; ++a) {
+      for (int b = 0; b < 28; ++b) {
+        const double se = std::sqrt((lqg.R[k](a, a) * lqg.R[j](b, b) + C(a, b) * C(a, b)) / n);
+        ASSERT_LE(std::abs(empirical(a, b) - C(a, b)), 5.5 * se + 1e-15)
+            << what << ": steps " << k << "," << j << " entry " << a << "," << b
+            << ": empirical " << empirical(a, b) << " predicted " << C(a, b);
+      }
+    }
+  }
+}
+
+// the linear closed loop simulated on its own (as in ExpectCovarianceMatchesMonteCarlo): the
+// true deviation, noisy observations, the Kalman filter and the LQR, at every control step
+std::vector<Eigen::MatrixXd> SimulateClosedLoop(const LqgResult& lqg, int count,
+                                                std::uint64_t seed) {
+  const int n = 14, m = static_cast<int>(lqg.N.rows()), J = lqg.control_steps();
+  const Eigen::MatrixXd sqrt_m = SquareRoot(lqg.M), sqrt_n = SquareRoot(lqg.N);
+  const Eigen::MatrixXd sqrt_r0 = SquareRoot(lqg.R[0].topLeftCorner(n, n));
+  GaussianSampler gauss(seed);
+  std::vector<Eigen::MatrixXd> out;
+  for (int s = 0; s < count; ++s) {
+    Eigen::MatrixXd y(2 * n, J);
+    Eigen::VectorXd x = sqrt_r0 * gauss.Standard(n), xh = Eigen::VectorXd::Zero(n);
+    for (int t = 0; t < J; ++t) {
+      if (t > 0) {
+        const Eigen::VectorXd u = lqg.L[t - 1] * xh;
+        x = lqg.A * x + lqg.B * u + sqrt_m * gauss.Standard(n);
+        const Eigen::VectorXd z = lqg.H[t] * x + sqrt_n * gauss.Standard(m);
+        const Eigen::VectorXd prior = lqg.A * xh + lqg.B * u;
+        xh = prior + lqg.K[t] * (z - lqg.H[t] * prior);
+      }
+      y.col(t) << x, xh;
+    }
+    out.push_back(std::move(y));
+  }
+  return out;
+}
+
+// draws through the library's sampler from independent standard normal inputs
+std::vector<Eigen::MatrixXd> SamplerDraws(const LqgResult& lqg, int count, std::uint64_t seed) {
+  GaussianSampler gauss(seed);
+  std::vector<Eigen::MatrixXd> out;
+  for (int s = 0; s < count; ++s) out.push_back(lqg.SampleDeviations(gauss.Standard(lqg.InputSize())));
+  return out;
+}
+
+TEST(LqgJointDistribution, CrossCovarianceMatchesMonteCarloOfClosedLoop) {
+  const Robot& robot = ProbeArm();
+  for (double period : {0.0, 0.07}) {
+    LqgSettings settings;
+    settings.control_period = period;
+    const LqgResult lqg = ComputeLqgMp(robot, ProbeTrajectory(8, 0.2), TransientNoise(), settings);
+    EXPECT_EQ(lqg.substeps, period > 0 ? 3 : 1);
+    ExpectCrossCovariancesMatch(lqg, SimulateClosedLoop(lqg, 20000, 777),
+                                fmt::format("closed loop, control_period {}", period));
+  }
+}
+
+TEST(LqgJointDistribution, SamplerMatchesMarginalAndCrossCovariances) {
+  const Robot& robot = ProbeArm();
+  for (double period : {0.0, 0.07}) {
+    LqgSettings settings;
+    settings.control_period = period;
+    const LqgResult lqg = ComputeLqgMp(robot, ProbeTrajectory(8, 0.2), TransientNoise(), settings);
+    const int J = lqg.control_steps();
+    EXPECT_EQ(lqg.InputSize(), 14 + (J - 1) * (14 + 13));
+    const std::vector<Eigen::MatrixXd> draws = SamplerDraws(lqg, 20000, 4242);
+    ExpectCrossCovariancesMatch(lqg, draws, fmt::format("sampler, control_period {}", period));
+    // every marginal R_j as a whole: relative frobenius error of a 20000-sample covariance
+    for (int j = 0; j < J; ++j) {
+      Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(28, 28);
+      for (const Eigen::MatrixXd& y : draws) sum.noalias() += y.col(j) * y.col(j).transpose();
+      EXPECT_LT(RelativeError(sum / 20000.0, lqg.R[j]), 0.05) << "step " << j;
+    }
+  }
+}
+
+// the cross-covariance is the recursion's: symmetric in its arguments, R on the diagonal, the
+// waypoint form a block of the step form
+TEST(LqgJointDistribution, CrossCovarianceStructure) {
+  LqgSettings settings;
+  settings.control_period = 0.1;
+  const LqgResult lqg =
+      ComputeLqgMp(ProbeArm(), ProbeTrajectory(6, 0.2), TransientNoise(), settings);
+  ASSERT_EQ(lqg.substeps, 2);
+  const int J = lqg.control_steps();
+  ASSERT_EQ(static_cast<int>(lqg.F.size()), J);
+  EXPECT_EQ(lqg.CrossCovariance(3, 3), lqg.R[3]);
+  EXPECT_EQ(lqg.CrossCovariance(2, 7), lqg.CrossCovariance(7, 2).transpose());
+  EXPECT_LT(RelativeError(lqg.CrossCovariance(4, 3), lqg.F[4] * lqg.R[3]), 1e-14);
+  EXPECT_EQ(lqg.StateCrossCovariance(3, 1), lqg.CrossCovariance(6, 2).topLeftCorner(14, 14));
+  EXPECT_EQ(lqg.StateCrossCovariance(2, 2), lqg.StateCovariance(2));
+  EXPECT_THROW(lqg.CrossCovariance(J, 0), Error);
+  EXPECT_THROW(lqg.CrossCovariance(0, -1), Error);
+  EXPECT_THROW(lqg.StateCrossCovariance(6, 0), Error);
+  EXPECT_THROW(lqg.SampleDeviations(Eigen::VectorXd::Zero(lqg.InputSize() - 1)), Error);
+  EXPECT_THROW(lqg.DeviationAt(Eigen::MatrixXd::Zero(28, J - 1), 0.1), Error);
+}
+
+// between control steps: the double integrator under the step's feedback, plus the hermite
+// bridge of its process noise; exactly the quadratic without process noise, and continuous
+TEST(LqgJointDistribution, DeviationBetweenStepsFollowsTheClosedLoop) {
+  LqgSettings settings;
+  settings.control_period = 0.1;
+  NoiseModel quiet = TransientNoise();
+  quiet.acceleration_psd.setZero();
+  for (const NoiseModel& noise : {TransientNoise(), quiet}) {
+    const LqgResult lqg = ComputeLqgMp(ProbeArm(), ProbeTrajectory(6, 0.2), noise, settings);
+    const double dc = lqg.dt / lqg.substeps;
+    GaussianSampler gauss(99);
+    const Eigen::MatrixXd y = lqg.SampleDeviations(gauss.Standard(lqg.InputSize()));
+    for (int j = 0; j + 1 < lqg.control_steps(); ++j) {
+      const Eigen::VectorXd xb = y.col(j).head(14), next = y.col(j + 1).head(14);
+      EXPECT_LT((lqg.DeviationAt(y, j * dc) - xb).norm(), 1e-14) << "step " << j;
+      EXPECT_LT((lqg.DeviationAt(y, (j + 1) * dc - 1e-13) - next).norm(), 1e-9) << "step " << j;
+      const Eigen::VectorXd u = lqg.L[j] * y.col(j).tail(14);
+      const Eigen::VectorXd m = next - lqg.A * xb - lqg.B * u;
+      if (noise.acceleration_psd.maxCoeff() == 0) {
+        EXPECT_LT(m.norm(), 1e-14);
+      }
+      for (double r : {0.25, 0.5, 0.8}) {
+        const double s = r * dc;
+        Eigen::VectorXd expected(14);
+        expected.head(7) = xb.head(7) + s * xb.tail(7) + 0.5 * s * s * u +
+                           (3 * r * r - 2 * r * r * r) * m.head(7) +
+                           dc * (r * r * r - r * r) * m.tail(7);
+        expected.tail(7) = xb.tail(7) + s * u + 6 * r * (1 - r) / dc * m.head(7) +
+                           (3 * r * r - 2 * r) * m.tail(7);
+        EXPECT_LT((lqg.DeviationAt(y, j * dc + s) - expected).norm(), 1e-12)
+            << "step " << j << " r " << r;
+      }
     }
   }
 }

@@ -51,6 +51,11 @@ struct LqgResult {
   std::vector<Eigen::MatrixXd> K;  // (J) Kalman gains (2dof x m); K_0 = 0 (no observation)
   std::vector<Eigen::MatrixXd> P;  // (J) Kalman filter error covariances after the update
   std::vector<Eigen::MatrixXd> R;  // (J) covariances (4dof x 4dof) of [xb_j; xh_j]
+  // The closed loop y_j = F_j y_{j-1} + G_j w_j of y_j = [xb_j; xh_j], w_j ~ N(0, diag(M, N)):
+  std::vector<Eigen::MatrixXd> F;  // (J) (4dof x 4dof); F[0] empty (no step before step 0)
+  std::vector<Eigen::MatrixXd> G;  // (J) (4dof x (2dof + m)); G[0] empty
+  Eigen::MatrixXd initial_factor;  // (2dof x 2dof) C0 with C0 C0^T = P[0], the cov of xb_0
+  Eigen::MatrixXd noise_factor;    // ((2dof + m) square) W with W W^T = diag(M, N)
 
   // Waypoints T (0 when empty).
   int size() const { return R.empty() ? 0 : (control_steps() - 1) / substeps + 1; }
@@ -62,6 +67,27 @@ struct LqgResult {
   Eigen::MatrixXd PositionCovariance(int t) const;
   // PositionCovariance(t) for every waypoint, in order.
   std::vector<Eigen::MatrixXd> PositionCovariances() const;
+
+  // Cov(y_k, y_j) (4dof x 4dof) between control steps k and j: F_k ... F_{j+1} R_j for k > j,
+  // R_k for k = j, Cov(y_j, y_k)^T for k < j. Throws pchekov::Error for a step outside [0, J).
+  Eigen::MatrixXd CrossCovariance(int k, int j) const;
+  // Cov(xb at waypoint s, xb at waypoint t) (2dof x 2dof): the true-state block of the above.
+  Eigen::MatrixXd StateCrossCovariance(int s, int t) const;
+
+  // Standard normal inputs one deviation trajectory takes: 2dof for xb_0, then 2dof + m for
+  // the noise w_j of each later step.
+  int InputSize() const;
+  // One draw of every step's y_j (4dof x J) from the joint Gaussian of the whole motion, from
+  // `z` (InputSize() standard normals, e.g. a Monte Carlo or Sobol point): y_0 = [C0 z_0; 0],
+  // y_j = F_j y_{j-1} + G_j W z_j. Throws pchekov::Error for a wrong size.
+  Eigen::MatrixXd SampleDeviations(const Eigen::Ref<const Eigen::VectorXd>& z) const;
+  // The true deviation [dq; dqd] (2dof) of such a draw `y` at `time` (s, clamped to the
+  // motion): within step j -> j + 1, s seconds in, the double integrator under the step's
+  // feedback u = L_j xh_j, dq_j + s dqd_j + s^2/2 u, plus the conditional mean of the step's
+  // process noise m = xb_{j+1} - A xb_j - B u given its end value (cubic Hermite from 0 to m),
+  // so that it reaches xb_{j+1} at the step's end (equivalently: the cubic Hermite between
+  // xb_j and xb_{j+1}). Throws pchekov::Error for a wrong size.
+  Eigen::VectorXd DeviationAt(const Eigen::MatrixXd& y, double time) const;
 };
 
 // LQG-MP along `trajectory` (T >= 2 waypoints of robot's arm), at its control steps: H_j from
