@@ -1,9 +1,11 @@
 #include "pchekov/evaluation.h"
 
-#include <boost/math/special_functions/beta.hpp>
 #include <spdlog/fmt/fmt.h>
 
+#include <tuple>
+
 #include "pchekov/error.h"
+#include "pchekov/quadrature.h"
 
 namespace pchekov {
 
@@ -16,16 +18,11 @@ CollisionRate ClopperPearson(int collisions, int runs, double confidence) {
   if (!(confidence > 0 && confidence < 1)) {
     throw Error(fmt::format("ClopperPearson: confidence {:g} must be in (0, 1)", confidence));
   }
-  const double tail = 0.5 * (1 - confidence);
   CollisionRate r;
+  std::tie(r.lower, r.upper) = BinomialInterval(collisions, runs, confidence);
   r.collisions = collisions;
   r.runs = runs;
   r.rate = static_cast<double>(collisions) / runs;
-  // beta quantiles: lower = B(tail; x, n - x + 1), upper = B(1 - tail; x + 1, n - x)
-  r.lower = collisions == 0 ? 0.0 : boost::math::ibeta_inv(collisions, runs - collisions + 1, tail);
-  r.upper = collisions == runs
-                ? 1.0
-                : boost::math::ibeta_inv(collisions + 1, runs - collisions, 1 - tail);
   return r;
 }
 

@@ -4,6 +4,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <boost/math/distributions/normal.hpp>
+#include <boost/math/distributions/students_t.hpp>
+#include <boost/math/special_functions/beta.hpp>
 #include <boost/random/sobol.hpp>
 #include <cmath>
 #include <limits>
@@ -154,6 +156,29 @@ Eigen::MatrixXd RandomNormalPoints(int dim, int count, std::uint64_t seed) {
     }
   }
   return y;
+}
+
+std::pair<double, double> BinomialInterval(int successes, int trials, double confidence) {
+  if (trials < 1 || successes < 0 || successes > trials) {
+    throw Error(fmt::format(
+        "BinomialInterval: need 0 <= successes <= trials and trials >= 1, got {} of {}",
+        successes, trials));
+  }
+  if (!(confidence > 0 && confidence < 1)) {
+    throw Error(fmt::format("BinomialInterval: confidence {:g} must be in (0, 1)", confidence));
+  }
+  const double tail = 0.5 * (1 - confidence);
+  // beta quantiles: lower = B(tail; x, n - x + 1), upper = B(1 - tail; x + 1, n - x)
+  const double lower =
+      successes == 0 ? 0.0 : boost::math::ibeta_inv(successes, trials - successes + 1, tail);
+  const double upper = successes == trials
+                           ? 1.0
+                           : boost::math::ibeta_inv(successes + 1, trials - successes, 1 - tail);
+  return {lower, upper};
+}
+
+double StudentTQuantile(double p, double dof) {
+  return boost::math::quantile(boost::math::students_t_distribution<double, NoThrow>(dof), p);
 }
 
 }  // namespace pchekov

@@ -1,9 +1,11 @@
 // Integration rules for expectations over a standard normal: Gauss-Hermite quadrature, the
-// normal CDF and its inverse, and randomized Sobol points for quasi-Monte Carlo.
+// normal CDF and its inverse, randomized Sobol points for quasi-Monte Carlo, and the
+// confidence intervals of sampled estimates.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace pchekov {
@@ -46,5 +48,14 @@ Eigen::MatrixXd SobolNormalPoints(int dim, int count, std::uint64_t seed);
 // depend on the standard library's distributions. Throws pchekov::Error for dim < 1 or a
 // negative count.
 Eigen::MatrixXd RandomNormalPoints(int dim, int count, std::uint64_t seed);
+
+// The Clopper-Pearson (exact binomial) interval {lower, upper} of `successes` out of `trials`
+// at two-sided `confidence`: beta quantiles, lower = 0 at 0 successes, upper = 1 at `trials`.
+// Throws pchekov::Error unless 0 <= successes <= trials, trials >= 1, confidence in (0, 1).
+std::pair<double, double> BinomialInterval(int successes, int trials, double confidence);
+
+// The p-quantile of Student's t with `dof` degrees of freedom (p in (0, 1), dof > 0; not
+// validated).
+double StudentTQuantile(double p, double dof);
 
 }  // namespace pchekov
