@@ -9,7 +9,9 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <random>
 #include <string>
+#include <tuple>
 
 #include "parallel.h"
 #include "pchekov/error.h"
@@ -30,6 +32,10 @@ constexpr int kMaxThreads = 1024;
 constexpr double kCenterSpacing = 0.02;
 // most straight pieces a segment's spline is split into
 constexpr int kMaxPieces = 16;
+// most straight pieces one control step of a sampled whole motion is split into
+constexpr int kMaxStepPieces = 64;
+// most inputs a QMC point takes from the Sobol sequence (SobolPoints' limit); the rest are random
+constexpr int kMaxSobolInputs = 1000;
 
 // sigma = L L^T with L lower triangular; columns of zero-variance directions are zero
 struct Factor {
@@ -371,19 +377,27 @@ class RiskIntegral {
     for (size_t k = 0; k < segs_.size(); ++k) seg_points_[k] = &points_.Get(segs_[k].mask);
   }
 
-  void PlaceClearanceCenters();
+  void PlaceClearanceCenters(bool full_reach = false);
   void CheckWaypointNodes();
   void CheckSegmentNodes();
   TrajectoryRisk Sums() const;
+  // whole-motion samples: which of the deviation draws (columns of z) collide
+  std::vector<char> CheckMotionSamples(const LqgResult& lqg, const Eigen::MatrixXd& z);
+  long collision_checks() const { return checks_; }
+  long distance_queries() const { return queries_; }
 
  private:
   void PlaceSegmentCenters(Segment& seg, double max_query);
   bool WaypointNodeCollides(long i, Worker& w);
   bool SegmentNodeCollides(long i, Worker& w);
   bool PiecesCollide(const std::vector<Eigen::VectorXd>& boundary);
-  bool WalkCollides(const Segment& seg, const std::vector<Eigen::VectorXd>& boundary, Worker& w);
-  double CentersStep(const Segment& seg, int b, double s, const Eigen::VectorXd& u, double spacing,
-                     double step, Worker& w) const;
+  bool WalkCollides(const Segment& seg, const std::vector<Eigen::VectorXd>& boundary,
+                    const std::vector<double>& boundary_s, Worker& w);
+  double CentersStep(const Segment& seg, const std::vector<double>& boundary_s, int b, double s,
+                     const Eigen::VectorXd& u, double spacing, double step, Worker& w) const;
+  bool MotionCollides(const LqgResult& lqg, const Eigen::MatrixXd& y, Worker& w);
+  void MotionPolyline(const LqgResult& lqg, const Eigen::MatrixXd& y, int t,
+                      std::vector<Eigen::VectorXd>& boundary, std::vector<double>& boundary_s) const;
 
   const CollisionChecker& checker_;
   const Trajectory& trajectory_;
@@ -403,17 +417,21 @@ class RiskIntegral {
   std::vector<Center> centers_;  // every waypoint mean, then nominal states along the segments
   std::vector<long> wp_offset_, seg_offset_;  // first node of each waypoint and segment
   std::vector<char> wp_hit_, seg_hit_;        // per node
+  std::vector<Eigen::VectorXd> step_q_, step_qd_;  // whole motion: nominal state per control step
   std::atomic<long> checks_{0}, skipped_{0}, queries_{0}, center_queries_{0};
 };
 
 // clearance centres: every waypoint mean, and nominal states along each segment, each with
-// its distance query
-void RiskIntegral::PlaceClearanceCenters() {
+// its distance query; a waypoint's looks as far as its nodes reach, or with `full_reach` as
+// far as the segments' centres
+void RiskIntegral::PlaceClearanceCenters(bool full_reach) {
   const double max_query = checker_.settings().max_query_distance;
   for (int t = 0; t < T_; ++t) {
     const PointSet& p = *wp_points_[t];
     const double reach =
-        (radii_.asDiagonal() * (factors_[t].L * p.y).cwiseAbs()).colwise().sum().maxCoeff();
+        full_reach
+            ? max_query
+            : (radii_.asDiagonal() * (factors_[t].L * p.y).cwiseAbs()).colwise().sum().maxCoeff();
     centers_.push_back({trajectory_.q[t], std::min(max_query, reach + kClearanceSafety), {}});
   }
   for (Segment& seg : segs_) PlaceSegmentCenters(seg, max_query);
@@ -504,7 +522,7 @@ bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
   const long i0 = wp_offset_[t] + points_.Project(j, seg.mask, factors_[t].mask);
   const long i1 = wp_offset_[t + 1] + points_.Project(j, seg.mask, factors_[t + 1].mask);
   if (wp_hit_[i0] || wp_hit_[i1]) return true;
-  return WalkCollides(seg, boundary, w);
+  return WalkCollides(seg, boundary, seg.s, w);
 }
 
 // the reference: each piece checked at CheckEdge's states
@@ -521,8 +539,8 @@ bool RiskIntegral::PiecesCollide(const std::vector<Eigen::VectorXd>& boundary) {
 // from the clearance at its start; where that stretch is shorter than the edge resolution,
 // states are checked at the resolution's spacing, as CheckEdge does.
 bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::VectorXd>& boundary,
-                                Worker& w) {
-  const int P = static_cast<int>(seg.s.size()) - 1;
+                                const std::vector<double>& boundary_s, Worker& w) {
+  const int P = static_cast<int>(boundary_s.size()) - 1;
   const double resolution = settings_.edge_resolution;
   long edge_states = 0, evaluated = 0;
   // the node's last clearance query: its proof may reach past the end of a piece into the next
@@ -542,7 +560,7 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
         w.a = w.q - last_q;
         step = checker_.FreeStep(last, w.a, u);
       }
-      step = CentersStep(seg, b, s, u, spacing, step, w);
+      step = CentersStep(seg, boundary_s, b, s, u, spacing, step, w);
       if (step < spacing) {
         ++evaluated;
         ++queries_;
@@ -561,11 +579,12 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
   return false;
 }
 
-// `step` raised by the clearance centres nearest to w.q's position along the segment, nearest
-// first, until it reaches `spacing`
-double RiskIntegral::CentersStep(const Segment& seg, int b, double s, const Eigen::VectorXd& u,
-                                 double spacing, double step, Worker& w) const {
-  const double at = seg.s[b] + s * (seg.s[b + 1] - seg.s[b]);
+// `step` raised by the clearance centres nearest to w.q's position along the segment (piece b
+// of the polyline with boundaries at boundary_s), nearest first, until it reaches `spacing`
+double RiskIntegral::CentersStep(const Segment& seg, const std::vector<double>& boundary_s, int b,
+                                 double s, const Eigen::VectorXd& u, double spacing, double step,
+                                 Worker& w) const {
+  const double at = boundary_s[b] + s * (boundary_s[b + 1] - boundary_s[b]);
   const int above = static_cast<int>(
       std::upper_bound(seg.center_s.begin(), seg.center_s.end(), at) - seg.center_s.begin());
   const int count = static_cast<int>(seg.centers.size());
@@ -601,6 +620,85 @@ TrajectoryRisk RiskIntegral::Sums() const {
   risk.distance_queries = queries_;
   risk.center_queries = center_queries_;
   return risk;
+}
+
+// whole-motion samples, in parallel, written by index
+std::vector<char> RiskIntegral::CheckMotionSamples(const LqgResult& lqg, const Eigen::MatrixXd& z) {
+  const int J = lqg.control_steps(), S = lqg.substeps;
+  step_q_.resize(J);
+  step_qd_.resize(J);
+  for (int j = 0; j < J; ++j) {
+    if (j % S == 0) {
+      step_q_[j] = trajectory_.q[j / S];
+      step_qd_[j] = trajectory_.qd[j / S];
+    } else {
+      const TrajectoryPoint p = Sample(trajectory_, j * (lqg.dt / S));
+      step_q_[j] = p.q;
+      step_qd_[j] = p.qd;
+    }
+  }
+  std::vector<char> hit(z.cols(), 0);
+  internal::ParallelFor(z.cols(), threads_, 1, worker_, [&](Worker& w, long i) {
+    stop_.Check(caller_);
+    hit[i] = MotionCollides(lqg, lqg.SampleDeviations(z.col(i)), w);
+  });
+  return hit;
+}
+
+// one sampled motion (y: SampleDeviations): its waypoint states, then its segments' polylines
+bool RiskIntegral::MotionCollides(const LqgResult& lqg, const Eigen::MatrixXd& y, Worker& w) {
+  const int dof = checker_.robot().dof();
+  for (int t = 0; t < T_; ++t) {
+    w.a = y.col(t * lqg.substeps).head(dof);
+    if (settings_.shortcut && checker_.FreeStep(centers_[t].region, w.a, w.zero) > 0) continue;
+    w.q = trajectory_.q[t] + w.a;
+    ++checks_;
+    if (checker_.InCollision(w.d.get(), w.q)) return true;
+  }
+  std::vector<Eigen::VectorXd> boundary;
+  std::vector<double> boundary_s;
+  for (int t = 0; t + 1 < T_; ++t) {
+    MotionPolyline(lqg, y, t, boundary, boundary_s);
+    if (settings_.shortcut ? WalkCollides(segs_[t], boundary, boundary_s, w)
+                           : PiecesCollide(boundary)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// segment t of a sampled motion as a polyline: per control step, the cubic hermite through its
+// end states (nominal + deviation; the curve of LqgResult::DeviationAt) in the fewest equal
+// pieces whose chords stay within edge_resolution / 2 of it (sweep bound of h^2 / 8 max |c''|,
+// c'' linear over the step so largest at an end)
+void RiskIntegral::MotionPolyline(const LqgResult& lqg, const Eigen::MatrixXd& y, int t,
+                                  std::vector<Eigen::VectorXd>& boundary,
+                                  std::vector<double>& boundary_s) const {
+  const int S = lqg.substeps, dof = checker_.robot().dof();
+  const double h = lqg.dt / S, tolerance = 0.5 * settings_.edge_resolution;
+  boundary.clear();
+  boundary_s.clear();
+  for (int k = 0; k < S; ++k) {
+    const int j = t * S + k;
+    const Eigen::VectorXd qa = step_q_[j] + y.col(j).head(dof);
+    const Eigen::VectorXd va = step_qd_[j] + y.col(j).segment(dof, dof);
+    const Eigen::VectorXd qb = step_q_[j + 1] + y.col(j + 1).head(dof);
+    const Eigen::VectorXd vb = step_qd_[j + 1] + y.col(j + 1).segment(dof, dof);
+    const Eigen::VectorXd c0 = (6 * (qb - qa) - h * (4 * va + 2 * vb)) / (h * h);
+    const Eigen::VectorXd c1 = (6 * (qa - qb) + h * (2 * va + 4 * vb)) / (h * h);
+    const double bound = h * h / 8 * radii_.dot(c0.cwiseAbs().cwiseMax(c1.cwiseAbs()));
+    const int pieces = std::clamp(static_cast<int>(std::ceil(std::sqrt(bound / tolerance))), 1,
+                                  kMaxStepPieces);
+    for (int i = 0; i < pieces; ++i) {
+      const double r = static_cast<double>(i) / pieces;
+      const double h00 = (1 + 2 * r) * (1 - r) * (1 - r), h10 = r * (1 - r) * (1 - r);
+      const double h01 = r * r * (3 - 2 * r), h11 = r * r * (r - 1);
+      boundary.push_back(h00 * qa + h10 * h * va + h01 * qb + h11 * h * vb);
+      boundary_s.push_back((k + r) / S);
+    }
+  }
+  boundary.push_back(step_q_[(t + 1) * S] + y.col((t + 1) * S).head(dof));
+  boundary_s.push_back(1.0);
 }
 
 // the whole estimate: waypoint risks for every waypoint, segment risks when `segments`
@@ -652,6 +750,116 @@ TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
       "clearance bound), {} distance queries, {:.3f} s",
       trajectory.size(), ToString(settings.estimator), ToString(settings.mode), risk.total,
       risk.collision_checks, risk.skipped_checks, risk.distance_queries, risk.seconds);
+  return risk;
+}
+
+namespace {
+
+// the lqg belongs to the trajectory, and the settings ask for an interval the samples can give
+void ValidateMotion(const CollisionChecker& checker, const Trajectory& trajectory,
+                    const LqgResult& lqg, const MotionRiskSettings& s, const std::string& caller) {
+  const int dof = checker.robot().dof(), J = lqg.control_steps();
+  if (lqg.size() != trajectory.size() || lqg.B.cols() != dof || lqg.dt != trajectory.dt ||
+      static_cast<int>(lqg.F.size()) != J || static_cast<int>(lqg.L.size()) != J - 1 ||
+      lqg.noise_factor.size() == 0) {
+    throw Error(fmt::format(
+        "{}: the LQG-MP result ({} waypoints, {} joints, dt {:g}) is not ComputeLqgMp's for this "
+        "trajectory ({} waypoints, {} joints, dt {:g}); compute it on the same trajectory",
+        caller, lqg.size(), lqg.B.cols(), lqg.dt, trajectory.size(), dof, trajectory.dt));
+  }
+  if (s.estimator == RiskEstimator::kGaussHermite) {
+    throw Error(caller + ": settings.estimator must be mc or qmc, got gh");
+  }
+  if (!(s.confidence > 0 && s.confidence < 1)) {
+    throw Error(fmt::format("{}: settings.confidence {:g} must be in (0, 1)", caller,
+                            s.confidence));
+  }
+  // fewest samples whose zero count bounds the risk below 1/2
+  const double needed = std::ceil(std::log(0.5 * (1 - s.confidence)) / std::log(0.5));
+  if (s.samples < needed || s.samples > kMaxPoints) {
+    throw Error(fmt::format("{}: settings.samples = {} must be in {}..{} for a {:g}% interval",
+                            caller, s.samples, needed, kMaxPoints, 100 * s.confidence));
+  }
+  if (s.estimator == RiskEstimator::kQuasiMonteCarlo &&
+      (s.replicates < 2 || s.samples % s.replicates != 0)) {
+    throw Error(fmt::format(
+        "{}: settings.replicates = {} must be >= 2 and divide settings.samples = {}", caller,
+        s.replicates, s.samples));
+  }
+}
+
+// standard normal inputs (dim x samples): independent draws, or `replicates` digital shifts of
+// the same Sobol points (the inputs past kMaxSobolInputs drawn at random with each shift)
+Eigen::MatrixXd MotionInputs(int dim, const MotionRiskSettings& s) {
+  if (s.estimator == RiskEstimator::kMonteCarlo) return RandomNormalPoints(dim, s.samples, s.seed);
+  const int per = s.samples / s.replicates, sobol = std::min(dim, kMaxSobolInputs);
+  Eigen::MatrixXd z(dim, s.samples);
+  std::mt19937_64 rng(s.seed);
+  for (int r = 0; r < s.replicates; ++r) {
+    const std::uint64_t shift = rng(), rest = rng();
+    z.block(0, r * per, sobol, per) = SobolNormalPoints(sobol, per, shift);
+    if (dim > sobol) z.block(sobol, r * per, dim - sobol, per) = RandomNormalPoints(dim - sobol, per, rest);
+  }
+  return z;
+}
+
+// the estimate and its interval from which samples collide
+void SetInterval(const std::vector<char>& hit, const MotionRiskSettings& s, MotionRisk& risk) {
+  risk.samples = static_cast<int>(hit.size());
+  risk.collisions = static_cast<int>(std::count(hit.begin(), hit.end(), 1));
+  risk.estimate = static_cast<double>(risk.collisions) / risk.samples;
+  std::tie(risk.lower, risk.upper) = BinomialInterval(risk.collisions, risk.samples, s.confidence);
+  if (s.estimator != RiskEstimator::kQuasiMonteCarlo) return;
+  const int R = s.replicates, per = risk.samples / R;
+  std::vector<double> mean(R, 0.0);
+  for (int i = 0; i < risk.samples; ++i) mean[i / per] += hit[i] ? 1.0 / per : 0.0;
+  double square = 0;
+  for (double m : mean) square += (m - risk.estimate) * (m - risk.estimate);
+  // replicates that all agree give no spread: keep the pooled count's interval
+  if (!(square > 1e-300)) return;
+  const double half = StudentTQuantile(0.5 + 0.5 * s.confidence, R - 1) *
+                      std::sqrt(square / (R - 1) / R);
+  risk.lower = std::max(0.0, risk.estimate - half);
+  risk.upper = std::min(1.0, risk.estimate + half);
+}
+
+}  // namespace
+
+MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory& trajectory,
+                              const LqgResult& lqg, const MotionRiskSettings& settings,
+                              const Context& context) {
+  const auto start = Clock::now();
+  const std::string caller = "EstimateMotionRisk";
+  const int dof = checker.robot().dof();
+  // the segment walk's settings: one point per waypoint (unused), the motion's resolution
+  RiskSettings walk;
+  walk.estimator = RiskEstimator::kMonteCarlo;
+  walk.samples = 1;
+  walk.edge_resolution = settings.edge_resolution;
+  walk.shortcut = settings.shortcut;
+  ValidateSettings(walk, dof, caller);
+  ValidateMotion(checker, trajectory, lqg, settings, caller);
+  const std::vector<Eigen::MatrixXd> covariances = lqg.PositionCovariances();
+  ValidateTrajectory(trajectory, covariances, dof, true, caller);
+  if (context.threads < 0 || context.threads > kMaxThreads) {
+    throw Error(fmt::format("{}: context.threads must be in 0..{}, got {}", caller, kMaxThreads,
+                            context.threads));
+  }
+  RiskIntegral integral(checker, trajectory, covariances, walk, true, caller, context);
+  if (settings.shortcut) integral.PlaceClearanceCenters(true);
+  const std::vector<char> hit =
+      integral.CheckMotionSamples(lqg, MotionInputs(lqg.InputSize(), settings));
+  MotionRisk risk;
+  SetInterval(hit, settings, risk);
+  risk.collision_checks = integral.collision_checks();
+  risk.distance_queries = integral.distance_queries();
+  risk.seconds = Since(start);
+  spdlog::debug(
+      "motion risk: {} waypoints, {} {} samples, {} collide: {:.4g} in [{:.4g}, {:.4g}], {} "
+      "collision checks, {} distance queries, {:.3f} s",
+      trajectory.size(), risk.samples, ToString(settings.estimator), risk.collisions,
+      risk.estimate, risk.lower, risk.upper, risk.collision_checks, risk.distance_queries,
+      risk.seconds);
   return risk;
 }
 

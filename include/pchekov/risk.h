@@ -9,6 +9,7 @@
 
 #include "pchekov/collision.h"
 #include "pchekov/context.h"
+#include "pchekov/lqg.h"
 #include "pchekov/path.h"
 
 namespace pchekov {
@@ -92,5 +93,46 @@ TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
                                       const std::vector<Eigen::MatrixXd>& covariances,
                                       const RiskSettings& settings,
                                       const Context& context = {});
+
+// The whole motion's collision probability: P(the arm collides at any time along it).
+struct MotionRiskSettings {
+  RiskEstimator estimator = RiskEstimator::kQuasiMonteCarlo;  // kMonteCarlo or kQuasiMonteCarlo
+  int samples = 1024;             // deviation trajectories, over all replicates
+  int replicates = 16;            // QMC: independent random shifts of samples / replicates points
+  double confidence = 0.95;       // two-sided level of the interval
+  std::uint64_t seed = 1;         // of the draws or the shifts
+  double edge_resolution = 0.01;  // between waypoints, as RiskSettings::edge_resolution (m)
+  bool shortcut = true;           // as RiskSettings::shortcut
+};
+
+struct MotionRisk {
+  double estimate = 0;       // fraction of the sampled motions that collide
+  double lower = 0;          // its interval at settings.confidence
+  double upper = 0;
+  int samples = 0;
+  int collisions = 0;        // sampled motions that collide
+  long collision_checks = 0;  // c(q) evaluations made
+  long distance_queries = 0;  // CollisionChecker::Clearance calls
+  double seconds = 0;
+};
+
+// P(collision anywhere along `trajectory`) executed under `lqg` (ComputeLqgMp on it): each
+// sample is a whole deviation trajectory drawn by lqg.SampleDeviations (Monte Carlo: seeded
+// independent draws; QMC: `replicates` randomly shifted Sobol sets, at most the first 1000
+// inputs quasi-random and the rest random), added to the nominal spline with the deviation
+// between control steps of lqg.DeviationAt, and checked at every waypoint and continuously
+// between them (the fewest straight pieces per control step within edge_resolution / 2 of the
+// curve, walked as EstimateTrajectoryRisk's segments are). Interval: Monte Carlo,
+// Clopper-Pearson on the count; QMC, Student's t on the replicate means, or Clopper-Pearson on
+// the pooled count when the replicates all agree (e.g. all 0). It covers the sampling error
+// only, not the linearized model's. Parallel over samples on the context's threads; the result
+// does not depend on the thread count. Throws pchekov::Error for an lqg of another trajectory
+// (sizes, dt), estimator kGaussHermite, samples too few for the interval asked (at least
+// log(tail) / log(1/2) so that no collisions bound the risk below 1/2, and for QMC a multiple
+// of replicates >= 2), a confidence outside (0, 1) or a bad edge_resolution; pchekov::Stopped
+// when the context's termination is reached.
+MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory& trajectory,
+                              const LqgResult& lqg, const MotionRiskSettings& settings = {},
+                              const Context& context = {});
 
 }  // namespace pchekov
