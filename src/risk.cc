@@ -755,9 +755,9 @@ TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
 
 namespace {
 
-// the lqg belongs to the trajectory, and the settings ask for an interval the samples can give
+// the lqg belongs to the trajectory
 void ValidateMotion(const CollisionChecker& checker, const Trajectory& trajectory,
-                    const LqgResult& lqg, const MotionRiskSettings& s, const std::string& caller) {
+                    const LqgResult& lqg, const std::string& caller) {
   const int dof = checker.robot().dof(), J = lqg.control_steps();
   if (lqg.size() != trajectory.size() || lqg.B.cols() != dof || lqg.dt != trajectory.dt ||
       static_cast<int>(lqg.F.size()) != J || static_cast<int>(lqg.L.size()) != J - 1 ||
@@ -767,6 +767,15 @@ void ValidateMotion(const CollisionChecker& checker, const Trajectory& trajector
         "trajectory ({} waypoints, {} joints, dt {:g}); compute it on the same trajectory",
         caller, lqg.size(), lqg.B.cols(), lqg.dt, trajectory.size(), dof, trajectory.dt));
   }
+}
+
+}  // namespace
+
+// the settings ask for an interval the samples can give
+void ValidateMotionRiskSettings(const MotionRiskSettings& s, const std::string& caller) {
+  RiskSettings walk;
+  walk.edge_resolution = s.edge_resolution;
+  ValidateSettings(walk, 1, caller);
   if (s.estimator == RiskEstimator::kGaussHermite) {
     throw Error(caller + ": settings.estimator must be mc or qmc, got gh");
   }
@@ -788,6 +797,8 @@ void ValidateMotion(const CollisionChecker& checker, const Trajectory& trajector
   }
 }
 
+namespace {
+
 // standard normal inputs (dim x samples): independent draws, or `replicates` digital shifts of
 // the same Sobol points (the inputs past kMaxSobolInputs drawn at random with each shift)
 Eigen::MatrixXd MotionInputs(int dim, const MotionRiskSettings& s) {
@@ -806,6 +817,7 @@ Eigen::MatrixXd MotionInputs(int dim, const MotionRiskSettings& s) {
 // the estimate and its interval from which samples collide
 void SetInterval(const std::vector<char>& hit, const MotionRiskSettings& s, MotionRisk& risk) {
   risk.samples = static_cast<int>(hit.size());
+  risk.confidence = s.confidence;
   risk.collisions = static_cast<int>(std::count(hit.begin(), hit.end(), 1));
   risk.estimate = static_cast<double>(risk.collisions) / risk.samples;
   std::tie(risk.lower, risk.upper) = BinomialInterval(risk.collisions, risk.samples, s.confidence);
@@ -837,8 +849,9 @@ MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory&
   walk.samples = 1;
   walk.edge_resolution = settings.edge_resolution;
   walk.shortcut = settings.shortcut;
+  ValidateMotionRiskSettings(settings, caller);
   ValidateSettings(walk, dof, caller);
-  ValidateMotion(checker, trajectory, lqg, settings, caller);
+  ValidateMotion(checker, trajectory, lqg, caller);
   const std::vector<Eigen::MatrixXd> covariances = lqg.PositionCovariances();
   ValidateTrajectory(trajectory, covariances, dof, true, caller);
   if (context.threads < 0 || context.threads > kMaxThreads) {

@@ -109,6 +109,7 @@ struct MotionRisk {
   double estimate = 0;       // fraction of the sampled motions that collide
   double lower = 0;          // its interval at settings.confidence
   double upper = 0;
+  double confidence = 0;     // the interval's level
   int samples = 0;
   int collisions = 0;        // sampled motions that collide
   long collision_checks = 0;  // c(q) evaluations made
@@ -134,5 +135,9 @@ struct MotionRisk {
 MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory& trajectory,
                               const LqgResult& lqg, const MotionRiskSettings& settings = {},
                               const Context& context = {});
+
+// Throws pchekov::Error naming `caller` for the settings EstimateMotionRisk refuses, for
+// callers that refuse them before expensive work.
+void ValidateMotionRiskSettings(const MotionRiskSettings& settings, const std::string& caller);
 
 }  // namespace pchekov
