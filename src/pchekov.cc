@@ -39,6 +39,9 @@ void CheckSettings(const PChekovSettings& s) {
   if (s.max_iterations < 1) {
     throw Error(fmt::format("PChekov: max_iterations must be >= 1, got {}", s.max_iterations));
   }
+  if (s.trajectory_risk.samples != 0) {
+    ValidateMotionRiskSettings(s.trajectory_risk, "PChekov: trajectory_risk");
+  }
   if (s.screen_samples < 0) {
     throw Error(fmt::format("PChekov: screen_samples must be >= 0, got {}", s.screen_samples));
   }
@@ -51,6 +54,16 @@ struct Assessment {
   LqgResult lqg;
   TrajectoryRisk risk;
 };
+
+// the whole-motion risk of the plan returned, unless settings turn it off
+MotionRisk TrajectoryRiskOf(const CollisionChecker& checker, const Trajectory& trajectory,
+                            const LqgResult& lqg, const PChekovSettings& s,
+                            const Context& context) {
+  if (s.trajectory_risk.samples == 0 || trajectory.size() < 2 || lqg.size() != trajectory.size()) {
+    return {};
+  }
+  return EstimateMotionRisk(checker, trajectory, lqg, s.trajectory_risk, context);
+}
 
 // TrajOpt queries distances up to the checker's max_query_distance: hit-in distances stop
 // growing a millimetre short of what that allows
@@ -162,6 +175,8 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
                                ToString(settings.risk.mode), a.risk.total, settings.chance);
   result.lqg = std::move(a.lqg);
   result.risk = std::move(a.risk);
+  result.trajectory_risk =
+      TrajectoryRiskOf(checker, plan.trajectory, result.lqg, settings, context);
   result.seconds = Since(t0);
   return result;
 }
@@ -538,6 +553,8 @@ PChekovResult PlanLoop::Finish(PChekovStatus status, std::string message) {
     message = too_risky_ + "; " + message + (met ? "; that meets chance" : "");
     status = met ? PChekovStatus::kSuccess : PChekovStatus::kStartOrGoalTooRisky;
   }
+  result_.trajectory_risk =
+      TrajectoryRiskOf(checker_, result_.plan.trajectory, result_.lqg, s_, risk_context_);
   result_.status = status;
   result_.message = std::move(message);
   result_.seconds = Elapsed();

@@ -102,6 +102,7 @@ PlanFile MakePlanFile(const Robot& robot, const PChekovResult& result,
   }
   plan.total_risk = result.risk.total;
   plan.chance_constraint_met = result.status == PChekovStatus::kSuccess;
+  plan.trajectory_risk = result.trajectory_risk;
   return plan;
 }
 
@@ -175,8 +176,38 @@ std::string PlanToJson(const PlanFile& plan) {
     out["lqr_gains"] = ToJson(plan.lqr_gains);
     out["kalman_gains"] = ToJson(plan.kalman_gains);
   }
+  if (plan.trajectory_risk.samples > 0) {
+    const MotionRisk& m = plan.trajectory_risk;
+    out["trajectory_risk"] = {{"estimate", m.estimate},
+                              {"interval", {m.lower, m.upper}},
+                              {"confidence", m.confidence},
+                              {"samples", m.samples}};
+  }
   return out.dump(1) + "\n";
 }
+
+namespace {
+
+// the optional whole-motion risk: 0 <= lower <= estimate <= upper <= 1, samples >= 1
+MotionRisk ReadTrajectoryRisk(const internal::JsonReader& r, const json& in) {
+  const json& t = r.Field(in, "trajectory_risk", "");
+  MotionRisk m;
+  m.estimate = r.Number(t, "estimate", "trajectory_risk.");
+  const std::vector<double> interval = r.Numbers(t, "interval", "trajectory_risk.");
+  if (interval.size() != 2) r.Fail("trajectory_risk.interval", "must be [lower, upper]");
+  m.lower = interval[0];
+  m.upper = interval[1];
+  m.confidence = r.Number(t, "confidence", "trajectory_risk.");
+  m.samples = r.Integer(t, "samples", "trajectory_risk.");
+  if (!(0 <= m.lower && m.lower <= m.estimate && m.estimate <= m.upper && m.upper <= 1)) {
+    r.Fail("trajectory_risk", "needs 0 <= interval[0] <= estimate <= interval[1] <= 1");
+  }
+  if (m.samples < 1) r.Fail("trajectory_risk.samples", "must be >= 1");
+  if (!(m.confidence > 0 && m.confidence < 1)) r.Fail("trajectory_risk.confidence", "must be in (0, 1)");
+  return m;
+}
+
+}  // namespace
 
 PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   const json in = internal::ParseJson(text, source);
@@ -254,6 +285,7 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
     if (iterations[k].contains("screened")) it.screened = r.Bool(iterations[k], "screened", where);
     plan.iterations.push_back(std::move(it));
   }
+  if (in.contains("trajectory_risk")) plan.trajectory_risk = ReadTrajectoryRisk(r, in);
   if (!in.contains("noise")) return plan;  // written without uncertainty
 
   // uncertainty: all or nothing

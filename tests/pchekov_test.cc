@@ -60,6 +60,18 @@ TEST(ReallocateRisk, BadInputNamesTheProblem) {
 
 TEST(PChekov, RejectsBadSettings) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  {
+    PChekovSettings s;
+    s.trajectory_risk.samples = 5;  // too few for a 95% interval
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+      FAIL() << "accepted trajectory_risk.samples 5";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("trajectory_risk: settings.samples = 5"),
+                std::string::npos)
+          << e.what();
+    }
+  }
   for (double chance : {0.0, 1.0, -0.5, 2.0}) {
     PChekovSettings s;
     s.chance = chance;
@@ -421,6 +433,12 @@ TEST(PChekov, DefaultSettingsMeetTheChanceConstraintWhereDeterministicChekovDoes
                                                         r.lqg.PositionCovariances(), settings.risk);
     EXPECT_EQ(again.segment, r.risk.segment);
     EXPECT_EQ(again.total, r.risk.total);
+    // the whole motion's risk of the plan returned, beside the segments' union bound
+    EXPECT_EQ(r.trajectory_risk.samples, 1024);
+    EXPECT_LE(r.trajectory_risk.lower, r.trajectory_risk.estimate);
+    EXPECT_LE(r.trajectory_risk.estimate, r.trajectory_risk.upper);
+    std::printf("p-chekov whole-motion risk %.4f [%.4f, %.4f]\n", r.trajectory_risk.estimate,
+                r.trajectory_risk.lower, r.trajectory_risk.upper);
     std::printf("deterministic risk %.4f; p-chekov risk %.4f after %zu iterations, %.2f s\n",
                 det.risk.total, r.risk.total, r.iterations.size(), r.seconds);
     if (++met == 2) return;
@@ -468,6 +486,35 @@ TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   ASSERT_NE(key, std::string::npos);
   old.erase(key, std::string("\"screened\": true,").size());
   EXPECT_FALSE(PlanFromJson(old, "plan.json").iterations[0].screened);
+
+  // the whole motion's risk: estimated with the settings' samples, within its interval, saved
+  const MotionRisk& m = r.trajectory_risk;
+  ASSERT_EQ(m.samples, settings.trajectory_risk.samples);
+  EXPECT_LE(m.lower, m.estimate);
+  EXPECT_LE(m.estimate, m.upper);
+  EXPECT_EQ(m.confidence, 0.95);
+  EXPECT_EQ(back.trajectory_risk.estimate, m.estimate);
+  EXPECT_EQ(back.trajectory_risk.lower, m.lower);
+  EXPECT_EQ(back.trajectory_risk.upper, m.upper);
+  EXPECT_EQ(back.trajectory_risk.confidence, m.confidence);
+  EXPECT_EQ(back.trajectory_risk.samples, m.samples);
+  // not estimated: not written, and a plan without it reads as not estimated
+  PlanFile none = plan;
+  none.trajectory_risk = {};
+  const std::string none_text = PlanToJson(none);
+  EXPECT_EQ(none_text.find("trajectory_risk"), std::string::npos);
+  EXPECT_EQ(PlanFromJson(none_text, "plan.json").trajectory_risk.samples, 0);
+  // an estimate outside its interval names the field
+  PlanFile outside = plan;
+  outside.trajectory_risk.lower = 0.5;
+  outside.trajectory_risk.estimate = 0.4;
+  outside.trajectory_risk.upper = 0.6;
+  try {
+    PlanFromJson(PlanToJson(outside), "plan.json");
+    FAIL() << "accepted an estimate below its interval";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'trajectory_risk'"), std::string::npos) << e.what();
+  }
 
   // a covariance of the wrong shape names its field
   std::string text = PlanToJson(plan);

@@ -35,6 +35,9 @@ struct PChekovSettings {
   // only add its own cost.
   int screen_samples = 0;
   double screen_factor = 2.0;  // >= 1
+  // the returned plan's whole-motion risk (EstimateMotionRisk, risk's threads); samples 0:
+  // not estimated. Reported beside the segment risks, which keep guiding the allocation.
+  MotionRiskSettings trajectory_risk;
 };
 
 // The screen's risk settings (settings.risk with QMC and screen_samples), or nullopt when the
@@ -78,6 +81,7 @@ struct PChekovResult {
   NoiseModel noise;            // the noise model assumed: the robot's (Robot::noise())
   LqgResult lqg;               // LQG-MP along plan.trajectory
   TrajectoryRisk risk;         // its risks
+  MotionRisk trajectory_risk;  // its whole-motion risk (samples 0: not estimated)
   std::vector<double> bound;   // the final allocation (same indexing as iterations' risk)
   std::vector<PChekovIteration> iterations;
   double seconds = 0;          // total wall-clock time

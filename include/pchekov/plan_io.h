@@ -46,6 +46,9 @@ struct PlanFile {
   bool chance_constraint_met = false;         // every risk within its bound (so total <= chance)
   std::string pchekov_status;                 // ToString(PChekovStatus) of the risk assessment
   std::vector<PChekovIteration> iterations;   // p-Chekov's iteration log
+  // the whole motion's collision probability with its interval (EstimateMotionRisk): estimate,
+  // lower, upper, confidence, samples are saved; samples 0: not estimated, not written
+  MotionRisk trajectory_risk;
 };
 
 // The saved form of a Chekov result for `robot`'s scene (no uncertainty fields).

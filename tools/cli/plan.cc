@@ -40,6 +40,11 @@ void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
       ToString(s.risk.mode), ToString(s.risk.estimator), r.risk.total, s.chance,
       r.status == PChekovStatus::kSuccess ? "met" : "NOT met", r.iterations.size(),
       r.iterations.size() == 1 ? "" : "s", r.seconds);
+  const MotionRisk& m = r.trajectory_risk;
+  if (m.samples > 0) {
+    fmt::print("whole-motion risk ({} samples): {:.4f}, {:g}% interval [{:.4f}, {:.4f}], {:.3f} s\n",
+               m.samples, m.estimate, 100 * m.confidence, m.lower, m.upper, m.seconds);
+  }
 }
 
 int RunPlan(PlanOptions o) {
