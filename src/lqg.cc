@@ -99,8 +99,8 @@ Eigen::MatrixXd LqgResult::CrossCovariance(int k, int j) const {
 
 Eigen::MatrixXd LqgResult::StateCrossCovariance(int s, int t) const {
   if (s < 0 || s >= size() || t < 0 || t >= size()) {
-    throw Error(fmt::format("LqgResult::StateCrossCovariance: waypoints {} and {} must be in [0, {})",
-                            s, t, size()));
+    throw Error(fmt::format(
+        "LqgResult::StateCrossCovariance: waypoints {} and {} must be in [0, {})", s, t, size()));
   }
   const Eigen::Index n = A.rows();
   return CrossCovariance(s * substeps, t * substeps).topLeftCorner(n, n);
@@ -113,8 +113,9 @@ int LqgResult::InputSize() const {
 
 Eigen::MatrixXd LqgResult::SampleDeviations(const Eigen::Ref<const Eigen::VectorXd>& z) const {
   if (z.size() != InputSize()) {
-    throw Error(fmt::format("LqgResult::SampleDeviations: z must have InputSize() = {} entries, got {}",
-                            InputSize(), z.size()));
+    throw Error(
+        fmt::format("LqgResult::SampleDeviations: z must have InputSize() = {} entries, got {}",
+                    InputSize(), z.size()));
   }
   const Eigen::Index n = A.rows(), w = noise_factor.rows();
   const int J = control_steps();
@@ -131,8 +132,9 @@ Eigen::VectorXd LqgResult::DeviationAt(const Eigen::MatrixXd& y, double time) co
   const Eigen::Index n = A.rows(), dof = B.cols();
   const int J = control_steps();
   if (y.rows() != 2 * n || y.cols() != J) {
-    throw Error(fmt::format("LqgResult::DeviationAt: y must be {} x {} (SampleDeviations), got {} x {}",
-                            2 * n, J, y.rows(), y.cols()));
+    throw Error(
+        fmt::format("LqgResult::DeviationAt: y must be {} x {} (SampleDeviations), got {} x {}",
+                    2 * n, J, y.rows(), y.cols()));
   }
   if (J == 1) return y.col(0).head(n);
   const double dc = dt / substeps;  // control step (s)
@@ -146,8 +148,8 @@ Eigen::VectorXd LqgResult::DeviationAt(const Eigen::MatrixXd& y, double time) co
   const double h01 = r * r * (3 - 2 * r), h11 = dc * r * r * (r - 1);
   const double d01 = 6 * r * (1 - r) / dc, d11 = r * (3 * r - 2);
   Eigen::VectorXd out(n);
-  out.head(dof) = xb.head(dof) + s * xb.tail(dof) + 0.5 * s * s * u + h01 * m.head(dof) +
-                  h11 * m.tail(dof);
+  out.head(dof) =
+      xb.head(dof) + s * xb.tail(dof) + 0.5 * s * s * u + h01 * m.head(dof) + h11 * m.tail(dof);
   out.tail(dof) = xb.tail(dof) + s * u + d01 * m.head(dof) + d11 * m.tail(dof);
   return out;
 }

@@ -203,7 +203,9 @@ MotionRisk ReadTrajectoryRisk(const internal::JsonReader& r, const json& in) {
     r.Fail("trajectory_risk", "needs 0 <= interval[0] <= estimate <= interval[1] <= 1");
   }
   if (m.samples < 1) r.Fail("trajectory_risk.samples", "must be >= 1");
-  if (!(m.confidence > 0 && m.confidence < 1)) r.Fail("trajectory_risk.confidence", "must be in (0, 1)");
+  if (!(m.confidence > 0 && m.confidence < 1)) {
+    r.Fail("trajectory_risk.confidence", "must be in (0, 1)");
+  }
   return m;
 }
 

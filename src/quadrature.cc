@@ -160,9 +160,9 @@ Eigen::MatrixXd RandomNormalPoints(int dim, int count, std::uint64_t seed) {
 
 std::pair<double, double> BinomialInterval(int successes, int trials, double confidence) {
   if (trials < 1 || successes < 0 || successes > trials) {
-    throw Error(fmt::format(
-        "BinomialInterval: need 0 <= successes <= trials and trials >= 1, got {} of {}",
-        successes, trials));
+    throw Error(
+        fmt::format("BinomialInterval: need 0 <= successes <= trials and trials >= 1, got {} of {}",
+                    successes, trials));
   }
   if (!(confidence > 0 && confidence < 1)) {
     throw Error(fmt::format("BinomialInterval: confidence {:g} must be in (0, 1)", confidence));

@@ -397,7 +397,8 @@ class RiskIntegral {
                      const Eigen::VectorXd& u, double spacing, double step, Worker& w) const;
   bool MotionCollides(const LqgResult& lqg, const Eigen::MatrixXd& y, Worker& w);
   void MotionPolyline(const LqgResult& lqg, const Eigen::MatrixXd& y, int t,
-                      std::vector<Eigen::VectorXd>& boundary, std::vector<double>& boundary_s) const;
+                      std::vector<Eigen::VectorXd>& boundary,
+                      std::vector<double>& boundary_s) const;
 
   const CollisionChecker& checker_;
   const Trajectory& trajectory_;
@@ -687,8 +688,8 @@ void RiskIntegral::MotionPolyline(const LqgResult& lqg, const Eigen::MatrixXd& y
     const Eigen::VectorXd c0 = (6 * (qb - qa) - h * (4 * va + 2 * vb)) / (h * h);
     const Eigen::VectorXd c1 = (6 * (qa - qb) + h * (2 * va + 4 * vb)) / (h * h);
     const double bound = h * h / 8 * radii_.dot(c0.cwiseAbs().cwiseMax(c1.cwiseAbs()));
-    const int pieces = std::clamp(static_cast<int>(std::ceil(std::sqrt(bound / tolerance))), 1,
-                                  kMaxStepPieces);
+    const int pieces =
+        std::clamp(static_cast<int>(std::ceil(std::sqrt(bound / tolerance))), 1, kMaxStepPieces);
     for (int i = 0; i < pieces; ++i) {
       const double r = static_cast<double>(i) / pieces;
       const double h00 = (1 + 2 * r) * (1 - r) * (1 - r), h10 = r * (1 - r) * (1 - r);
@@ -780,8 +781,8 @@ void ValidateMotionRiskSettings(const MotionRiskSettings& s, const std::string& 
     throw Error(caller + ": settings.estimator must be mc or qmc, got gh");
   }
   if (!(s.confidence > 0 && s.confidence < 1)) {
-    throw Error(fmt::format("{}: settings.confidence {:g} must be in (0, 1)", caller,
-                            s.confidence));
+    throw Error(
+        fmt::format("{}: settings.confidence {:g} must be in (0, 1)", caller, s.confidence));
   }
   // fewest samples whose zero count bounds the risk below 1/2
   const double needed = std::ceil(std::log(0.5 * (1 - s.confidence)) / std::log(0.5));
@@ -791,9 +792,9 @@ void ValidateMotionRiskSettings(const MotionRiskSettings& s, const std::string& 
   }
   if (s.estimator == RiskEstimator::kQuasiMonteCarlo &&
       (s.replicates < 2 || s.samples % s.replicates != 0)) {
-    throw Error(fmt::format(
-        "{}: settings.replicates = {} must be >= 2 and divide settings.samples = {}", caller,
-        s.replicates, s.samples));
+    throw Error(
+        fmt::format("{}: settings.replicates = {} must be >= 2 and divide settings.samples = {}",
+                    caller, s.replicates, s.samples));
   }
 }
 
@@ -809,7 +810,9 @@ Eigen::MatrixXd MotionInputs(int dim, const MotionRiskSettings& s) {
   for (int r = 0; r < s.replicates; ++r) {
     const std::uint64_t shift = rng(), rest = rng();
     z.block(0, r * per, sobol, per) = SobolNormalPoints(sobol, per, shift);
-    if (dim > sobol) z.block(sobol, r * per, dim - sobol, per) = RandomNormalPoints(dim - sobol, per, rest);
+    if (dim > sobol) {
+      z.block(sobol, r * per, dim - sobol, per) = RandomNormalPoints(dim - sobol, per, rest);
+    }
   }
   return z;
 }
@@ -829,8 +832,8 @@ void SetInterval(const std::vector<char>& hit, const MotionRiskSettings& s, Moti
   for (double m : mean) square += (m - risk.estimate) * (m - risk.estimate);
   // replicates that all agree give no spread: keep the pooled count's interval
   if (!(square > 1e-300)) return;
-  const double half = StudentTQuantile(0.5 + 0.5 * s.confidence, R - 1) *
-                      std::sqrt(square / (R - 1) / R);
+  const double half =
+      StudentTQuantile(0.5 + 0.5 * s.confidence, R - 1) * std::sqrt(square / (R - 1) / R);
   risk.lower = std::max(0.0, risk.estimate - half);
   risk.upper = std::min(1.0, risk.estimate + half);
 }
@@ -870,9 +873,8 @@ MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory&
   spdlog::debug(
       "motion risk: {} waypoints, {} {} samples, {} collide: {:.4g} in [{:.4g}, {:.4g}], {} "
       "collision checks, {} distance queries, {:.3f} s",
-      trajectory.size(), risk.samples, ToString(settings.estimator), risk.collisions,
-      risk.estimate, risk.lower, risk.upper, risk.collision_checks, risk.distance_queries,
-      risk.seconds);
+      trajectory.size(), risk.samples, ToString(settings.estimator), risk.collisions, risk.estimate,
+      risk.lower, risk.upper, risk.collision_checks, risk.distance_queries, risk.seconds);
   return risk;
 }
 

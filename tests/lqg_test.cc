@@ -710,8 +710,8 @@ void ExpectCrossCovariancesMatch(const LqgResult& lqg, const std::vector<Eigen::
       for (int b = 0; b < 28; ++b) {
         const double se = std::sqrt((lqg.R[k](a, a) * lqg.R[j](b, b) + C(a, b) * C(a, b)) / n);
         ASSERT_LE(std::abs(empirical(a, b) - C(a, b)), 5.5 * se + 1e-15)
-            << what << ": steps " << k << "," << j << " entry " << a << "," << b
-            << ": empirical " << empirical(a, b) << " predicted " << C(a, b);
+            << what << ": steps " << k << "," << j << " entry " << a << "," << b << ": empirical "
+            << empirical(a, b) << " predicted " << C(a, b);
       }
     }
   }
@@ -748,7 +748,8 @@ std::vector<Eigen::MatrixXd> SimulateClosedLoop(const LqgResult& lqg, int count,
 std::vector<Eigen::MatrixXd> SamplerDraws(const LqgResult& lqg, int count, std::uint64_t seed) {
   GaussianSampler gauss(seed);
   std::vector<Eigen::MatrixXd> out;
-  for (int s = 0; s < count; ++s) out.push_back(lqg.SampleDeviations(gauss.Standard(lqg.InputSize())));
+  for (int s = 0; s < count; ++s)
+    out.push_back(lqg.SampleDeviations(gauss.Standard(lqg.InputSize())));
   return out;
 }
 
@@ -832,8 +833,8 @@ TEST(LqgJointDistribution, DeviationBetweenStepsFollowsTheClosedLoop) {
         expected.head(7) = xb.head(7) + s * xb.tail(7) + 0.5 * s * s * u +
                            (3 * r * r - 2 * r * r * r) * m.head(7) +
                            dc * (r * r * r - r * r) * m.tail(7);
-        expected.tail(7) = xb.tail(7) + s * u + 6 * r * (1 - r) / dc * m.head(7) +
-                           (3 * r * r - 2 * r) * m.tail(7);
+        expected.tail(7) =
+            xb.tail(7) + s * u + 6 * r * (1 - r) / dc * m.head(7) + (3 * r * r - 2 * r) * m.tail(7);
         EXPECT_LT((lqg.DeviationAt(y, j * dc + s) - expected).norm(), 1e-12)
             << "step " << j << " r " << r;
       }

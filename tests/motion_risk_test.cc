@@ -38,8 +38,9 @@ Trajectory Line(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, int count,
 class MotionRiskTest : public ::testing::Test {
  protected:
   MotionRiskTest()
-      : file_(ProbeArmXml(R"(type="sphere" size="0.05" pos="0.05 0 0")",
-                          R"(<geom name="block" type="box" pos="0.45 0.18 0.1" size="0.1 0.1 0.1"/>)")),
+      : file_(ProbeArmXml(
+            R"(type="sphere" size="0.05" pos="0.05 0 0")",
+            R"(<geom name="block" type="box" pos="0.45 0.18 0.1" size="0.1 0.1 0.1"/>)")),
         robot_(Robot::Load(file_.path())),
         checker_(robot_) {
     mean_ = Eigen::VectorXd::Zero(7);
@@ -154,12 +155,13 @@ TEST_F(MotionRiskTest, BetweenLargestWaypointAndSumOfSegments) {
       EstimateTrajectoryRisk(checker_, trajectory, lqg.PositionCovariances(), segment);
   const MotionRisk whole = EstimateMotionRisk(checker_, trajectory, lqg, Mc(4000, 3));
   const double largest = *std::max_element(risk.waypoint.begin(), risk.waypoint.end());
-  std::printf("whole %.4f [%.4f, %.4f]; largest waypoint %.4f; segments sum %.4f\n",
-              whole.estimate, whole.lower, whole.upper, largest, risk.total);
+  std::printf("whole %.4f [%.4f, %.4f]; largest waypoint %.4f; segments sum %.4f\n", whole.estimate,
+              whole.lower, whole.upper, largest, risk.total);
   ASSERT_GT(largest, 0.02);  // the test means something
   ASSERT_LT(whole.estimate, 0.9);
   auto se = [](double p, int n) { return std::sqrt(std::max(p * (1 - p), 1e-4) / n); };
-  EXPECT_GE(whole.estimate, largest - 3.5 * std::hypot(se(largest, 4000), se(whole.estimate, 4000)));
+  EXPECT_GE(whole.estimate,
+            largest - 3.5 * std::hypot(se(largest, 4000), se(whole.estimate, 4000)));
   double segments_se = 0;
   for (double r : risk.segment) segments_se += se(r, 4000);  // correlated: add them
   EXPECT_LE(whole.estimate, risk.total + 3.5 * (segments_se + se(whole.estimate, 4000)));
@@ -186,8 +188,8 @@ TEST_F(MotionRiskTest, MatchesBruteForceMonteCarloOfTheClosedLoop) {
       // 3.5 standard errors of the difference of two independent estimates
       const double tolerance =
           3.5 * std::sqrt(brute * (1 - brute) * (1.0 / brute_samples + 1.0 / samples));
-      EXPECT_NEAR(r.estimate, brute, tolerance) << "period " << period << " "
-                                                << ToString(estimator);
+      EXPECT_NEAR(r.estimate, brute, tolerance)
+          << "period " << period << " " << ToString(estimator);
     }
   }
 }
@@ -279,8 +281,9 @@ TEST_F(MotionRiskTest, BadInputNamesTheField) {
   // a cancelled context stops the estimate
   Cancellation cancel;
   cancel.Request();
-  EXPECT_THROW(EstimateMotionRisk(checker_, trajectory, lqg, {}, Context(1, Termination().Or(cancel))),
-               Stopped);
+  EXPECT_THROW(
+      EstimateMotionRisk(checker_, trajectory, lqg, {}, Context(1, Termination().Or(cancel))),
+      Stopped);
 }
 
 }  // namespace

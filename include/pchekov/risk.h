@@ -106,12 +106,12 @@ struct MotionRiskSettings {
 };
 
 struct MotionRisk {
-  double estimate = 0;       // fraction of the sampled motions that collide
-  double lower = 0;          // its interval at settings.confidence
+  double estimate = 0;  // fraction of the sampled motions that collide
+  double lower = 0;     // its interval at settings.confidence
   double upper = 0;
-  double confidence = 0;     // the interval's level
+  double confidence = 0;  // the interval's level
   int samples = 0;
-  int collisions = 0;        // sampled motions that collide
+  int collisions = 0;         // sampled motions that collide
   long collision_checks = 0;  // c(q) evaluations made
   long distance_queries = 0;  // CollisionChecker::Clearance calls
   double seconds = 0;

@@ -42,8 +42,9 @@ void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
       r.iterations.size() == 1 ? "" : "s", r.seconds);
   const MotionRisk& m = r.trajectory_risk;
   if (m.samples > 0) {
-    fmt::print("whole-motion risk ({} samples): {:.4f}, {:g}% interval [{:.4f}, {:.4f}], {:.3f} s\n",
-               m.samples, m.estimate, 100 * m.confidence, m.lower, m.upper, m.seconds);
+    fmt::print(
+        "whole-motion risk ({} samples): {:.4f}, {:g}% interval [{:.4f}, {:.4f}], {:.3f} s\n",
+        m.samples, m.estimate, 100 * m.confidence, m.lower, m.upper, m.seconds);
   }
 }
 
