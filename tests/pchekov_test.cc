@@ -72,6 +72,26 @@ TEST(PChekov, RejectsBadSettings) {
           << e.what();
     }
   }
+  {
+    PChekovSettings s;
+    s.measure = RiskMeasure::kTrajectory;  // with no whole-motion samples
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+      FAIL() << "accepted the trajectory measure without samples";
+    } catch (const Error& e) {
+      EXPECT_STREQ(e.what(),
+                   "PChekov: risk measure 'trajectory' needs trajectory_risk.samples > 0");
+    }
+  }
+  EXPECT_EQ(RiskMeasureFromString(ToString(RiskMeasure::kTrajectory)), RiskMeasure::kTrajectory);
+  EXPECT_EQ(RiskMeasureFromString(ToString(RiskMeasure::kUnion)), RiskMeasure::kUnion);
+  try {
+    RiskMeasureFromString("sum");
+    FAIL() << "accepted the risk measure 'sum'";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(),
+                 "RiskMeasureFromString: unknown risk measure 'sum' (union or trajectory)");
+  }
   for (double chance : {0.0, 1.0, -0.5, 2.0}) {
     PChekovSettings s;
     s.chance = chance;
@@ -415,6 +435,8 @@ TEST(PChekov, DefaultSettingsMeetTheChanceConstraintWhereDeterministicChekovDoes
   const CollisionChecker& checker = scene.checker;
   PChekovSettings settings;
   settings.chekov.trajopt.time_limit = 1e9;
+  EXPECT_EQ(settings.trajectory_risk.samples, 0);  // off unless asked for
+  settings.trajectory_risk.samples = 1024;
   const int T = settings.chekov.trajopt.waypoints;
   const Chekov chekov(checker, scene.roadmap, settings.chekov);
   const PChekov pchekov(checker, scene.roadmap, settings);
@@ -446,10 +468,47 @@ TEST(PChekov, DefaultSettingsMeetTheChanceConstraintWhereDeterministicChekovDoes
   FAIL() << "fewer than two sampled queries were risky for deterministic Chekov: " << met;
 }
 
+// The trajectory measure accepts a plan exactly when the upper end of its whole-motion interval
+// is within chance, and that interval is EstimateMotionRisk's on the plan and its LQG-MP; the
+// union measure of the same settings keeps its own test.
+TEST(PChekov, TrajectoryMeasureAcceptsOnTheWholeMotionInterval) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  settings.trajectory_risk.samples = 256;
+  settings.measure = RiskMeasure::kTrajectory;
+  const Chekov chekov(checker, scene.roadmap, settings.chekov);
+  const PChekov pchekov(checker, scene.roadmap, settings);
+  int accepted = 0, rejected = 0;
+  for (const Query& q : SampleQueries(checker, 6, 11)) {
+    const PChekovResult det = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);
+    if (det.plan.status != PlanStatus::kSuccess) continue;
+    const MotionRisk again =
+        EstimateMotionRisk(checker, det.plan.trajectory, det.lqg, settings.trajectory_risk);
+    EXPECT_EQ(det.trajectory_risk.upper, again.upper);
+    EXPECT_EQ(det.trajectory_risk.estimate, again.estimate);
+    const bool within = again.upper <= settings.chance;
+    EXPECT_EQ(det.status == PChekovStatus::kSuccess, within) << det.message;
+    (within ? accepted : rejected) += 1;
+    EXPECT_NE(det.message.find("whole-motion risk"), std::string::npos) << det.message;
+
+    const PChekovResult r = pchekov.Plan(q.start, q.goal);
+    if (r.status != PChekovStatus::kSuccess) continue;
+    EXPECT_LE(r.trajectory_risk.upper, settings.chance) << r.message;
+    const MotionRisk mine =
+        EstimateMotionRisk(checker, r.plan.trajectory, r.lqg, settings.trajectory_risk);
+    EXPECT_EQ(r.trajectory_risk.upper, mine.upper);
+    EXPECT_NE(r.message.find("whole-motion risk"), std::string::npos) << r.message;
+  }
+  EXPECT_GT(accepted + rejected, 2);
+  EXPECT_GT(rejected, 0) << "no deterministic plan was too risky: the test shows nothing";
+}
+
 TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   const CollisionChecker& checker = scene.checker;
   PChekovSettings settings = QuickSettings(RiskMode::kContinuous);
+  settings.trajectory_risk.samples = 256;
   const Chekov chekov(checker, scene.roadmap, settings.chekov);
   const Query q = SampleQueries(checker, 1, 5)[0];
   const PChekovResult r = EvaluatePlanRisk(checker, chekov.Plan(q.start, q.goal), settings);

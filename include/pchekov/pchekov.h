@@ -13,6 +13,14 @@
 
 namespace pchekov {
 
+// What a plan's risk must keep within chance.
+enum class RiskMeasure {
+  kUnion,       // the sum of the risk mode's waypoint or segment risks (the paper's test)
+  kTrajectory,  // the upper end of the whole-motion risk's interval (EstimateMotionRisk)
+};
+std::string ToString(RiskMeasure measure);                  // "union", "trajectory"
+RiskMeasure RiskMeasureFromString(const std::string& name);  // throws pchekov::Error
+
 struct PChekovSettings {
   ChekovSettings chekov;       // the deterministic planner called at every iteration
   LqgSettings lqg;
@@ -35,9 +43,14 @@ struct PChekovSettings {
   // only add its own cost.
   int screen_samples = 0;
   double screen_factor = 2.0;  // >= 1
-  // the returned plan's whole-motion risk (EstimateMotionRisk, risk's threads); samples 0:
-  // not estimated. Reported beside the segment risks, which keep guiding the allocation.
-  MotionRiskSettings trajectory_risk;
+  // the returned plan's whole-motion risk (EstimateMotionRisk on risk's threads, its time in
+  // the result's), reported beside the segment risks, which keep guiding the allocation. Off
+  // (samples 0) unless asked for: it costs about as much again as the segment estimate, and
+  // the loop does not need it. `pchekov plan` asks for MotionRiskSettings' 1024 samples.
+  MotionRiskSettings trajectory_risk = {RiskEstimator::kQuasiMonteCarlo, 0};
+  // kTrajectory accepts a plan on trajectory_risk (which must then have samples), estimated for
+  // every new plan; the segment or waypoint risks still guide the allocation
+  RiskMeasure measure = RiskMeasure::kUnion;
 };
 
 // The screen's risk settings (settings.risk with QMC and screen_samples), or nullopt when the

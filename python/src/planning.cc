@@ -85,7 +85,8 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
                                  const std::string& mode, int max_iterations, double d_step,
                                  int screen_samples, double screen_factor, double initial_hit_in,
                                  const std::string& subproblem_solver, double control_period,
-                                 int waypoints, std::optional<double> time_limit, int threads) {
+                                 int waypoints, int trajectory_samples,
+                                 std::optional<double> time_limit, int threads) {
   const Robot& robot = p.checker->robot->robot;
   const Eigen::VectorXd start =
       start_arg.is_none() ? robot.HomeArm() : ToVector(start_arg, "start", robot.dof());
@@ -109,6 +110,7 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
   s.lqg.control_period = control_period;
   CheckRange("waypoints", waypoints, 3, 1000);
   s.chekov.trajopt.waypoints = waypoints;
+  s.trajectory_risk.samples = trajectory_samples;
   // no time limit (None): none in TrajOpt either, as --no-time-limit
   double seconds = 1e9;
   if (time_limit) {
@@ -237,6 +239,20 @@ void RegisterPlanning(py::module_& m) {
       .def_property_readonly("segment_risk", [](const PlanHandle& p) { return ToNumpy(p.file.segment_risk); })
       .def_property_readonly("segment_bound", [](const PlanHandle& p) { return ToNumpy(p.file.segment_bound); })
       .def_property_readonly("total_risk", [](const PlanHandle& p) { return p.file.total_risk; })
+      .def_property_readonly(
+          "trajectory_risk",
+          [](const PlanHandle& p) -> py::object {
+            const MotionRisk& m = p.file.trajectory_risk;
+            if (m.samples == 0) return py::none();
+            py::dict d;
+            d["estimate"] = m.estimate;
+            d["interval"] = py::make_tuple(m.lower, m.upper);
+            d["confidence"] = m.confidence;
+            d["samples"] = m.samples;
+            return std::move(d);
+          },
+          "the whole motion's collision probability: dict(estimate, interval, confidence, "
+          "samples), or None when not estimated (trajectory_samples=0)")
       .def_property_readonly("chance", [](const PlanHandle& p) { return p.file.chance; })
       .def_property_readonly("risk_settings", [](const PlanHandle& p) {
         const RiskSettings& r = p.file.risk_settings;
@@ -330,7 +346,9 @@ void RegisterPlanning(py::module_& m) {
            py::arg("initial_hit_in") = d.initial_hit_in,
            py::arg("subproblem_solver") = d.chekov.trajopt.ipopt_subproblems ? "ipopt" : "interior-point",
            py::arg("control_period") = d.lqg.control_period,
-           py::arg("waypoints") = d.chekov.trajopt.waypoints, py::arg("time_limit") = 60.0,
+           py::arg("waypoints") = d.chekov.trajopt.waypoints,
+           py::arg("trajectory_samples") = MotionRiskSettings{}.samples,
+           py::arg("time_limit") = 60.0,
            py::arg("threads") = 0,
            "Plans start -> goal (start None: home) with p-Chekov, or deterministic Chekov with "
            "its risk estimated, as `pchekov plan`; returns the Plan (also when no plan was "

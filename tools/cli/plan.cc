@@ -130,6 +130,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   AddInitialHitInOption(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);
+  AddRiskMeasureOptions(*cmd, o->pchekov);
   cmd->add_option("--threads", o->threads, "risk estimation threads (0: all cores)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
