@@ -39,6 +39,9 @@ void CheckSettings(const PChekovSettings& s) {
   if (s.max_iterations < 1) {
     throw Error(fmt::format("PChekov: max_iterations must be >= 1, got {}", s.max_iterations));
   }
+  if (s.measure == RiskMeasure::kTrajectory && s.trajectory_risk.samples == 0) {
+    throw Error("PChekov: risk measure 'trajectory' needs trajectory_risk.samples > 0");
+  }
   if (s.trajectory_risk.samples != 0) {
     ValidateMotionRiskSettings(s.trajectory_risk, "PChekov: trajectory_risk");
   }
@@ -53,6 +56,7 @@ void CheckSettings(const PChekovSettings& s) {
 struct Assessment {
   LqgResult lqg;
   TrajectoryRisk risk;
+  MotionRisk motion;  // with the trajectory measure only
 };
 
 // the whole-motion risk of the plan returned, unless settings turn it off
@@ -63,6 +67,22 @@ MotionRisk TrajectoryRiskOf(const CollisionChecker& checker, const Trajectory& t
     return {};
   }
   return EstimateMotionRisk(checker, trajectory, lqg, s.trajectory_risk, context);
+}
+
+bool ByTrajectory(const PChekovSettings& s) { return s.measure == RiskMeasure::kTrajectory; }
+
+// the risk the measure keeps within chance: the union sum or the whole motion's upper end
+double MeasuredRisk(const TrajectoryRisk& risk, const MotionRisk& motion,
+                    const PChekovSettings& s) {
+  return ByTrajectory(s) ? motion.upper : risk.total;
+}
+
+// that risk in a message (the union sum as "estimated risk 0.0123")
+std::string RiskText(const TrajectoryRisk& risk, const MotionRisk& motion,
+                     const PChekovSettings& s) {
+  if (!ByTrajectory(s)) return fmt::format("estimated risk {:.4f}", risk.total);
+  return fmt::format("whole-motion risk {:.4f} (upper end {:.4f})", motion.estimate,
+                     motion.upper);
 }
 
 // TrajOpt queries distances up to the checker's max_query_distance: hit-in distances stop
@@ -94,6 +114,16 @@ std::optional<RiskSettings> ScreenSettings(const PChekovSettings& s, int dof) {
   screen.estimator = RiskEstimator::kQuasiMonteCarlo;
   screen.samples = s.screen_samples;
   return screen;
+}
+
+std::string ToString(RiskMeasure measure) {
+  return measure == RiskMeasure::kTrajectory ? "trajectory" : "union";
+}
+
+RiskMeasure RiskMeasureFromString(const std::string& name) {
+  if (name == "union") return RiskMeasure::kUnion;
+  if (name == "trajectory") return RiskMeasure::kTrajectory;
+  throw Error("RiskMeasureFromString: unknown risk measure '" + name + "' (union or trajectory)");
 }
 
 std::string ToString(PChekovStatus status) {
@@ -168,15 +198,19 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
   it.planning_seconds = plan.timings.total;
   it.risk_seconds = Since(t0);
   result.iterations.push_back(std::move(it));
-  // a deterministic plan has no allocation to respect: the chance constraint is on the sum
+  result.trajectory_risk = TrajectoryRiskOf(checker, plan.trajectory, a.lqg, settings, context);
+  // a deterministic plan has no allocation to respect: the chance constraint is on the measure
+  const double measured = MeasuredRisk(a.risk, result.trajectory_risk, settings);
   result.status =
-      a.risk.total <= settings.chance ? PChekovStatus::kSuccess : PChekovStatus::kRiskNotMet;
-  result.message = fmt::format("estimated {} risk {:.4f} against chance {}",
-                               ToString(settings.risk.mode), a.risk.total, settings.chance);
+      measured <= settings.chance ? PChekovStatus::kSuccess : PChekovStatus::kRiskNotMet;
+  result.message =
+      ByTrajectory(settings)
+          ? fmt::format("{} against chance {}",
+                        RiskText(a.risk, result.trajectory_risk, settings), settings.chance)
+          : fmt::format("estimated {} risk {:.4f} against chance {}",
+                        ToString(settings.risk.mode), a.risk.total, settings.chance);
   result.lqg = std::move(a.lqg);
   result.risk = std::move(a.risk);
-  result.trajectory_risk =
-      TrajectoryRiskOf(checker, plan.trajectory, result.lqg, settings, context);
   result.seconds = Since(t0);
   return result;
 }
@@ -243,6 +277,7 @@ struct Snapshot {
   TrajectoryRisk risk;
   std::vector<double> bound;
   bool screened = false;
+  MotionRisk motion;
 };
 
 // One Plan() call: Algorithm 2's loop and the state it carries between iterations.
@@ -330,8 +365,8 @@ PChekovResult PlanLoop::Run() {
     if (iteration > 0 && stop_.Reached()) {
       Settle();
       return Finish(PChekovStatus::kRiskNotMet,
-                    fmt::format("time limit after {} iterations; estimated risk {:.4f} > {}",
-                                iteration, result_.risk.total, Against()));
+                    fmt::format("time limit after {} iterations; {} > {}", iteration,
+                                RiskText(result_.risk, result_.trajectory_risk, s_), Against()));
     }
 
     // plan with Chekov (or reuse the given first plan)
@@ -350,16 +385,26 @@ PChekovResult PlanLoop::Run() {
     const std::vector<double> risks =
         Record(iteration, std::move(plan), std::move(a), planning_seconds, risk_seconds);
 
-    // risk test: the chance constraint is on the sum, so a total within budget meets it
+    // risk test: the chance constraint is on the measure; a union sum within budget meets
+    // the union test whatever the single bounds say
     std::vector<int> violated = ViolatedEntries(risks);
     if (!violated.empty() && result_.risk.total <= budget_) {
       ShareSlackEvenly(risks);
-      violated.clear();
+      if (!ByTrajectory(s_)) violated.clear();
     }
-    if (violated.empty()) {
+    const bool met = ByTrajectory(s_) ? result_.trajectory_risk.upper <= budget_ : violated.empty();
+    if (met) {
       return Finish(PChekovStatus::kSuccess,
-                    fmt::format("estimated {} risk {:.4f} <= {}", ToString(s_.risk.mode),
-                                result_.risk.total, Against()));
+                    ByTrajectory(s_)
+                        ? fmt::format("{} <= {}",
+                                      RiskText(result_.risk, result_.trajectory_risk, s_),
+                                      Against())
+                        : fmt::format("estimated {} risk {:.4f} <= {}", ToString(s_.risk.mode),
+                                      result_.risk.total, Against()));
+    }
+    // the whole motion is too risky with every entry within its bound: the riskiest moves
+    if (violated.empty()) {
+      violated = {static_cast<int>(std::max_element(risks.begin(), risks.end()) - risks.begin())};
     }
 
     // larger hit-in distances and penalties where the risk is too high; reallocation
@@ -368,8 +413,8 @@ PChekovResult PlanLoop::Run() {
   }
   Settle();
   return Finish(PChekovStatus::kRiskNotMet,
-                fmt::format("iteration limit {}; estimated risk {:.4f} > {}", s_.max_iterations,
-                            result_.risk.total, Against()));
+                fmt::format("iteration limit {}; {} > {}", s_.max_iterations,
+                            RiskText(result_.risk, result_.trajectory_risk, s_), Against()));
 }
 
 // the previous solution as TrajOpt's seed first, then Chekov's own seeds (or the given first
@@ -414,8 +459,12 @@ PChekovResult PlanLoop::PlanningFailed(int iteration, PlanResult plan) {
   Settle();
   return Finish(PChekovStatus::kRiskNotMet,
                 fmt::format("re-planning with larger hit-in distances failed at iteration {} "
-                            "({}); the last plan's estimated risk is {:.4f} > {}",
-                            iteration + 1, plan.message, result_.risk.total, Against()));
+                            "({}); the last plan's {} > {}",
+                            iteration + 1, plan.message,
+                            ByTrajectory(s_) ? RiskText(result_.risk, result_.trajectory_risk, s_)
+                                             : fmt::format("estimated risk is {:.4f}",
+                                                           result_.risk.total),
+                            Against()));
 }
 
 // LQG-MP and the risk of a new trajectory: the screen first, the full estimate unless the
@@ -448,6 +497,10 @@ Assessment PlanLoop::AssessTrajectory(int iteration, const Trajectory& trajector
     a.risk = EstimateTrajectoryRisk(checker_, trajectory, covariances, s_.risk, risk_context_);
   }
   if (iteration == 0 && !screen_) Allocate(a.risk.waypoint.front(), a.risk.waypoint.back());
+  if (ByTrajectory(s_)) {
+    a.motion = reused ? reused->trajectory_risk
+                      : TrajectoryRiskOf(checker_, trajectory, a.lqg, s_, risk_context_);
+  }
   return a;
 }
 
@@ -477,6 +530,7 @@ std::vector<double> PlanLoop::Record(int iteration, PlanResult plan, Assessment 
   result_.plan = std::move(plan);
   result_.lqg = std::move(a.lqg);
   result_.risk = std::move(a.risk);
+  result_.trajectory_risk = a.motion;
   result_.bound = bound_;
   PChekovIteration it;
   it.risk = risks;
@@ -491,8 +545,10 @@ std::vector<double> PlanLoop::Record(int iteration, PlanResult plan, Assessment 
   spdlog::debug("p-chekov iteration {}: total risk {:.4f}{}; risks {}; bounds {}", iteration + 1,
                 result_.risk.total, screened_ ? " (screen)" : "", FormatRisks(risks),
                 FormatRisks(bound_));
-  if (best_.iteration < 0 || result_.risk.total < best_.risk.total) {
-    best_ = {iteration, result_.plan, result_.lqg, result_.risk, result_.bound, screened_};
+  const double measured = MeasuredRisk(result_.risk, result_.trajectory_risk, s_);
+  if (best_.iteration < 0 || measured < MeasuredRisk(best_.risk, best_.motion, s_)) {
+    best_ = {iteration, result_.plan,  result_.lqg,          result_.risk,
+             result_.bound, screened_, result_.trajectory_risk};
   }
   return risks;
 }
@@ -542,19 +598,25 @@ PChekovResult PlanLoop::Finish(PChekovStatus status, std::string message) {
     result_.lqg = std::move(best_.lqg);
     result_.risk = std::move(best_.risk);
     result_.bound = std::move(best_.bound);
+    result_.trajectory_risk = best_.motion;
     screened_ = best_.screened;
     Settle();
     message += fmt::format("; the plan returned is iteration {}'s, the lowest estimated risk "
-                           "({:.4f})", best_.iteration + 1, result_.risk.total);
+                           "({:.4f})",
+                           best_.iteration + 1,
+                           MeasuredRisk(result_.risk, result_.trajectory_risk, s_));
   }
   if (!too_risky_.empty()) {
     // the goal's risk depends on the trajectory: a later plan may still meet chance
-    const bool met = result_.risk.total <= s_.chance;
+    const bool met = MeasuredRisk(result_.risk, result_.trajectory_risk, s_) <= s_.chance;
     message = too_risky_ + "; " + message + (met ? "; that meets chance" : "");
     status = met ? PChekovStatus::kSuccess : PChekovStatus::kStartOrGoalTooRisky;
   }
-  result_.trajectory_risk =
-      TrajectoryRiskOf(checker_, result_.plan.trajectory, result_.lqg, s_, risk_context_);
+  // the trajectory measure estimated it for every plan; the union measure only for this one
+  if (!ByTrajectory(s_)) {
+    result_.trajectory_risk =
+        TrajectoryRiskOf(checker_, result_.plan.trajectory, result_.lqg, s_, risk_context_);
+  }
   result_.status = status;
   result_.message = std::move(message);
   result_.seconds = Elapsed();

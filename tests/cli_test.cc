@@ -132,6 +132,29 @@ TEST(Cli, SubproblemSolverIsIpoptOrInteriorPoint) {
   EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never/config.json").good());
 }
 
+// --risk-measure names one of the two measures in every command that takes it
+TEST(Cli, RiskMeasureIsUnionOrTrajectory) {
+  for (const char* command : {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",
+                              "experiment --out /tmp/pchekov_cli_test_never",
+                              "bench pchekov --queries 1"}) {
+    const Result r = RunCli(std::string(command) + " --risk-measure sum");
+    EXPECT_GE(r.status, 105) << command << "\n" << r.err;
+    EXPECT_NE(r.err.find("--risk-measure"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("sum"), std::string::npos) << r.err;
+    const std::string help_command =
+        std::string(command).substr(0, std::string(command).find(" -"));
+    const Result help = RunCli(help_command + " --help");
+    EXPECT_NE(help.out.find("--risk-measure TEXT:{union,trajectory}=union"), std::string::npos)
+        << help_command << "\n"
+        << help.out;
+    EXPECT_NE(help.out.find("--trajectory-samples INT:INT in [0 - 1000000]=1024"),
+              std::string::npos)
+        << help_command << "\n"
+        << help.out;
+  }
+  EXPECT_FALSE(std::ifstream("/tmp/pchekov_cli_test_never.json").good());
+}
+
 TEST(Cli, ControlPeriodMustBeNonNegativeAndFinite) {
   for (const char* command :
        {"plan --goal 0,0,0,0,0,0,0 --out /tmp/pchekov_cli_test_never.json",

@@ -425,6 +425,13 @@ TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {
   EXPECT_NE(q.err.find("planner.ipopt_subproblems false there, absent now"), std::string::npos)
       << q.err;
   EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  // the union risk measure (the default) is not recorded, the trajectory measure is
+  EXPECT_EQ(ReadText(smoke_ + "/config.json").find("risk_measure"), std::string::npos);
+  const Result m =
+      Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--risk-measure trajectory"));
+  EXPECT_EQ(m.status, 1) << m.err;
+  EXPECT_NE(m.err.find("planner.risk_measure missing there"), std::string::npos) << m.err;
+  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
   // the same for the control period (0: one control step per waypoint interval)
   EXPECT_EQ(ReadText(smoke_ + "/config.json").find("control_period"), std::string::npos);
   const Result c = Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--control-period 0.05"));

@@ -268,6 +268,19 @@ std::string Experiment::ConfigJson() const {
   // the built-in solver (the default) is recorded and Ipopt is not, so that folders made when
   // Ipopt was the default and had no key stay those of `--subproblem-solver ipopt`
   if (!t.ipopt_subproblems) j["planner"]["ipopt_subproblems"] = false;
+  // the union measure (the default, and the only one before the whole-motion risk) is not
+  // recorded, so that earlier folders stay valid
+  if (p.measure == RiskMeasure::kTrajectory) {
+    const MotionRiskSettings& m = p.trajectory_risk;
+    j["planner"]["risk_measure"] = ToString(p.measure);
+    j["planner"]["trajectory_risk"] = {{"estimator", ToString(m.estimator)},
+                                       {"samples", m.samples},
+                                       {"replicates", m.replicates},
+                                       {"confidence", m.confidence},
+                                       {"seed", m.seed},
+                                       {"edge_resolution", m.edge_resolution},
+                                       {"shortcut", m.shortcut}};
+  }
   if (p.lqg.control_period > 0) j["lqg"]["control_period"] = p.lqg.control_period;
   return j.dump(2) + "\n";
 }

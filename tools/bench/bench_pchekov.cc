@@ -133,6 +133,7 @@ double FloorSeconds(const EstimateCost& e, const UnitCosts& u, unsigned threads)
 std::string Verdict(bool met) { return met ? "met" : "NOT met"; }
 
 int RunBenchPChekov(BenchPChekovOptions o) {
+  EstimateTrajectoryRiskOnlyWhenMeasured(o.pchekov);
   const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   ValidatePChekovSettings(checker, o.pchekov);
@@ -371,6 +372,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   AddRiskOptions(*cmd, o->pchekov.risk);
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
+  AddRiskMeasureOptions(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);
   cmd->add_option("--threads", o->threads,

@@ -316,6 +316,7 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
 
 int RunExperiment(ExperimentOptions& o) {
   if (o.out.empty()) throw Error("--out: give the results folder");
+  EstimateTrajectoryRiskOnlyWhenMeasured(o.settings.pchekov);
   const ExperimentSettings settings = Resolve(o);
   const QuietMujocoWarnings quiet;  // the executor records them per run
   const Context context{o.threads};
@@ -391,6 +392,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->settings.pchekov);
   AddInitialHitInOption(*cmd, o->settings.pchekov);
+  AddRiskMeasureOptions(*cmd, o->settings.pchekov);
   AddSubproblemSolverOption(*cmd, o->settings.pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->settings.pchekov.lqg);
   cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,

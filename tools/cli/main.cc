@@ -79,6 +79,27 @@ void AddScreenOptions(CLI::App& cmd, PChekovSettings& s) {
       ->check(CLI::Range(1.0, 1e6));
 }
 
+void AddRiskMeasureOptions(CLI::App& cmd, PChekovSettings& s) {
+  cmd.add_option_function<std::string>(
+         "--risk-measure", [&s](const std::string& v) { s.measure = RiskMeasureFromString(v); },
+         "what p-Chekov keeps within --chance: union (the sum of the mode's waypoint or segment "
+         "risks, the paper's test) or trajectory (the upper end of the whole motion's risk "
+         "interval)")
+      ->default_str(ToString(s.measure))
+      ->check(CLI::IsMember({"union", "trajectory"}));
+  s.trajectory_risk.samples = MotionRiskSettings{}.samples;
+  cmd.add_option("--trajectory-samples", s.trajectory_risk.samples,
+                 "sampled motions of the whole-motion risk, a multiple of 16 (plan: 0 = not "
+                 "estimated; experiment and bench pchekov estimate it with --risk-measure "
+                 "trajectory only)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000000));
+}
+
+void EstimateTrajectoryRiskOnlyWhenMeasured(PChekovSettings& s) {
+  if (s.measure == RiskMeasure::kUnion) s.trajectory_risk.samples = 0;
+}
+
 void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
   cmd.add_option("--initial-hit-in", s.initial_hit_in,
                  "hit-in distance of every waypoint in p-Chekov's first plan (m); 0: the first "
