@@ -284,24 +284,19 @@ TEST(LqgKalman, MatchesInformationFormRecursion) {
 
 // --- lqg-mp covariances --------------------------------------------------------------------
 
-// Brute-force Monte Carlo of the linear closed loop (true deviation, noisy observations, the
-// Kalman filter and the LQR with the returned gains) against R_t, entry by entry within
-// sampling error.
-void ExpectCovarianceMatchesMonteCarlo(const NoiseModel& noise, std::uint64_t seed) {
-  const Robot& robot = ProbeArm();
-  const int T = 15;
-  const LqgResult lqg = ComputeLqgMp(robot, ProbeTrajectory(T, 0.2), noise);
-  const int n = 14, m = noise.observation_size(7);
-  const Eigen::MatrixXd sqrt_m = SquareRoot(lqg.M);
-  const Eigen::MatrixXd sqrt_n = SquareRoot(lqg.N);
+// the linear closed loop simulated on its own: the true deviation, noisy observations, the
+// Kalman filter and the LQR with the returned gains, at every control step ([xb; xh] per column)
+std::vector<Eigen::MatrixXd> SimulateClosedLoop(const LqgResult& lqg, int count,
+                                                std::uint64_t seed) {
+  const int n = 14, m = static_cast<int>(lqg.N.rows()), J = lqg.control_steps();
+  const Eigen::MatrixXd sqrt_m = SquareRoot(lqg.M), sqrt_n = SquareRoot(lqg.N);
   const Eigen::MatrixXd sqrt_r0 = SquareRoot(lqg.R[0].topLeftCorner(n, n));
-  const int samples = 20000;
-  std::vector<Eigen::MatrixXd> sum(T, Eigen::MatrixXd::Zero(2 * n, 2 * n));
   GaussianSampler gauss(seed);
-  for (int s = 0; s < samples; ++s) {
-    Eigen::VectorXd x = sqrt_r0 * gauss.Standard(n);  // true deviation
-    Eigen::VectorXd xh = Eigen::VectorXd::Zero(n);    // its estimate
-    for (int t = 0; t < T; ++t) {
+  std::vector<Eigen::MatrixXd> out;
+  for (int s = 0; s < count; ++s) {
+    Eigen::MatrixXd y(2 * n, J);
+    Eigen::VectorXd x = sqrt_r0 * gauss.Standard(n), xh = Eigen::VectorXd::Zero(n);
+    for (int t = 0; t < J; ++t) {
       if (t > 0) {
         const Eigen::VectorXd u = lqg.L[t - 1] * xh;
         x = lqg.A * x + lqg.B * u + sqrt_m * gauss.Standard(n);
@@ -309,10 +304,25 @@ void ExpectCovarianceMatchesMonteCarlo(const NoiseModel& noise, std::uint64_t se
         const Eigen::VectorXd prior = lqg.A * xh + lqg.B * u;
         xh = prior + lqg.K[t] * (z - lqg.H[t] * prior);
       }
-      Eigen::VectorXd joint(2 * n);
-      joint << x, xh;
-      sum[t].selfadjointView<Eigen::Lower>().rankUpdate(joint);
+      y.col(t) << x, xh;
     }
+    out.push_back(std::move(y));
+  }
+  return out;
+}
+
+// Brute-force Monte Carlo of the linear closed loop (true deviation, noisy observations, the
+// Kalman filter and the LQR with the returned gains) against R_t, entry by entry within
+// sampling error.
+void ExpectCovarianceMatchesMonteCarlo(const NoiseModel& noise, std::uint64_t seed) {
+  const Robot& robot = ProbeArm();
+  const int T = 15;
+  const LqgResult lqg = ComputeLqgMp(robot, ProbeTrajectory(T, 0.2), noise);
+  const int n = 14;
+  const int samples = 20000;
+  std::vector<Eigen::MatrixXd> sum(T, Eigen::MatrixXd::Zero(2 * n, 2 * n));
+  for (const Eigen::MatrixXd& y : SimulateClosedLoop(lqg, samples, seed)) {
+    for (int t = 0; t < T; ++t) sum[t].selfadjointView<Eigen::Lower>().rankUpdate(y.col(t));
   }
   for (int t = 0; t < T; ++t) {
     const Eigen::MatrixXd empirical =
@@ -717,32 +727,6 @@ void ExpectCrossCovariancesMatch(const LqgResult& lqg, const std::vector<Eigen::
   }
 }
 
-// the linear closed loop simulated on its own (as in ExpectCovarianceMatchesMonteCarlo): the
-// true deviation, noisy observations, the Kalman filter and the LQR, at every control step
-std::vector<Eigen::MatrixXd> SimulateClosedLoop(const LqgResult& lqg, int count,
-                                                std::uint64_t seed) {
-  const int n = 14, m = static_cast<int>(lqg.N.rows()), J = lqg.control_steps();
-  const Eigen::MatrixXd sqrt_m = SquareRoot(lqg.M), sqrt_n = SquareRoot(lqg.N);
-  const Eigen::MatrixXd sqrt_r0 = SquareRoot(lqg.R[0].topLeftCorner(n, n));
-  GaussianSampler gauss(seed);
-  std::vector<Eigen::MatrixXd> out;
-  for (int s = 0; s < count; ++s) {
-    Eigen::MatrixXd y(2 * n, J);
-    Eigen::VectorXd x = sqrt_r0 * gauss.Standard(n), xh = Eigen::VectorXd::Zero(n);
-    for (int t = 0; t < J; ++t) {
-      if (t > 0) {
-        const Eigen::VectorXd u = lqg.L[t - 1] * xh;
-        x = lqg.A * x + lqg.B * u + sqrt_m * gauss.Standard(n);
-        const Eigen::VectorXd z = lqg.H[t] * x + sqrt_n * gauss.Standard(m);
-        const Eigen::VectorXd prior = lqg.A * xh + lqg.B * u;
-        xh = prior + lqg.K[t] * (z - lqg.H[t] * prior);
-      }
-      y.col(t) << x, xh;
-    }
-    out.push_back(std::move(y));
-  }
-  return out;
-}
 
 // draws through the library's sampler from independent standard normal inputs
 std::vector<Eigen::MatrixXd> SamplerDraws(const LqgResult& lqg, int count, std::uint64_t seed) {
