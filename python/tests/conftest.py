@@ -64,6 +64,9 @@ def without_times(value):
 
 def interrupted(call, after=0.5):
     """Seconds from a SIGINT sent `after` seconds into call() to its KeyboardInterrupt."""
+    # Python's own handler, also when the tests were started with SIGINT ignored (a shell's
+    # background job), where Python installs none
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(after, os.kill, (os.getpid(), signal.SIGINT))
     start = time.monotonic()
     timer.start()
@@ -72,6 +75,7 @@ def interrupted(call, after=0.5):
             call()
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     return time.monotonic() - start - after
 
 
