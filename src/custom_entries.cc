@@ -18,11 +18,13 @@ std::optional<std::vector<double>> CustomNumeric(const mjModel* m, const std::st
   return std::vector<double>(data, data + m->numeric_size[id]);
 }
 
-std::vector<std::string> CustomTextsBetween(const mjModel* m, const std::string& prefix,
-                                            const std::string& suffix) {
+namespace {
+
+std::vector<std::string> NamesBetween(const mjModel* m, mjtObj type, int count,
+                                      const std::string& prefix, const std::string& suffix) {
   std::vector<std::string> found;
-  for (int id = 0; id < m->ntext; ++id) {
-    const char* raw = mj_id2name(m, mjOBJ_TEXT, id);
+  for (int id = 0; id < count; ++id) {
+    const char* raw = mj_id2name(m, type, id);
     const std::string name = raw ? raw : "";
     if (name.size() > prefix.size() + suffix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
         name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
@@ -30,6 +32,18 @@ std::vector<std::string> CustomTextsBetween(const mjModel* m, const std::string&
     }
   }
   return found;
+}
+
+}  // namespace
+
+std::vector<std::string> CustomTextsBetween(const mjModel* m, const std::string& prefix,
+                                            const std::string& suffix) {
+  return NamesBetween(m, mjOBJ_TEXT, m->ntext, prefix, suffix);
+}
+
+std::vector<std::string> CustomNumericsBetween(const mjModel* m, const std::string& prefix,
+                                               const std::string& suffix) {
+  return NamesBetween(m, mjOBJ_NUMERIC, m->nnumeric, prefix, suffix);
 }
 
 std::vector<std::string> Words(const std::string& text) {

@@ -22,6 +22,10 @@ std::optional<std::vector<double>> CustomNumeric(const mjModel* m, const std::st
 std::vector<std::string> CustomTextsBetween(const mjModel* m, const std::string& prefix,
                                             const std::string& suffix);
 
+// The same for the numerics ("pchekov:obstacle:", ":yaw_std" gives the bodies declaring a yaw).
+std::vector<std::string> CustomNumericsBetween(const mjModel* m, const std::string& prefix,
+                                               const std::string& suffix);
+
 // Whitespace-separated words of `text`.
 std::vector<std::string> Words(const std::string& text);
 

@@ -166,6 +166,42 @@ NoiseModel DeclaredNoise(const mjModel* m, const std::string& where, int dof) {
   return noise;
 }
 
+// bodies of the robot: those any declared arm's joints move, and their ancestors (its base)
+std::vector<bool> RobotBodies(const mjModel* m, const std::vector<std::string>& arms) {
+  std::vector<bool> robot(m->nbody, false);
+  for (const std::string& arm : arms) {
+    for (const std::string& name : internal::Words(CustomText(m, ArmEntry(arm, "joints")).value())) {
+      const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+      if (j >= 0) robot[m->jnt_bodyid[j]] = true;
+    }
+  }
+  for (int b = 1; b < m->nbody; ++b) {  // bodies come after their parents
+    if (robot[m->body_parentid[b]]) robot[b] = true;
+  }
+  for (int b = m->nbody - 1; b > 0; --b) {
+    if (robot[b]) {
+      for (int a = m->body_parentid[b]; a > 0 && !robot[a]; a = m->body_parentid[a]) robot[a] = true;
+    }
+  }
+  return robot;
+}
+
+// the body of a `pchekov:obstacle:BODY:*` entry: exists, is not the robot's, has no joint
+int ObstacleBody(const mjModel* m, const std::string& where, const std::string& entry,
+                 const std::string& name, const std::vector<bool>& robot) {
+  const int b = mj_name2id(m, mjOBJ_BODY, name.c_str());
+  if (b < 0) throw Error(where + ", " + entry + ": no body '" + name + "' in the scene");
+  if (b == 0 || robot[b]) {
+    throw Error(where + ", " + entry + ": body '" + name + "' is part of the robot" +
+                (b == 0 ? " (the world)" : "") + "; declare uncertainty on obstacle bodies only");
+  }
+  if (m->body_jntnum[b] > 0) {
+    throw Error(where + ", " + entry + ": body '" + name + "' has joints; declare uncertainty "
+                "on a fixed obstacle body (no <joint>, no <freejoint>)");
+  }
+  return b;
+}
+
 }  // namespace
 
 Robot Robot::Load(const std::string& scene_path, const std::string& arm) {
@@ -198,6 +234,7 @@ Robot::Robot(ModelPtr model, std::string scene_path, const std::string& arm)
   ReadJoints(where);
   ReadEndEffector(where);
   noise_ = DeclaredNoise(m, where, dof());
+  ReadUncertainObstacles(where);
   const int key = mj_name2id(m, mjOBJ_KEY, "home");
   if (key < 0) {
     throw Error(where + " has no keyframe 'home'; add <keyframe><key name=\"home\" "
@@ -309,6 +346,51 @@ void Robot::ReadEndEffector(const std::string& where) {
     }
     approach_axis_ = a.normalized();
   }
+}
+
+// pchekov:obstacle:BODY:position_std (1 or 3 values) and :yaw_std (1 value)
+void Robot::ReadUncertainObstacles(const std::string& where) {
+  const mjModel* m = model_.get();
+  const std::string prefix = "pchekov:obstacle:";
+  for (int id = 0; id < m->nnumeric + m->ntext; ++id) {
+    const bool numeric = id < m->nnumeric;
+    const char* raw = numeric ? mj_id2name(m, mjOBJ_NUMERIC, id)
+                              : mj_id2name(m, mjOBJ_TEXT, id - m->nnumeric);
+    const std::string name = raw ? raw : "";
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const auto field = [&](const std::string& f) {
+      return name.size() > f.size() && name.compare(name.size() - f.size(), f.size(), f) == 0;
+    };
+    if (!numeric || !(field(":position_std") || field(":yaw_std"))) {
+      throw Error(where + ", " + name + ": write <numeric name=\"pchekov:obstacle:BODY:"
+                  "position_std\"> or <numeric name=\"pchekov:obstacle:BODY:yaw_std\">");
+    }
+  }
+  const std::vector<bool> robot = RobotBodies(m, declared_arms_);
+  std::vector<std::string> bodies =
+      internal::CustomNumericsBetween(m, prefix, ":position_std");
+  for (const std::string& b : internal::CustomNumericsBetween(m, prefix, ":yaw_std")) {
+    if (std::find(bodies.begin(), bodies.end(), b) == bodies.end()) bodies.push_back(b);
+  }
+  for (const std::string& body : bodies) {
+    UncertainObstacle o;
+    o.name = body;
+    const std::string position = prefix + body + ":position_std", yaw = prefix + body + ":yaw_std";
+    const bool has_position = CustomNumeric(m, position).has_value();
+    o.body = ObstacleBody(m, where, has_position ? position : yaw, body, robot);
+    if (has_position) {
+      const auto data = CustomNumeric(m, position);
+      if (data->size() != 1 && data->size() != 3) {
+        throw Error(fmt::format("{}, {}: has {} values; give 1 (every axis) or 3 (world x y z), "
+                                "in m", where, position, data->size()));
+      }
+      o.position_std = *NonNegativeEntry(m, where, position, 3);
+    }
+    if (const auto v = NonNegativeEntry(m, where, yaw, 1)) o.yaw_std = (*v)[0];
+    uncertain_obstacles_.push_back(o);
+  }
+  std::sort(uncertain_obstacles_.begin(), uncertain_obstacles_.end(),
+            [](const UncertainObstacle& a, const UncertainObstacle& b) { return a.body < b.body; });
 }
 
 Eigen::VectorXd Robot::HomeArm() const {

@@ -282,5 +282,107 @@ TEST(Robot, JacobianMatchesFiniteDifferencesOfForwardKinematics) {
   }
 }
 
+// the probe arm beside a box `pole` (and a nested box `cap` on it) with the given <custom> entries
+std::string ObstacleScene(const std::string& custom) {
+  std::string xml = ProbeArmXml("type='sphere' size='0.05'", R"(
+    <body name="pole" pos="0.5 0 0">
+      <geom name="pole_geom" type="box" size="0.02 0.02 0.3"/>
+      <body name="cap" pos="0 0 0.3"><geom type="sphere" size="0.03"/></body>
+    </body>
+    <body name="cart" pos="0 0.5 0">
+      <freejoint/><geom type="box" size="0.05 0.05 0.05"/>
+    </body>
+)", custom);
+  // the cart's free joint comes first in qpos
+  const std::string key = "qpos=\"0 0 0 0 0 0 0\"";
+  xml.replace(xml.find(key), key.size(), "qpos=\"0 0.5 0 1 0 0 0  0 0 0 0 0 0 0\"");
+  return xml;
+}
+
+TEST(Robot, SceneWithoutUncertainObstacleDeclaresNone) {
+  TempFile file(ObstacleScene(""));
+  EXPECT_TRUE(Robot::Load(file.path()).uncertain_obstacles().empty());
+}
+
+TEST(Robot, ReadsUncertainObstacles) {
+  TempFile file(ObstacleScene(R"(
+    <numeric name="pchekov:obstacle:pole:position_std" data="0.01"/>
+    <numeric name="pchekov:obstacle:cap:position_std" data="0.01 0.02 0.03"/>
+    <numeric name="pchekov:obstacle:cap:yaw_std" data="0.1"/>
+)"));
+  const Robot robot = Robot::Load(file.path());
+  const auto& o = robot.uncertain_obstacles();
+  ASSERT_EQ(o.size(), 2u);
+  EXPECT_EQ(o[0].name, "pole");
+  EXPECT_EQ(o[0].body, mj_name2id(robot.model(), mjOBJ_BODY, "pole"));
+  EXPECT_EQ(o[0].position_std, Eigen::Vector3d::Constant(0.01));
+  EXPECT_EQ(o[0].yaw_std, 0);
+  EXPECT_EQ(o[1].name, "cap");
+  EXPECT_EQ(o[1].position_std, Eigen::Vector3d(0.01, 0.02, 0.03));
+  EXPECT_EQ(o[1].yaw_std, 0.1);
+}
+
+TEST(Robot, YawAloneDeclaresAnUncertainObstacle) {
+  TempFile file(ObstacleScene(R"(<numeric name="pchekov:obstacle:pole:yaw_std" data="0.2"/>)"));
+  const Robot robot = Robot::Load(file.path());
+  ASSERT_EQ(robot.uncertain_obstacles().size(), 1u);
+  EXPECT_EQ(robot.uncertain_obstacles()[0].position_std, Eigen::Vector3d::Zero());
+  EXPECT_EQ(robot.uncertain_obstacles()[0].yaw_std, 0.2);
+}
+
+// each bad declaration: one line that names the entry and says what is wrong
+TEST(Robot, BadUncertainObstacleNamesTheEntry) {
+  const std::string p = "pchekov:obstacle:pole:position_std", y = "pchekov:obstacle:pole:yaw_std";
+  const struct {
+    std::string custom, entry, says;
+  } cases[] = {
+      {"<numeric name='" + p + "' data='-0.01'/>", p, "finite and >= 0"},
+      {"<numeric name='" + p + "' data='0.01 nan 0'/>", p, "finite and >= 0"},
+      {"<numeric name='" + p + "' data='inf'/>", p, "finite and >= 0"},
+      {"<numeric name='" + p + "' data='0.01 0.01'/>", p, "has 2 values"},
+      {"<numeric name='" + y + "' data='-1'/>", y, "finite and >= 0"},
+      {"<numeric name='" + y + "' data='0.1 0.1'/>", y, "has 2 values"},
+      {"<numeric name='pchekov:obstacle:nothing:position_std' data='0.01'/>",
+       "pchekov:obstacle:nothing:position_std", "no body 'nothing'"},
+      {"<numeric name='pchekov:obstacle:l3:position_std' data='0.01'/>",
+       "pchekov:obstacle:l3:position_std", "part of the robot"},
+      {"<numeric name='pchekov:obstacle:world:yaw_std' data='0.01'/>",
+       "pchekov:obstacle:world:yaw_std", "part of the robot"},
+      {"<numeric name='pchekov:obstacle:cart:position_std' data='0.01'/>",
+       "pchekov:obstacle:cart:position_std", "has joints"},
+      {"<numeric name='pchekov:obstacle:pole:positon_std' data='0.01'/>",
+       "pchekov:obstacle:pole:positon_std", "position_std"},
+      {"<text name='pchekov:obstacle:pole:position_std' data='0.01'/>", p, "<numeric"},
+  };
+  for (const auto& c : cases) {
+    const std::string message = LoadError(ObstacleScene(c.custom));
+    EXPECT_NE(message.find(c.entry), std::string::npos) << c.custom << ": " << message;
+    EXPECT_NE(message.find(c.says), std::string::npos) << c.custom << ": " << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+  }
+}
+
+// the base of the robot (a body the arm hangs from) and another declared arm are the robot's too
+TEST(Robot, UncertainObstacleOnTheRobotsBaseOrOtherArmIsRefused) {
+  std::string xml = ProbeArmXml("type='sphere' size='0.05'", R"(
+    <body name="base" pos="0 0 -0.5"><geom type="box" size="0.1 0.1 0.1"/>
+      <body name="other" pos="0.3 0 0">
+        <joint name="other_j" axis="0 0 1" range="-1 1"/>
+        <geom type="sphere" size="0.02"/><site name="other_tip"/>
+      </body>
+    </body>
+)", R"(
+    <text name="pchekov:arm:other:joints" data="other_j"/>
+    <text name="pchekov:arm:other:end_effector" data="other_tip"/>
+    <numeric name="pchekov:arm:other:velocity_limits" data="1"/>
+    <text name="pchekov:planning_arm" data="right"/>
+    <numeric name="pchekov:obstacle:base:position_std" data="0.01"/>
+)");
+  xml.replace(xml.find("qpos=\"0 0 0 0 0 0 0\""), 20, "qpos=\"0 0 0 0 0 0 0 0\"");
+  const std::string message = LoadError(xml);
+  EXPECT_NE(message.find("pchekov:obstacle:base:position_std"), std::string::npos) << message;
+  EXPECT_NE(message.find("part of the robot"), std::string::npos) << message;
+}
+
 }  // namespace
 }  // namespace pchekov

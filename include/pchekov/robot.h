@@ -18,6 +18,16 @@ using DataPtr = std::unique_ptr<mjData, decltype(&mj_deleteData)>;
 
 using Matrix6Xd = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
+// An obstacle body whose pose is uncertain (`pchekov:obstacle:BODY:*`, docs/scenes.md): its
+// subtree moves rigidly by a Gaussian world translation and a Gaussian yaw about the world z
+// axis through the body's origin at home.
+struct UncertainObstacle {
+  int body = -1;                                           // mjModel body id
+  std::string name;                                        // the body's name
+  Eigen::Vector3d position_std = Eigen::Vector3d::Zero();  // (3) world x, y, z (m)
+  double yaw_std = 0;                                      // (rad)
+};
+
 // A loaded scene and its planning arm. The mjModel is shared read-only by every thread; each
 // thread makes its own mjData with MakeData(). Move-only.
 class Robot {
@@ -29,7 +39,9 @@ class Robot {
   // for a missing or bad declaration: no arm, an unknown arm, a joint that does not exist, is
   // not a hinge or has no range, a joint driven by an actuator other than a torque motor, a
   // missing or non-positive velocity limit, a missing end-effector site, a bad approach axis or
-  // noise entry, or no keyframe `home`.
+  // noise entry, a bad uncertain-obstacle entry (a std that is negative, not finite or of the
+  // wrong count, a body that does not exist, has joints or is part of the robot), or no keyframe
+  // `home`.
   static Robot Load(const std::string& scene_path, const std::string& arm = "");
 
   const mjModel* model() const { return model_.get(); }
@@ -70,6 +82,11 @@ class Robot {
   // True when body `body` is a link of the planning arm (moves with one of its joints).
   bool IsArmBody(int body) const { return arm_body_[body]; }
 
+  // The obstacles whose poses the scene declares uncertain, in body order; empty when none.
+  const std::vector<UncertainObstacle>& uncertain_obstacles() const {
+    return uncertain_obstacles_;
+  }
+
   // The home keyframe: full qpos (nq) and the planning-arm part of it (dof).
   const Eigen::VectorXd& home_qpos() const { return home_qpos_; }
   Eigen::VectorXd HomeArm() const;
@@ -101,6 +118,7 @@ class Robot {
   void ReadTorqueLimits();
   void MarkArmBodies();
   void ReadEndEffector(const std::string& where);
+  void ReadUncertainObstacles(const std::string& where);
 
   ModelPtr model_;
   std::string scene_path_;
@@ -116,6 +134,7 @@ class Robot {
   int ee_site_ = -1;
   Eigen::Vector3d approach_axis_ = Eigen::Vector3d::UnitZ();
   NoiseModel noise_;
+  std::vector<UncertainObstacle> uncertain_obstacles_;
 };
 
 }  // namespace pchekov
