@@ -272,6 +272,7 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
     sweep_radii_[i] = SubtreeReach(m, m->jnt_bodyid[joint], anchor);
   }
   home_ = HomePoses::Make(robot);
+  PlaceObstacles();
   // which arm joints move each arm geom: those on the geom's body or an ancestor of it
   moved_by_.assign(arm_geoms_.size(), {});
   for (size_t k = 0; k < arm_geoms_.size(); ++k) {
@@ -286,6 +287,77 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
 }
 
 CollisionChecker::~CollisionChecker() = default;
+
+// the uncertain obstacles' geoms and reach at home
+void CollisionChecker::PlaceObstacles() {
+  const mjModel* m = robot_.model();
+  if (robot_.uncertain_obstacles().empty() || !settings_.obstacle_uncertainty) return;
+  DataPtr d = robot_.MakeData();
+  mj_kinematics(m, d.get());
+  home_geom_xpos_.assign(d->geom_xpos, d->geom_xpos + 3 * m->ngeom);
+  home_geom_xmat_.assign(d->geom_xmat, d->geom_xmat + 9 * m->ngeom);
+  for (const UncertainObstacle& o : robot_.uncertain_obstacles()) {
+    ObstacleGeoms og;
+    og.origin = Eigen::Map<const Eigen::Vector3d>(d->xpos + 3 * o.body);
+    for (int g = 0; g < m->ngeom; ++g) {
+      int b = m->geom_bodyid[g];
+      while (b > 0 && b != o.body) b = m->body_parentid[b];
+      if (b != o.body) continue;
+      og.geoms.push_back(g);
+      const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * g);
+      og.reach = m->geom_type[g] == mjGEOM_PLANE
+                     ? std::numeric_limits<double>::infinity()
+                     : std::max(og.reach, (p - og.origin).norm() + m->geom_rbound[g]);
+    }
+    obstacles_.push_back(og);
+  }
+}
+
+ObstacleShift CollisionChecker::ObstacleShiftOf(const std::vector<Eigen::Vector3d>& dp,
+                                                const std::vector<double>& yaw) const {
+  ObstacleShift shift;
+  if (dp.size() != obstacles_.size() || yaw.size() != obstacles_.size()) {
+    throw Error(fmt::format("CollisionChecker::ObstacleShiftOf: got {} translations and {} yaws "
+                            "for {} uncertain obstacles",
+                            dp.size(), yaw.size(), obstacles_.size()));
+  }
+  for (size_t k = 0; k < obstacles_.size(); ++k) {
+    const ObstacleGeoms& o = obstacles_[k];
+    const Eigen::Matrix3d R_z = Eigen::AngleAxisd(yaw[k], Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const double turn = std::abs(yaw[k]) > 0 ? std::abs(yaw[k]) * o.reach : 0;
+    shift.motion = std::max(shift.motion, dp[k].norm() + turn);
+    for (int g : o.geoms) {
+      const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(home_geom_xpos_.data() + 3 * g);
+      const Eigen::Vector3d moved = o.origin + R_z * (p - o.origin) + dp[k];
+      const Eigen::Matrix3d R = R_z * Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+                                          home_geom_xmat_.data() + 9 * g);
+      shift.geoms.push_back(g);
+      shift.xpos.insert(shift.xpos.end(), moved.data(), moved.data() + 3);
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) shift.xmat.push_back(R(r, c));
+      }
+    }
+  }
+  return shift;
+}
+
+ObstacleShift CollisionChecker::ObstacleShiftFor(const double* z) const {
+  const auto& obstacles = robot_.uncertain_obstacles();
+  std::vector<Eigen::Vector3d> dp(obstacles_.size());
+  std::vector<double> yaw(obstacles_.size());
+  for (size_t k = 0; k < obstacles_.size(); ++k) {
+    dp[k] = obstacles[k].position_std.cwiseProduct(Eigen::Vector3d(z + 4 * k));
+    yaw[k] = obstacles[k].yaw_std * z[4 * k + 3];
+  }
+  return ObstacleShiftOf(dp, yaw);
+}
+
+void CollisionChecker::ApplyShift(mjData* d, const ObstacleShift& shift) {
+  for (size_t i = 0; i < shift.geoms.size(); ++i) {
+    mju_copy3(d->geom_xpos + 3 * shift.geoms[i], shift.xpos.data() + 3 * i);
+    mju_copy(d->geom_xmat + 9 * shift.geoms[i], shift.xmat.data() + 9 * i, 9);
+  }
+}
 
 void CollisionChecker::ArmKinematics(mjData* d, const Eigen::VectorXd& q) const {
   const mjModel* m = robot_.model();
@@ -348,13 +420,24 @@ bool CollisionChecker::ArmContact(const mjContact& c) const {
   return arm_geom_[c.geom1] || arm_geom_[c.geom2];
 }
 
-bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
-  ArmKinematics(d, q);
+bool CollisionChecker::AnyContact(const mjData* d) const {
   mjContact con[mjMAXCONPAIR];
   for (const GeomPair& pair : pairs_) {
     if (Collide(d, pair, pair.margin, con) > 0) return true;
   }
   return false;
+}
+
+bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
+  ArmKinematics(d, q);
+  return AnyContact(d);
+}
+
+bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q,
+                                   const ObstacleShift& shift) const {
+  ArmKinematics(d, q);
+  ApplyShift(d, shift);
+  return AnyContact(d);
 }
 
 bool CollisionChecker::InCollision(const Eigen::VectorXd& q) const {
@@ -481,9 +564,23 @@ double CollisionChecker::MinDistance(mjData* d, const Eigen::VectorXd& q,
 
 CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen::VectorXd& q,
                                                         double query_distance) const {
+  ArmKinematics(d, q);
+  return RegionAt(d, q, query_distance);
+}
+
+CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen::VectorXd& q,
+                                                        double query_distance,
+                                                        const ObstacleShift& shift) const {
+  ArmKinematics(d, q);
+  ApplyShift(d, shift);
+  return RegionAt(d, q, query_distance);
+}
+
+// the region of q from d's geom poses and joint frames
+CollisionChecker::FreeRegion CollisionChecker::RegionAt(mjData* d, const Eigen::VectorXd& q,
+                                                       double query_distance) const {
   const mjModel* m = robot_.model();
   const int dof = robot_.dof();
-  ArmKinematics(d, q);
   FreeRegion r;
   r.q = q;
   r.min_distance = query_distance;
@@ -519,7 +616,8 @@ CollisionChecker::FreeRegion CollisionChecker::Clearance(mjData* d, const Eigen:
 }
 
 double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorXd& offset,
-                                  const Eigen::VectorXd& direction, double at_least) const {
+                                  const Eigen::VectorXd& direction, double at_least,
+                                  double obstacle_motion) const {
   // the bound is increasing in every |dq_i| and |offset + t direction| <= |offset| + t |direction|,
   // so for each geom it is a quadratic c0 + c1 t + c2 t^2 in t
   double tau = std::numeric_limits<double>::infinity();
@@ -537,7 +635,7 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
       later0 += sweep_radii_[i] * a;
       later1 += sweep_radii_[i] * b;
     }
-    const double c0 = region.budget[k] - A0 - B00;
+    const double c0 = region.budget[k] - obstacle_motion - A0 - B00;
     if (!(c0 > 0)) return std::max(at_least, 0.0);
     const double c1 = A1 + B01, c2 = B11;
     // this geom's t, the largest with c1 t + c2 t^2 <= c0, is below at_least (the answer is
@@ -563,6 +661,11 @@ int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorX
 
 EdgeCheck CollisionChecker::CheckEdge(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
                                       double resolution) const {
+  return CheckEdge(q0, q1, resolution, ObstacleShift{});
+}
+
+EdgeCheck CollisionChecker::CheckEdge(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+                                      double resolution, const ObstacleShift& shift) const {
   const int states = EdgeStates(q0, q1, resolution);
   const int segments = states - 1;
   auto lease = pool_->Borrow();
@@ -572,7 +675,7 @@ EdgeCheck CollisionChecker::CheckEdge(const Eigen::VectorXd& q0, const Eigen::Ve
   auto check = [&](int k) {
     ++result.states_checked;
     const double s = static_cast<double>(k) / segments;
-    if (InCollision(d, q0 + s * (q1 - q0))) {
+    if (InCollision(d, q0 + s * (q1 - q0), shift)) {
       result.valid = false;
       result.first_hit = s;
       return true;

@@ -476,5 +476,135 @@ TEST(CollisionChecker, RefusesExplicitContactPairs) {
   }
 }
 
+// --- uncertain obstacles ------------------------------------------------------------------
+
+// the probe arm beside a pole with a cap on it, both uncertain in position and yaw
+std::string UncertainPoleScene() {
+  return ProbeArmXml(R"(type="capsule" size="0.03" fromto="-0.04 0 0 0.04 0 0")", R"(
+    <body name="pole" pos="0.38 0.05 0" euler="0 0 0.3">
+      <geom name="pole_geom" type="box" pos="0.02 0 0" size="0.02 0.06 0.3"/>
+      <body name="cap" pos="0 0 0.3"><geom name="cap_geom" type="capsule" size="0.03 0.05"/></body>
+    </body>
+)", R"(
+    <numeric name="pchekov:obstacle:pole:position_std" data="0.05"/>
+    <numeric name="pchekov:obstacle:pole:yaw_std" data="0.5"/>
+)");
+}
+
+// c(q) with the pole moved by dp and turned by yaw about world z, from a copy of the model with
+// the body's pose changed and MuJoCo's own kinematics and collision
+bool MovedModelCollides(const Robot& robot, const Eigen::VectorXd& q, const Eigen::Vector3d& dp,
+                        double yaw) {
+  ModelPtr m(mj_copyModel(nullptr, robot.model()), mj_deleteModel);
+  const int b = mj_name2id(m.get(), mjOBJ_BODY, "pole");
+  for (int i = 0; i < 3; ++i) m->body_pos[3 * b + i] += dp[i];
+  mjtNum turn[4], quat[4];
+  const mjtNum z[3] = {0, 0, 1};
+  mju_axisAngle2Quat(turn, z, yaw);
+  mju_mulQuat(quat, turn, m->body_quat + 4 * b);
+  mju_copy4(m->body_quat + 4 * b, quat);
+  DataPtr d(mj_makeData(m.get()), mj_deleteData);
+  mju_copy(d->qpos, robot.home_qpos().data(), m->nq);
+  robot.SetArm(d.get(), q);
+  mj_kinematics(m.get(), d.get());
+  mj_collision(m.get(), d.get());
+  for (int i = 0; i < d->ncon; ++i) {
+    if (robot.IsArmBody(m->geom_bodyid[d->contact[i].geom1]) ||
+        robot.IsArmBody(m->geom_bodyid[d->contact[i].geom2])) {
+      return true;
+    }
+  }
+  return false;
+}
+
+TEST(CollisionChecker, ShiftedObstacleCollidesWhereTheMovedModelDoes) {
+  TempFile file(UncertainPoleScene());
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  ASSERT_EQ(checker.obstacle_inputs(), 4);
+  DataPtr d = robot.MakeData();
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  int hits = 0, changed = 0;
+  for (int k = 0; k < 600; ++k) {
+    Eigen::VectorXd q(7);
+    for (int i = 0; i < 7; ++i) q[i] = 0.3 * normal(rng);
+    double z[4];
+    for (double& x : z) x = normal(rng);
+    const ObstacleShift shift = checker.ObstacleShiftFor(z);
+    const Eigen::Vector3d dp = 0.05 * Eigen::Vector3d(z[0], z[1], z[2]);
+    const bool expected = MovedModelCollides(robot, q, dp, 0.5 * z[3]);
+    ASSERT_EQ(checker.InCollision(d.get(), q, shift), expected) << "sample " << k;
+    // the shift does not outlive its call
+    ASSERT_EQ(checker.InCollision(d.get(), q), checker.InCollision(q)) << "sample " << k;
+    hits += expected;
+    changed += expected != checker.InCollision(q);
+  }
+  // both outcomes occur, and the shift changes some
+  EXPECT_GT(hits, 30);
+  EXPECT_LT(hits, 570);
+  EXPECT_GT(changed, 20);
+}
+
+TEST(CollisionChecker, ObstacleShiftMotionBoundsEverySurfacePoint) {
+  TempFile file(UncertainPoleScene());
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  const ObstacleShift none = checker.ObstacleShiftOf({Eigen::Vector3d::Zero()}, {0.0});
+  EXPECT_EQ(none.motion, 0);
+  const ObstacleShift shift = checker.ObstacleShiftOf({Eigen::Vector3d(0.01, -0.02, 0.02)}, {0.1});
+  ASSERT_EQ(shift.geoms.size(), 2u);  // the pole's geom and its cap's
+  DataPtr d = robot.MakeData();
+  mj_kinematics(robot.model(), d.get());
+  double moved = 0;  // of the geoms' box corners and capsule ends, an inner bound
+  for (size_t i = 0; i < shift.geoms.size(); ++i) {
+    const int g = shift.geoms[i];
+    const Eigen::Vector3d p0 = Eigen::Map<const Eigen::Vector3d>(d->geom_xpos + 3 * g);
+    const Eigen::Vector3d p1 = Eigen::Map<const Eigen::Vector3d>(shift.xpos.data() + 3 * i);
+    const Eigen::Matrix3d R0 = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(d->geom_xmat + 9 * g);
+    const Eigen::Matrix3d R1 = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(shift.xmat.data() + 9 * i);
+    const Eigen::Vector3d s(robot.model()->geom_size + 3 * g);
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d corner((c & 1 ? 1 : -1) * s[0], (c & 2 ? 1 : -1) * s[1], (c & 4 ? 1 : -1) * s[2]);
+      moved = std::max(moved, ((p1 + R1 * corner) - (p0 + R0 * corner)).norm());
+    }
+  }
+  EXPECT_GE(shift.motion, moved);
+  EXPECT_LT(shift.motion, 3 * moved);
+  EXPECT_THROW(checker.ObstacleShiftOf({}, {}), Error);
+}
+
+// a region measured at home proves free only what is free with the obstacle shifted, once its
+// budgets are cut by the shift's motion
+TEST(CollisionChecker, FreeStepWithObstacleMotionProvesOnlyFreeStates) {
+  TempFile file(UncertainPoleScene());
+  const Robot robot = Robot::Load(file.path());
+  const CollisionChecker checker(robot);
+  DataPtr d = robot.MakeData();
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  int proven = 0;
+  for (int k = 0; k < 400; ++k) {
+    Eigen::VectorXd q(7), u(7);
+    for (int i = 0; i < 7; ++i) {
+      q[i] = 0.3 * normal(rng);
+      u[i] = 0.2 * normal(rng);
+    }
+    double z[4];
+    for (double& x : z) x = 0.3 * normal(rng);  // shifts of about 1.5 cm and 0.15 rad
+    const ObstacleShift shift = checker.ObstacleShiftFor(z);
+    const auto region = checker.Clearance(d.get(), q, 0.3);
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(7);
+    ASSERT_EQ(checker.FreeStep(region, zero, u, 0, 0), checker.FreeStep(region, zero, u));
+    const double tau = std::min(1.0, checker.FreeStep(region, zero, u, 0, shift.motion));
+    if (tau <= 0) continue;
+    ++proven;
+    for (int i = 0; i <= 20; ++i) {
+      ASSERT_FALSE(checker.InCollision(d.get(), q + (tau * i / 20) * u, shift)) << "sample " << k;
+    }
+  }
+  EXPECT_GT(proven, 50);
+}
+
 }  // namespace
 }  // namespace pchekov

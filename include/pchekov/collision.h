@@ -13,6 +13,8 @@ namespace pchekov {
 
 struct CollisionSettings {
   double max_query_distance = 0.30;  // largest query distance Proximities() accepts (m)
+  bool obstacle_uncertainty = true;  // sample the scene's uncertain obstacles (false: treat them
+                                     // as known at home, obstacle_inputs() 0)
 };
 
 // The closest contact between one planning-arm geom and one other geom.
@@ -31,6 +33,17 @@ struct EdgeCheck {
   bool valid = true;         // no checked state collides
   double first_hit = -1;     // interpolation parameter s in [0, 1] of a colliding state, or -1
   int states_checked = 0;    // number of collision checks made
+};
+
+// One pose of the scene's uncertain obstacles (Robot::uncertain_obstacles): the world poses of
+// the geoms they move, made by CollisionChecker::ObstacleShiftFor. An empty shift is the
+// nominal scene.
+struct ObstacleShift {
+  std::vector<int> geoms;    // geoms of the shifted bodies' subtrees
+  std::vector<double> xpos;  // (3 per geom) their world positions (m)
+  std::vector<double> xmat;  // (9 per geom) their world orientations, row-major
+  double motion = 0;         // bound on how far any point of them moved from home (m)
+  bool empty() const { return geoms.empty(); }
 };
 
 // Collision queries for one Robot. Every method is thread-safe: each call borrows an mjData
@@ -55,6 +68,19 @@ class CollisionChecker {
   // mj_kinematics would; while the other joints are at home, the frames of bodies and sites
   // outside the arm are not updated (run mj_kinematics before using those).
   bool InCollision(mjData* d, const Eigen::VectorXd& q) const;
+  // The same with the uncertain obstacles at `shift` instead of home (d keeps the shifted poses).
+  bool InCollision(mjData* d, const Eigen::VectorXd& q, const ObstacleShift& shift) const;
+
+  // Standard normal inputs one obstacle draw takes: 4 per uncertain obstacle (x, y, z, yaw).
+  int obstacle_inputs() const { return 4 * static_cast<int>(obstacles_.size()); }
+  // The obstacles' pose for standard normal inputs z (obstacle_inputs()): obstacle k moves by
+  // position_std .* z[4k..4k+2] (world, m) and turns by yaw_std * z[4k+3] (rad) about world z
+  // through its body's origin at home. Empty when obstacle_inputs() is 0.
+  ObstacleShift ObstacleShiftFor(const double* z) const;
+  // The same for translations `dp` (m) and yaws (rad), one per uncertain obstacle (none when
+  // obstacle_inputs() is 0). Throws pchekov::Error for other counts.
+  ObstacleShift ObstacleShiftOf(const std::vector<Eigen::Vector3d>& dp,
+                                const std::vector<double>& yaw) const;
 
   // "" when q is a valid (right size, finite, within limits) collision-free configuration, else
   // a one-line reason that starts with `what` and names the offending joint or geom pairs.
@@ -88,6 +114,9 @@ class CollisionChecker {
   // The query behind FreeStep: distances at q up to query_distance (m, > 0). On a caller-owned
   // mjData made by robot().MakeData() (not validated: hot path).
   FreeRegion Clearance(mjData* d, const Eigen::VectorXd& q, double query_distance) const;
+  // The same with the uncertain obstacles at `shift`: the region proves free only for it.
+  FreeRegion Clearance(mjData* d, const Eigen::VectorXd& q, double query_distance,
+                       const ObstacleShift& shift) const;
 
   // Largest tau >= 0 such that every state region.q + offset + t * direction with 0 <= t <= tau
   // is collision-free by the region's proof (0 when region.q + offset itself is not covered;
@@ -97,8 +126,11 @@ class CollisionChecker {
   // relative to joint i's axis), and it is in collision only after moving budget_g. With
   // `at_least` > 0 it returns max(at_least, tau), and stops at the first geom that shows tau is
   // no more (a caller raising a step it already has over several regions needs no more).
+  // With `obstacle_motion` > 0 (an ObstacleShift's motion, m) every budget is that much smaller:
+  // the proof of a region measured at home holds for the obstacles at that shift.
   double FreeStep(const FreeRegion& region, const Eigen::VectorXd& offset,
-                  const Eigen::VectorXd& direction, double at_least = 0) const;
+                  const Eigen::VectorXd& direction, double at_least = 0,
+                  double obstacle_motion = 0) const;
 
   // Number of geom pairs c(q) tests: every arm geom against every geom MuJoCo's filters
   // (contype/conaffinity, same or parent body, <exclude>) let it collide with.
@@ -109,6 +141,9 @@ class CollisionChecker {
   // states (bound: sum_i sweep_radii()[i] * |dq_i|). Both end states are checked.
   EdgeCheck CheckEdge(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
                       double resolution) const;
+  // The same with the uncertain obstacles at `shift`.
+  EdgeCheck CheckEdge(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, double resolution,
+                      const ObstacleShift& shift) const;
 
   // Upper bound on the distance (m) from joint i's axis to any arm collision geom it moves:
   // a point moves at most sweep_radii()[i] * |dq_i| when joint i turns by dq_i. (dof)
@@ -139,7 +174,12 @@ class CollisionChecker {
   // recomputed and the rest of the scene is copied from its poses at home
   void ArmKinematics(mjData* d, const Eigen::VectorXd& q) const;
   struct HomePoses;  // the scene at home, for ArmKinematics
-  bool ArmContact(const mjContact& c) const;  // c involves a planning-arm geom
+  void PlaceObstacles();  // fills obstacles_ (constructor)
+  // writes shift's geom poses into d (after ArmKinematics)
+  static void ApplyShift(mjData* d, const ObstacleShift& shift);
+  bool ArmContact(const mjContact& c) const;
+  bool AnyContact(const mjData* d) const;
+  FreeRegion RegionAt(mjData* d, const Eigen::VectorXd& q, double query_distance) const;  // a margin-0 contact of any pair at d's geom poses  // c involves a planning-arm geom
   // the narrow phase of one pair at d's geom poses: contacts within `margin` (m) into `con`
   int Collide(const mjData* d, const GeomPair& pair, double margin, mjContact* con) const;
 
@@ -157,6 +197,14 @@ class CollisionChecker {
                                            // descending (FreeStep's order)
   Eigen::VectorXd sweep_radii_;
   std::unique_ptr<HomePoses> home_;  // null: ArmKinematics always runs mj_kinematics
+  struct ObstacleGeoms {             // what an uncertain obstacle moves, at home
+    Eigen::Vector3d origin;          // its body's origin, world (m)
+    std::vector<int> geoms;          // the geoms of its subtree
+    double reach = 0;                // farthest geom point from origin (m; inf with a plane)
+  };
+  std::vector<ObstacleGeoms> obstacles_;  // one per robot().uncertain_obstacles(), or none
+                                          // without settings.obstacle_uncertainty
+  std::vector<double> home_geom_xpos_, home_geom_xmat_;  // (ngeom x 3, 9) at home
 };
 
 }  // namespace pchekov
