@@ -122,21 +122,27 @@ int Popcount(unsigned mask) { return __builtin_popcount(mask); }
 struct PointSet {
   unsigned mask = 0;
   Eigen::MatrixXd y;      // (dof x N)
+  Eigen::MatrixXd obstacle;  // (obstacle inputs x N) each point's obstacle draw; 0 rows: none
   std::vector<double> w;  // (N), summing to 1
   int size() const { return static_cast<int>(w.size()); }
 };
 
 class PointCache {
  public:
-  PointCache(const RiskSettings& s, int dof, const std::string& caller)
-      : settings_(s), dof_(dof), caller_(caller) {
+  // `obstacles`: the standard normal inputs of one obstacle draw, sampled with each point
+  PointCache(const RiskSettings& s, int dof, int obstacles, const std::string& caller)
+      : settings_(s), dof_(dof), obstacles_(obstacles), caller_(caller) {
     if (s.estimator == RiskEstimator::kGaussHermite) rule_ = GaussHermite(s.nodes);
+    if (s.estimator == RiskEstimator::kGaussHermite && obstacles > 0) {
+      throw Error(caller + ": the gauss-hermite grid does not integrate over the scene's "
+                  "uncertain obstacles; use settings.estimator mc or qmc");
+    }
   }
 
   const PointSet& Get(unsigned mask) {
-    // monte carlo: one set for every non-empty mask
+    // monte carlo: one set for every non-empty mask, and for every mask with obstacles
     const bool grid = settings_.estimator == RiskEstimator::kGaussHermite;
-    const unsigned key = grid || mask == 0 ? mask : ~0u;
+    const unsigned key = grid || (mask == 0 && obstacles_ == 0) ? mask : ~0u;
     auto it = sets_.find(key);
     if (it != sets_.end()) return it->second;
     PointSet& p = sets_[key];
@@ -166,10 +172,16 @@ class PointCache {
         }
       }
     } else {
+      // the obstacle draw takes the dimensions after the joints'
       const long count = SamplePoints(settings_, dof_);
+      const int dims = dof_ + obstacles_;
       p.y = settings_.estimator == RiskEstimator::kMonteCarlo
-                ? RandomNormalPoints(dof_, static_cast<int>(count), settings_.seed)
-                : SobolNormalPoints(dof_, static_cast<int>(count), settings_.seed);
+                ? RandomNormalPoints(dims, static_cast<int>(count), settings_.seed)
+                : SobolNormalPoints(dims, static_cast<int>(count), settings_.seed);
+      if (obstacles_ > 0) {
+        p.obstacle = p.y.bottomRows(obstacles_);
+        p.y.conservativeResize(dof_, Eigen::NoChange);
+      }
       p.w.assign(count, 1.0 / count);
     }
     return p;
@@ -178,6 +190,7 @@ class PointCache {
   // index in Get(to) of the point of Get(from) with the same deviation; `to` is a subset of
   // `from`
   long Project(long j, unsigned from, unsigned to) const {
+    if (settings_.estimator != RiskEstimator::kGaussHermite && obstacles_ > 0) return j;
     if (to == 0) return 0;
     if (settings_.estimator != RiskEstimator::kGaussHermite) return j;
     const int n = settings_.nodes;
@@ -197,6 +210,7 @@ class PointCache {
  private:
   const RiskSettings& settings_;
   int dof_;
+  int obstacles_;
   std::string caller_;
   GaussHermiteRule rule_;
   std::map<unsigned, PointSet> sets_;
@@ -207,12 +221,13 @@ struct Worker {
   DataPtr d;
   Eigen::VectorXd q, a, b;
   Eigen::VectorXd zero;  // (dof) zeros
+  ObstacleShift shift;   // the uncertain obstacles' pose of the node or motion being checked
 };
 
 Worker MakeWorker(const CollisionChecker& checker) {
   const int dof = checker.robot().dof();
   return Worker{checker.robot().MakeData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
-                Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof)};
+                Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof), {}};
 }
 
 // a nominal configuration, its distance query bound (m) and what the query proves around it
@@ -359,7 +374,7 @@ class RiskIntegral {
         stop_(context.stop),
         caller_(caller),
         worker_([&checker] { return MakeWorker(checker); }),
-        points_(settings, checker.robot().dof(), caller) {
+        points_(settings, checker.robot().dof(), checker.obstacle_inputs(), caller) {
     const int dof = checker.robot().dof();
     for (int t = 0; t < T_; ++t) {
       factors_.push_back(
@@ -390,7 +405,8 @@ class RiskIntegral {
   void PlaceSegmentCenters(Segment& seg, double max_query);
   bool WaypointNodeCollides(long i, Worker& w);
   bool SegmentNodeCollides(long i, Worker& w);
-  bool PiecesCollide(const std::vector<Eigen::VectorXd>& boundary);
+  bool PiecesCollide(const std::vector<Eigen::VectorXd>& boundary, Worker& w);
+  void SetShift(const PointSet& p, long j, Worker& w) const;
   bool WalkCollides(const Segment& seg, const std::vector<Eigen::VectorXd>& boundary,
                     const std::vector<double>& boundary_s, Worker& w);
   double CentersStep(const Segment& seg, const std::vector<double>& boundary_s, int b, double s,
@@ -483,13 +499,21 @@ bool RiskIntegral::WaypointNodeCollides(long i, Worker& w) {
                                  wp_offset_.begin()) - 1;
   const long j = i - wp_offset_[t];
   w.q.noalias() = factors_[t].L * wp_points_[t]->y.col(j);
-  if (settings_.shortcut && checker_.FreeStep(centers_[t].region, w.q, w.zero) > 0) {
+  SetShift(*wp_points_[t], j, w);
+  if (settings_.shortcut &&
+      checker_.FreeStep(centers_[t].region, w.q, w.zero, 0, w.shift.motion) > 0) {
     ++skipped_;
     return false;
   }
   w.q += trajectory_.q[t];
   ++checks_;
-  return checker_.InCollision(w.d.get(), w.q);
+  return checker_.InCollision(w.d.get(), w.q, w.shift);
+}
+
+// point j's obstacle draw into w.shift (the nominal scene when there is none)
+void RiskIntegral::SetShift(const PointSet& p, long j, Worker& w) const {
+  if (p.obstacle.rows() == 0) return;
+  w.shift = checker_.ObstacleShiftFor(p.obstacle.col(j).data());
 }
 
 // segment nodes: the polyline through the pieces
@@ -514,11 +538,12 @@ bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
   const long j = i - seg_offset_[k];
   const int t = seg.t;
   const Eigen::VectorXd y = seg_points_[k]->y.col(j);
+  SetShift(*seg_points_[k], j, w);
   const Eigen::VectorXd dev0 = factors_[t].L * y, dev1 = factors_[t + 1].L * y;
   const int P = static_cast<int>(seg.s.size()) - 1;
   std::vector<Eigen::VectorXd> boundary(P + 1);
   for (int b = 0; b <= P; ++b) boundary[b] = seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
-  if (!settings_.shortcut) return PiecesCollide(boundary);
+  if (!settings_.shortcut) return PiecesCollide(boundary, w);
   // both end states are waypoint nodes, already known
   const long i0 = wp_offset_[t] + points_.Project(j, seg.mask, factors_[t].mask);
   const long i1 = wp_offset_[t + 1] + points_.Project(j, seg.mask, factors_[t + 1].mask);
@@ -527,9 +552,10 @@ bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
 }
 
 // the reference: each piece checked at CheckEdge's states
-bool RiskIntegral::PiecesCollide(const std::vector<Eigen::VectorXd>& boundary) {
+bool RiskIntegral::PiecesCollide(const std::vector<Eigen::VectorXd>& boundary, Worker& w) {
   for (size_t b = 0; b + 1 < boundary.size(); ++b) {
-    const EdgeCheck e = checker_.CheckEdge(boundary[b], boundary[b + 1], settings_.edge_resolution);
+    const EdgeCheck e =
+        checker_.CheckEdge(boundary[b], boundary[b + 1], settings_.edge_resolution, w.shift);
     checks_ += e.states_checked;
     if (!e.valid) return true;
   }
@@ -565,12 +591,12 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
       if (step < spacing) {
         ++evaluated;
         ++queries_;
-        last = checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance);
+        last = checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift);
         last_q = w.q;
         step = checker_.FreeStep(last, w.zero, u, step);
         if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
           ++checks_;
-          if (checker_.InCollision(w.d.get(), w.q)) return true;
+          if (checker_.InCollision(w.d.get(), w.q, w.shift)) return true;
         }
       }
       s += std::max(step, spacing);
@@ -593,7 +619,7 @@ double RiskIntegral::CentersStep(const Segment& seg, const std::vector<double>& 
     const int c = r % 2 == 0 ? above - 1 - r / 2 : above + r / 2;
     if (c < 0 || c >= count) continue;
     w.a = w.q - centers_[seg.centers[c]].q;
-    step = checker_.FreeStep(centers_[seg.centers[c]].region, w.a, u, step);
+    step = checker_.FreeStep(centers_[seg.centers[c]].region, w.a, u, step, w.shift.motion);
   }
   return step;
 }
@@ -641,7 +667,10 @@ std::vector<char> RiskIntegral::CheckMotionSamples(const LqgResult& lqg, const E
   std::vector<char> hit(z.cols(), 0);
   internal::ParallelFor(z.cols(), threads_, 1, worker_, [&](Worker& w, long i) {
     stop_.Check(caller_);
-    hit[i] = MotionCollides(lqg, lqg.SampleDeviations(z.col(i)), w);
+    // the obstacle draw takes the first inputs, kept along the whole motion
+    const int obstacles = checker_.obstacle_inputs();
+    if (obstacles > 0) w.shift = checker_.ObstacleShiftFor(z.col(i).data());
+    hit[i] = MotionCollides(lqg, lqg.SampleDeviations(z.col(i).tail(z.rows() - obstacles)), w);
   });
   return hit;
 }
@@ -651,17 +680,20 @@ bool RiskIntegral::MotionCollides(const LqgResult& lqg, const Eigen::MatrixXd& y
   const int dof = checker_.robot().dof();
   for (int t = 0; t < T_; ++t) {
     w.a = y.col(t * lqg.substeps).head(dof);
-    if (settings_.shortcut && checker_.FreeStep(centers_[t].region, w.a, w.zero) > 0) continue;
+    if (settings_.shortcut &&
+        checker_.FreeStep(centers_[t].region, w.a, w.zero, 0, w.shift.motion) > 0) {
+      continue;
+    }
     w.q = trajectory_.q[t] + w.a;
     ++checks_;
-    if (checker_.InCollision(w.d.get(), w.q)) return true;
+    if (checker_.InCollision(w.d.get(), w.q, w.shift)) return true;
   }
   std::vector<Eigen::VectorXd> boundary;
   std::vector<double> boundary_s;
   for (int t = 0; t + 1 < T_; ++t) {
     MotionPolyline(lqg, y, t, boundary, boundary_s);
     if (settings_.shortcut ? WalkCollides(segs_[t], boundary, boundary_s, w)
-                           : PiecesCollide(boundary)) {
+                           : PiecesCollide(boundary, w)) {
       return true;
     }
   }
@@ -864,7 +896,8 @@ MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory&
   RiskIntegral integral(checker, trajectory, covariances, walk, true, caller, context);
   if (settings.shortcut) integral.PlaceClearanceCenters(true);
   const std::vector<char> hit =
-      integral.CheckMotionSamples(lqg, MotionInputs(lqg.InputSize(), settings));
+      integral.CheckMotionSamples(
+          lqg, MotionInputs(checker.obstacle_inputs() + lqg.InputSize(), settings));
   MotionRisk risk;
   SetInterval(hit, settings, risk);
   risk.collision_checks = integral.collision_checks();

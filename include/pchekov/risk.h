@@ -88,6 +88,10 @@ struct TrajectoryRisk {
 // without it each piece is checked at CheckEdge's states (the reference). Both ends count, so
 // segment[t] >= max(waypoint[t], waypoint[t + 1]). Continuous mode needs qd and dt > 0; with
 // T = 1 there is no segment and total is the waypoint risk.
+//
+// With uncertain obstacles (Robot::uncertain_obstacles) each MC/QMC point also draws their pose
+// (obstacle_inputs() more standard normals, after the joints'), kept at the waypoint and along
+// the segment polyline of that point; the Gauss-Hermite estimator refuses them.
 TrajectoryRisk EstimateTrajectoryRisk(const CollisionChecker& checker,
                                       const Trajectory& trajectory,
                                       const std::vector<Eigen::MatrixXd>& covariances,
@@ -132,6 +136,8 @@ struct MotionRisk {
 // log(tail) / log(1/2) so that no collisions bound the risk below 1/2, and for QMC a multiple
 // of replicates >= 2), a confidence outside (0, 1) or a bad edge_resolution; pchekov::Stopped
 // when the context's termination is reached.
+// With uncertain obstacles each motion also draws their pose (the first obstacle_inputs() of its
+// inputs), kept along the whole motion.
 MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory& trajectory,
                               const LqgResult& lqg, const MotionRiskSettings& settings = {},
                               const Context& context = {});
