@@ -144,6 +144,9 @@ struct Executor::Impl {
   std::vector<Eigen::Vector3d> p_star;  // (J) nominal site positions at the control steps
   std::vector<Eigen::Matrix3d> R_star;  // (J) nominal site rotations
 
+  // each uncertain obstacle's parent frame at home, to move the body in world terms
+  std::vector<Eigen::Quaterniond> obstacle_parent;  // (robot.uncertain_obstacles()) X_WP
+
   // counts over a batch, for the log
   mutable std::atomic<long> total_steps{0}, total_exact{0}, total_queries{0};
 
@@ -154,6 +157,8 @@ struct Executor::Impl {
   void Validate() const;
   void Build();
   ExecutionRun Run(int index, mjData* d) const;
+  // a copy of `physics` with the uncertain obstacles at the run's draw (recorded in run)
+  ModelPtr ShiftedPhysics(ExecutionRun& run) const;
 };
 
 void Executor::Impl::Validate() const {
@@ -308,6 +313,11 @@ void Executor::Impl::Build() {
     v_prev = v_next;
   }
   DataPtr scratch = robot.MakeData();
+  mj_kinematics(m0, scratch.get());
+  for (const UncertainObstacle& o : robot.uncertain_obstacles()) {
+    const mjtNum* x = scratch->xquat + 4 * m0->body_parentid[o.body];
+    obstacle_parent.emplace_back(x[0], x[1], x[2], x[3]);
+  }
   p_ref.resize(3, steps + 1);
   for (int k = 0; k <= steps; ++k) {
     p_ref.col(k) = robot.EndEffectorPose(scratch.get(), q_ref.col(k)).translation();
@@ -710,11 +720,44 @@ class ArmDrive {
 
 }  // namespace
 
+// the obstacles' draw comes from a stream of its own, so that the arm's noise is the same with
+// and without uncertain obstacles: translation position_std .* z (world) and yaw yaw_std * z
+// about world z through the body's origin, as CollisionChecker::ObstacleShiftFor
+ModelPtr Executor::Impl::ShiftedPhysics(ExecutionRun& run) const {
+  ModelPtr shifted(mj_copyModel(nullptr, physics.get()), mj_deleteModel);
+  if (!shifted) throw Error("Execute: mj_copyModel failed");
+  NormalDraws normal(SplitMix64(run.seed ^ kGolden));
+  const auto& obstacles = robot.uncertain_obstacles();
+  for (size_t k = 0; k < obstacles.size(); ++k) {
+    const UncertainObstacle& o = obstacles[k];
+    Eigen::Vector3d dp;
+    for (int i = 0; i < 3; ++i) dp[i] = o.position_std[i] * normal();
+    const double yaw = o.yaw_std * normal();
+    run.obstacle_draw.insert(run.obstacle_draw.end(), {dp[0], dp[1], dp[2], yaw});
+    // in the parent's frame: p += R_WP^T dp, q = q_WP^-1 q_z q_WP q
+    const Eigen::Quaterniond& q_WP = obstacle_parent[k];
+    const Eigen::Quaterniond q_z(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+    mjtNum* pos = shifted->body_pos + 3 * o.body;
+    mjtNum* quat = shifted->body_quat + 4 * o.body;
+    Eigen::Map<Eigen::Vector3d>(pos) += q_WP.conjugate() * dp;
+    const Eigen::Quaterniond q =
+        (q_WP.conjugate() * q_z * q_WP * Eigen::Quaterniond(quat[0], quat[1], quat[2], quat[3]))
+            .normalized();
+    quat[0] = q.w();
+    quat[1] = q.x();
+    quat[2] = q.y();
+    quat[3] = q.z();
+  }
+  return shifted;
+}
+
 ExecutionRun Executor::Impl::Run(int index, mjData* d) const {
-  const mjModel* mp = physics.get();
   ExecutionRun run;
   run.index = index;
   run.seed = RunSeed(settings.seed, index);
+  ModelPtr shifted(nullptr, mj_deleteModel);
+  if (!robot.uncertain_obstacles().empty()) shifted = ShiftedPhysics(run);
+  const mjModel* mp = shifted ? shifted.get() : physics.get();
   NormalDraws normal(run.seed);
 
   // initial state: home pose, the arm at q*_0 and qd*_0 plus noise

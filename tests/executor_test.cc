@@ -571,5 +571,75 @@ TEST(Executor, RejectsBadInput) {
   }
 }
 
+// --- uncertain obstacles --------------------------------------------------------------------
+
+const Robot& UncertainPole() {
+  static const Robot robot = Robot::Load(SourcePath("scenes/tabletop_pole_uncertain.xml"));
+  return robot;
+}
+
+// s0 at which the arm at HomeWithS0(s0) is `clearance` (m) from the nominal pole
+double S0AtClearance(double clearance) {
+  const CollisionChecker checker(Pole());
+  double free = 0.25, hit = 0.6;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (free + hit);
+    (checker.MinDistance(HomeWithS0(mid), 0.1) > clearance ? free : hit) = mid;
+  }
+  return free;
+}
+
+// without arm noise, a motion that ends 5 mm from the nominal pole never collides in the nominal
+// scene, and collides in a run of the uncertain one exactly when the checker, with the pole at
+// the run's draw, finds the end in collision
+TEST(Executor, EachRunKeepsOneDrawOfTheUncertainObstacles) {
+  const Robot& robot = UncertainPole();
+  ASSERT_EQ(robot.uncertain_obstacles().size(), 1u);
+  // slow enough for the motors: without noise the arm follows the nominal exactly
+  const Trajectory nominal = Line(HomeWithS0(0.1), HomeWithS0(S0AtClearance(0.005)), 11, 0.2);
+  const LqgResult lqg = HandLqg(nominal, Noise(0.005, 0.005, 1e-3, 0.01, 0.05));
+  ExecutionSettings settings;
+  settings.runs = 24;
+  settings.seed = 3;
+  const ExecutionResult fixed = Execute(Pole(), nominal, ZeroNoise(), lqg, settings);
+  EXPECT_EQ(fixed.continuous_collisions(), 0);
+  EXPECT_TRUE(fixed.runs[0].obstacle_draw.empty());
+  const ExecutionResult one = Execute(robot, nominal, ZeroNoise(), lqg, settings, nullptr, {1});
+  const ExecutionResult two = Execute(robot, nominal, ZeroNoise(), lqg, settings, nullptr, {2});
+  const CollisionChecker checker(robot);
+  DataPtr d = robot.MakeData();
+  for (int i = 0; i < settings.runs; ++i) {
+    const ExecutionRun& r = one.runs[i];
+    ExpectSameRun(r, two.runs[i]);
+    EXPECT_EQ(r.obstacle_draw, two.runs[i].obstacle_draw);
+    ASSERT_EQ(r.obstacle_draw.size(), 4u);
+    ASSERT_LT(r.max_position_error, 1e-9);
+    EXPECT_EQ(r.obstacle_draw[2], 0);  // the declared z std is 0
+    EXPECT_EQ(r.obstacle_draw[3], 0);  // no yaw declared
+    const ObstacleShift shift = checker.ObstacleShiftOf(
+        {Eigen::Vector3d(r.obstacle_draw[0], r.obstacle_draw[1], 0)}, {0.0});
+    EXPECT_EQ(r.collided, checker.InCollision(d.get(), nominal.q.back(), shift)) << "run " << i;
+    // the draws differ between runs
+    if (i > 0) {
+      EXPECT_NE(r.obstacle_draw[0], one.runs[i - 1].obstacle_draw[0]);
+    }
+  }
+  EXPECT_GT(one.continuous_collisions(), 0);
+  EXPECT_LT(one.continuous_collisions(), settings.runs);
+}
+
+// the obstacle draw has a stream of its own: with arm noise, the arm's runs are the same in the
+// nominal and the uncertain scene
+TEST(Executor, UncertainObstaclesLeaveTheArmsNoiseAsItWas) {
+  const Trajectory nominal = Line(HomeWithS0(-0.3), HomeWithS0(0.1), 6, 0.1);
+  const NoiseModel noise = Noise(0.01, 0.01, 0.01, 0.01, 0.05, 0.002);
+  const LqgResult lqg = HandLqg(nominal, noise);
+  ExecutionSettings settings;
+  settings.runs = 3;
+  const ExecutionResult a = Execute(Pole(), nominal, noise, lqg, settings);
+  const ExecutionResult b = Execute(UncertainPole(), nominal, noise, lqg, settings);
+  for (int i = 0; i < settings.runs; ++i) ExpectSameRun(a.runs[i], b.runs[i]);
+}
+
 }  // namespace
 }  // namespace pchekov

@@ -49,6 +49,8 @@ struct ExecutionRun {
   // (T; fewer when the run stopped early) true [q - q*; qd - qd*] at waypoints (2 dof)
   std::vector<Eigen::VectorXd> waypoint_deviation;
   std::vector<Eigen::VectorXd> waypoint_estimate;   // (same) the Kalman filter's xh_t (2 dof)
+  // (4 per Robot::uncertain_obstacles()) the run's obstacle pose: dx dy dz (m, world), yaw (rad)
+  std::vector<double> obstacle_draw;
 };
 
 // A batch of executions of one nominal trajectory.
@@ -98,6 +100,10 @@ std::uint64_t RunSeed(std::uint64_t batch_seed, int index);
 // xh = xh- + K_j (zb - H_j xh-)) sees only those observations. Each run records its deviation
 // from [q*_t; qd*_t] and the filter's estimate at the waypoints. Zero noise values are allowed
 // (the noise model need not be valid for LQG-MP: the filter's gains come from `lqg`).
+//
+// Uncertain obstacles (Robot::uncertain_obstacles): each run draws one pose of them from a stream
+// of its own (derived from its seed, so the arm's noise is the same as without them), moves
+// their bodies in a per-run copy of the physics model, and keeps them there for the run.
 //
 // Collisions: a run collides (continuous time) when, at any physics step, the model's contacts
 // at margin 0 include one with a planning-arm geom; discrete time checks the waypoint times
