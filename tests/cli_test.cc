@@ -55,7 +55,7 @@ TEST(Cli, CheckRejectsBadInputWithOneLine) {
 TEST(Cli, SceneNamesAreLookedUpInTheDataFolder) {
   ExpectOneLineError("check --scene nope",
                      "--scene: no scene file 'nope', nor a scene of that name in ");
-  ExpectOneLineError("check --scene nope", "(it holds: container, iiwa_shelf, pole, pole_left)");
+  ExpectOneLineError("check --scene nope", "(it holds: container, iiwa_shelf, pole, pole_left, pole_uncertain)");
   const Result moved = test::RunCommand("PCHEKOV_DATA_DIR=/nonexistent " +
                                         std::string(PCHEKOV_CLI_PATH) + " check --scene pole");
   EXPECT_EQ(moved.status, 1);

@@ -384,7 +384,8 @@ TEST_P(SceneAgreement, QueriesLeaveTheKinematicsOfMjKinematics) {
 
 INSTANTIATE_TEST_SUITE_P(Scenes, SceneAgreement,
                          ::testing::Values("tabletop_pole.xml", "tabletop_container.xml",
-                                           "tabletop_pole_left.xml", "iiwa_shelf.xml"),
+                                           "tabletop_pole_left.xml", "iiwa_shelf.xml",
+                                           "tabletop_pole_uncertain.xml"),
                          [](const auto& info) {
                            std::string name = info.param;
                            return name.substr(0, name.size() - 4);  // without ".xml"
