@@ -31,6 +31,7 @@ struct PlanOptions {
   double time_limit = 60;  // (s)
   bool no_time_limit = false;
   int threads = 0;         // risk estimation threads; 0: all cores
+  bool nominal_obstacles = false;  // plan as if the scene's uncertain obstacles were at home
 };
 
 void PrintRisk(const PChekovResult& r, const PChekovSettings& s) {
@@ -57,7 +58,9 @@ int RunPlan(PlanOptions o) {
   const Eigen::VectorXd goal = ParseVector(o.goal, "--goal");
   robot.CheckConfiguration(start, "--start");
   robot.CheckConfiguration(goal, "--goal");
-  const CollisionChecker checker(robot);
+  CollisionSettings collision;
+  collision.obstacle_uncertainty = !o.nominal_obstacles;
+  const CollisionChecker checker(robot, collision);
   ValidatePChekovSettings(checker, o.pchekov);
   const std::string cache_dir = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   const std::string cache = Roadmap::CachePath(checker, o.roadmap, cache_dir);
@@ -111,6 +114,9 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--start", o->start, "start configuration: one value per planning joint, in rad (default: home)");
   cmd->add_option("--goal", o->goal, "goal configuration: one value per planning joint, in rad")->required();
+  cmd->add_flag("--nominal-obstacles", o->nominal_obstacles,
+                "estimate risks with the scene's uncertain obstacles at their nominal poses "
+                "(pchekov:obstacle:*, docs/scenes.md); execute still draws them");
   cmd->add_flag("--deterministic", o->deterministic,
                 "deterministic Chekov (roadmap + TrajOpt); its risk is still estimated and saved");
   cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta on the total collision risk")
