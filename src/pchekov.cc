@@ -217,6 +217,10 @@ PChekovResult EvaluatePlanRisk(const CollisionChecker& checker, const PlanResult
 
 void ValidatePChekovSettings(const CollisionChecker& checker, const PChekovSettings& settings) {
   CheckSettings(settings);
+  if (settings.risk.estimator == RiskEstimator::kGaussHermite && checker.obstacle_inputs() > 0) {
+    throw Error("PChekov: settings.risk.estimator gh does not integrate over the scene's "
+                "uncertain obstacles (pchekov:obstacle:*); use mc or qmc");
+  }
   const double max_hit_in = MaxHitIn(checker, settings);
   if (settings.initial_hit_in > max_hit_in + 1e-9) {
     throw Error(

@@ -276,4 +276,21 @@ TEST(Cli, EveryCommandRunsOnTheIiwa) {
 }
 
 }  // namespace
+// uncertain obstacles: a bad declaration and an estimator that cannot sample them are one-line
+// errors, and nothing is written
+TEST(Cli, UncertainObstacleErrorsWriteNothing) {
+  const test::TempFile out("", ".json");
+  std::remove(out.path().c_str());
+  const test::TempFile bad(test::ProbeArmXml(
+      "type='sphere' size='0.05'", "<body name='box_body' pos='1 1 1'><geom type='box' size='0.1 0.1 0.1'/></body>",
+      "<numeric name='pchekov:obstacle:box_body:position_std' data='-0.01'/>"));
+  ExpectOneLineError("plan --scene " + bad.path() + " --goal 0,0,0,0,0,0,0 --out " + out.path(),
+                     "pchekov:obstacle:box_body:position_std: value -0.01 must be finite and >= 0");
+  EXPECT_FALSE(std::ifstream(out.path()).good());
+  ExpectOneLineError("plan --scene pole_uncertain --estimator gh --goal 0.3,-0.55,0,0.75,0,1.26,0 "
+                     "--out " + out.path(),
+                     "does not integrate over the scene's uncertain obstacles");
+  EXPECT_FALSE(std::ifstream(out.path()).good());
+}
+
 }  // namespace pchekov
