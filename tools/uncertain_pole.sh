@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The uncertain-pole experiment of issue 27, item 4: on the pole scene with the pole's position
+# The uncertain-pole experiment: on the pole scene with the pole's position
 # known to 1 cm (scenes/tabletop_pole_uncertain.xml), p-Chekov plans each query with the
 # obstacle model and without it (--nominal-obstacles), both plans are executed under the
 # uncertain pole (one pole draw per run), and the two are printed side by side.
