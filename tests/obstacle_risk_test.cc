@@ -12,6 +12,7 @@
 #include "pchekov/error.h"
 #include "pchekov/lqg.h"
 #include "pchekov/risk.h"
+#include "random_covariance.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -110,11 +111,7 @@ class ObstacleRiskTest : public ::testing::Test {
   }
 
   Eigen::MatrixXd Covariance(double scale, unsigned seed) const {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> normal;
-    Eigen::MatrixXd a(7, 7);
-    for (int i = 0; i < 49; ++i) a.data()[i] = normal(rng);
-    return scale * scale * (a * a.transpose() / 7 + 0.2 * Eigen::MatrixXd::Identity(7, 7));
+    return test::RandomCovariance(scale, seed);
   }
 
   TempFile file_;

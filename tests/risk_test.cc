@@ -9,6 +9,7 @@
 
 #include "pchekov/error.h"
 #include "pchekov/quadrature.h"
+#include "random_covariance.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -182,13 +183,8 @@ class RiskProbeTest : public ::testing::Test {
     mean_ << 0.02, 0.1, -0.2, -0.1, 0.3, 0.05, 0.1;
   }
 
-  // a correlated covariance with joint standard deviations around `scale` rad
   Eigen::MatrixXd Covariance(double scale, unsigned seed) const {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> normal;
-    Eigen::MatrixXd a(7, 7);
-    for (int i = 0; i < 49; ++i) a.data()[i] = normal(rng);
-    return scale * scale * (a * a.transpose() / 7 + 0.2 * Eigen::MatrixXd::Identity(7, 7));
+    return test::RandomCovariance(scale, seed);
   }
 
   TempFile file_;
