@@ -329,6 +329,14 @@ long SamplePoints(const RiskSettings& settings, int dof) {
 
 namespace {
 
+// the context asks for a thread count the estimators take
+void ValidateThreads(const Context& context, const std::string& caller) {
+  if (context.threads < 0 || context.threads > kMaxThreads) {
+    throw Error(fmt::format("{}: context.threads must be in 0..{}, got {}", caller, kMaxThreads,
+                            context.threads));
+  }
+}
+
 // the trajectory and covariances an estimate needs: sizes, finite waypoints, and for segments
 // the velocities and dt of the nominal spline
 void ValidateTrajectory(const Trajectory& trajectory,
@@ -743,10 +751,7 @@ TrajectoryRisk Estimate(const CollisionChecker& checker, const Trajectory& traje
   const int dof = checker.robot().dof();
   ValidateSettings(settings, dof, caller);
   ValidateTrajectory(trajectory, covariances, dof, segments, caller);
-  if (context.threads < 0 || context.threads > kMaxThreads) {
-    throw Error(fmt::format("{}: context.threads must be in 0..{}, got {}", caller, kMaxThreads,
-                            context.threads));
-  }
+  ValidateThreads(context, caller);
   RiskIntegral integral(checker, trajectory, covariances, settings, segments, caller, context);
   if (settings.shortcut) integral.PlaceClearanceCenters();
   integral.CheckWaypointNodes();
@@ -889,10 +894,7 @@ MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory&
   ValidateMotion(checker, trajectory, lqg, caller);
   const std::vector<Eigen::MatrixXd> covariances = lqg.PositionCovariances();
   ValidateTrajectory(trajectory, covariances, dof, true, caller);
-  if (context.threads < 0 || context.threads > kMaxThreads) {
-    throw Error(fmt::format("{}: context.threads must be in 0..{}, got {}", caller, kMaxThreads,
-                            context.threads));
-  }
+  ValidateThreads(context, caller);
   RiskIntegral integral(checker, trajectory, covariances, walk, true, caller, context);
   if (settings.shortcut) integral.PlaceClearanceCenters(true);
   const std::vector<char> hit =
