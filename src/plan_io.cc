@@ -9,6 +9,7 @@
 
 #include "json_reader.h"
 #include "pchekov/error.h"
+#include "rate_json.h"
 
 namespace pchekov {
 namespace {
@@ -177,39 +178,41 @@ std::string PlanToJson(const PlanFile& plan) {
     out["kalman_gains"] = ToJson(plan.kalman_gains);
   }
   if (plan.trajectory_risk.samples > 0) {
-    const MotionRisk& m = plan.trajectory_risk;
-    out["trajectory_risk"] = {{"estimate", m.estimate},
-                              {"interval", {m.lower, m.upper}},
-                              {"confidence", m.confidence},
-                              {"samples", m.samples}};
+    out["trajectory_risk"] = internal::MotionRiskJson(plan.trajectory_risk);
   }
   return out.dump(1) + "\n";
 }
 
-namespace {
+namespace internal {
 
-// the optional whole-motion risk: 0 <= lower <= estimate <= upper <= 1, samples >= 1
-MotionRisk ReadTrajectoryRisk(const internal::JsonReader& r, const json& in) {
-  const json& t = r.Field(in, "trajectory_risk", "");
+Json MotionRiskJson(const MotionRisk& m) {
+  return {{"estimate", m.estimate},
+          {"interval", {m.lower, m.upper}},
+          {"confidence", m.confidence},
+          {"samples", m.samples}};
+}
+
+MotionRisk MotionRiskFromJson(const JsonReader& r, const Json& object, const std::string& name,
+                              const std::string& where) {
+  const std::string field = where + name;
+  const Json& t = r.Field(object, name, where);
   MotionRisk m;
-  m.estimate = r.Number(t, "estimate", "trajectory_risk.");
-  const std::vector<double> interval = r.Numbers(t, "interval", "trajectory_risk.");
-  if (interval.size() != 2) r.Fail("trajectory_risk.interval", "must be [lower, upper]");
+  m.estimate = r.Number(t, "estimate", field + ".");
+  const std::vector<double> interval = r.Numbers(t, "interval", field + ".");
+  if (interval.size() != 2) r.Fail(field + ".interval", "must be [lower, upper]");
   m.lower = interval[0];
   m.upper = interval[1];
-  m.confidence = r.Number(t, "confidence", "trajectory_risk.");
-  m.samples = r.Integer(t, "samples", "trajectory_risk.");
+  m.confidence = r.Number(t, "confidence", field + ".");
+  m.samples = r.Integer(t, "samples", field + ".");
   if (!(0 <= m.lower && m.lower <= m.estimate && m.estimate <= m.upper && m.upper <= 1)) {
-    r.Fail("trajectory_risk", "needs 0 <= interval[0] <= estimate <= interval[1] <= 1");
+    r.Fail(field, "needs 0 <= interval[0] <= estimate <= interval[1] <= 1");
   }
-  if (m.samples < 1) r.Fail("trajectory_risk.samples", "must be >= 1");
-  if (!(m.confidence > 0 && m.confidence < 1)) {
-    r.Fail("trajectory_risk.confidence", "must be in (0, 1)");
-  }
+  if (m.samples < 1) r.Fail(field + ".samples", "must be >= 1");
+  if (!(m.confidence > 0 && m.confidence < 1)) r.Fail(field + ".confidence", "must be in (0, 1)");
   return m;
 }
 
-}  // namespace
+}  // namespace internal
 
 PlanFile PlanFromJson(const std::string& text, const std::string& source) {
   const json in = internal::ParseJson(text, source);
@@ -287,7 +290,9 @@ PlanFile PlanFromJson(const std::string& text, const std::string& source) {
     if (iterations[k].contains("screened")) it.screened = r.Bool(iterations[k], "screened", where);
     plan.iterations.push_back(std::move(it));
   }
-  if (in.contains("trajectory_risk")) plan.trajectory_risk = ReadTrajectoryRisk(r, in);
+  if (in.contains("trajectory_risk")) {
+    plan.trajectory_risk = internal::MotionRiskFromJson(r, in, "trajectory_risk", "");
+  }
   if (!in.contains("noise")) return plan;  // written without uncertainty
 
   // uncertainty: all or nothing
