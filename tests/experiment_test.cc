@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "pchekov/error.h"
 #include "pchekov/experiment.h"
 #include "test_util.h"
 
@@ -260,6 +261,75 @@ TEST(ExperimentSummary, CalibrationBinsPlansByTheirEstimate) {
   EXPECT_EQ(j[10].at("measured_interval_above_estimate"), 1);
 }
 
+// the whole-motion check counts, per planner, the executed plans with a whole-motion estimate
+// whose interval overlaps the measured rate's, and those whose union sum is below it
+TEST(ExperimentSummary, ChecksWholeMotionRisksAgainstMeasuredRates) {
+  auto outcome = [](double union_sum, double estimate, double lower, double upper,
+                    int collisions) {
+    PlannerOutcome o;
+    o.ran = o.executed = true;
+    o.estimated_risk = union_sum;
+    o.motion_risk = {estimate, lower, upper, 0.95, 1024};
+    o.continuous = o.discrete = ClopperPearson(collisions, 100);
+    return o;
+  };
+  std::vector<CaseRecord> records(3);
+  for (CaseRecord& r : records) r.status = CaseStatus::kDone;
+  // 10 of 100 measures about [0.049, 0.176]: [0.08, 0.12] overlaps it, [0.2, 0.3] does not
+  records[0].chekov = outcome(0.3, 0.1, 0.08, 0.12, 10);
+  records[1].chekov = outcome(0.2, 0.25, 0.2, 0.3, 10);  // union sum below the estimate
+  records[2].chekov = outcome(0.5, 0.4, 0.3, 0.5, 0);
+  records[2].chekov.executed = false;  // not counted
+  for (CaseRecord& r : records) r.pchekov = outcome(0.01, 0, 0, 0.004, 0);
+  records[2].pchekov.motion_risk = {};  // not estimated: not counted
+  ExperimentSummary s = Summarize(records, ExperimentSettings(), PaperScenario::kPole, "t");
+  ASSERT_EQ(s.motion_risk.size(), 2u);
+  EXPECT_EQ(s.motion_risk[0].plans, 2);
+  EXPECT_EQ(s.motion_risk[0].overlapping, 1);
+  EXPECT_EQ(s.motion_risk[0].union_below, 1);
+  EXPECT_EQ(s.motion_risk[0].union_below_interval, 0);  // 0.2 is the interval's lower end
+  EXPECT_DOUBLE_EQ(s.motion_risk[0].mean_estimate, 0.175);
+  EXPECT_DOUBLE_EQ(s.motion_risk[0].mean_rate, 0.1);
+  EXPECT_EQ(s.motion_risk[1].plans, 2);
+  EXPECT_EQ(s.motion_risk[1].overlapping, 2);  // 0 of 100 against [0, 0.004]
+  EXPECT_EQ(s.motion_risk[1].union_below, 0);
+  const std::string md = SummaryToMarkdown(s);
+  EXPECT_NE(md.find("| deterministic Chekov | 2 | 1 | 1 | 0 | 0.1750 | 0.1000 |"),
+            std::string::npos)
+      << md;
+  EXPECT_EQ(json::parse(SummaryToJson(s)).at("motion_risk").at(1).at("intervals_overlapping"), 2);
+  // records without whole-motion risks: neither the table nor the JSON field
+  for (CaseRecord& r : records) r.chekov.motion_risk = r.pchekov.motion_risk = {};
+  s = Summarize(records, ExperimentSettings(), PaperScenario::kPole, "t");
+  EXPECT_TRUE(s.motion_risk.empty());
+  EXPECT_EQ(SummaryToMarkdown(s).find("Whole-motion"), std::string::npos);
+  EXPECT_FALSE(json::parse(SummaryToJson(s)).contains("motion_risk"));
+}
+
+// a record keeps its whole-motion risks, and one without them has no such field
+TEST(ExperimentRecord, KeepsWholeMotionRisksOnlyWhereEstimated) {
+  CaseRecord r;
+  r.status = CaseStatus::kDone;
+  r.start = r.goal = Eigen::VectorXd::Zero(2);
+  r.pchekov.motion_risk = {0.0625, 0.03, 0.1, 0.95, 1024};
+  const CaseRecord back = CaseRecordFromJson(CaseRecordToJson(r), "record");
+  EXPECT_EQ(back.pchekov.motion_risk.samples, 1024);
+  EXPECT_DOUBLE_EQ(back.pchekov.motion_risk.estimate, 0.0625);
+  EXPECT_DOUBLE_EQ(back.pchekov.motion_risk.lower, 0.03);
+  EXPECT_DOUBLE_EQ(back.pchekov.motion_risk.upper, 0.1);
+  EXPECT_EQ(back.chekov.motion_risk.samples, 0);
+  const json j = json::parse(CaseRecordToJson(r));
+  EXPECT_FALSE(j.at("chekov").contains("motion_risk"));
+  json bad = j;
+  bad["pchekov"]["motion_risk"]["interval"] = {0.2, 0.1};
+  try {
+    CaseRecordFromJson(bad.dump(), "record");
+    ADD_FAILURE() << "an interval that does not hold its estimate was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("pchekov.motion_risk"), std::string::npos) << e.what();
+  }
+}
+
 // a results folder given relative to the working directory: gnuplot runs in a temporary folder
 // of it, so its paths must not be resolved against that folder
 TEST_F(ExperimentSmoke, RelativeOutputFolderGetsItsPlots) {
@@ -358,6 +428,38 @@ void WriteFirstCases(const std::string& smoke, const std::string& dir, int cases
   for (const std::string& line : Lines(smoke + "/cases.jsonl")) {
     if (json::parse(line).at("case").get<int>() < cases) records << line << "\n";
   }
+}
+
+// --trajectory-samples under the union measure only reports the whole-motion risk: the config
+// records its settings (and no measure), each executed plan gets one, and the plans and rates
+// are the smoke run's
+TEST_F(ExperimentSmoke, ReportsWholeMotionRisksWithoutChangingTheUnionPlans) {
+  ASSERT_EQ(first_.status, 0) << first_.err;
+  constexpr int kFewer = 2;
+  const std::string dir = root_ + "/motion";
+  const Result r = Shell(std::string(PCHEKOV_CLI_PATH) +
+                         Args(dir, 2, "--no-plots --trajectory-samples 64", kFewer));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const json config = json::parse(ReadText(dir + "/config.json"));
+  EXPECT_EQ(config.at("planner").at("trajectory_risk").at("samples"), 64);
+  EXPECT_FALSE(config.at("planner").contains("risk_measure"));
+  const std::map<int, json> smoke = Records(smoke_);
+  int estimated = 0;
+  for (auto [index, record] : Records(dir)) {
+    for (const char* planner : {"chekov", "pchekov"}) {
+      json& o = record[planner];
+      if (!o.at("executed").get<bool>()) continue;
+      const json m = o.at("motion_risk");
+      EXPECT_EQ(m.at("samples"), 64);
+      EXPECT_LE(m.at("interval")[0].get<double>(), m.at("estimate").get<double>());
+      ++estimated;
+      o.erase("motion_risk");
+    }
+    EXPECT_EQ(record, smoke.at(index)) << "case " << index;
+  }
+  EXPECT_GT(estimated, 0);
+  const json summary = json::parse(ReadText(dir + "/summary.json"));
+  EXPECT_TRUE(summary.contains("motion_risk"));
 }
 
 TEST_F(ExperimentSmoke, GrowsToMoreCasesKeepingTheFinishedOnes) {

@@ -42,6 +42,8 @@ struct ExperimentSettings {
   double noise_scale = 1;        // the scene's noise model with every std times this (> 0)
   RoadmapSettings roadmap;
   std::string cache_dir;         // roadmap cache folder
+  bool nominal_obstacles = false;  // plan as if the scene's uncertain obstacles were at home
+                                   // (executions still draw them)
 };
 
 // The outcome of one planner on one case.
@@ -56,7 +58,8 @@ struct PlannerOutcome {
   int waypoints = 0;
   double path_length = 0;        // joint-space length of the waypoints (rad)
   double min_clearance = 0;      // minimum signed distance of the nominal waypoints (m)
-  double estimated_risk = 0;     // total risk in the risk mode
+  double estimated_risk = 0;     // total risk in the risk mode (the union sum)
+  MotionRisk motion_risk;        // whole-motion risk of the plan (samples 0: not estimated)
   bool chance_constraint_met = false;  // estimated risk within chance (p-Chekov: every bound)
   bool executed = false;         // a trajectory existed and was executed
   std::uint64_t execution_seed = 0;
@@ -187,6 +190,17 @@ struct CalibrationBin {
   int above = 0;  // plans whose measured interval lies wholly above their estimate
 };
 
+// One planner's executed plans that have a whole-motion risk (PlannerOutcome::motion_risk),
+// against their measured continuous-time rates.
+struct MotionRiskCheck {
+  std::string planner;
+  int plans = 0;
+  int overlapping = 0;  // whole-motion interval and measured rate's interval overlap
+  int union_below = 0;  // union sum (estimated_risk) below the whole-motion estimate
+  int union_below_interval = 0;  // ... below its interval's lower end
+  double mean_estimate = 0, mean_rate = 0;  // NaN when no plan
+};
+
 // The summary of a results folder.
 struct ExperimentSummary {
   std::string scene;
@@ -217,6 +231,7 @@ struct ExperimentSummary {
   int pchekov_no_plan = 0;                 // evaluated cases where p-Chekov had no trajectory
   int pchekov_time_limit = 0;              // ... whose plan hit a time limit
   std::vector<CalibrationBin> calibration;  // per planner, by estimate (kCalibrationEdges)
+  std::vector<MotionRiskCheck> motion_risk;  // per planner; empty when no plan has one
   std::vector<std::string> plots;          // figures written next to the summary (set by the
                                            // caller from WritePlots; listed only when written)
 };

@@ -39,26 +39,29 @@ json RateJson(const CollisionRate& r) {
 }
 
 json OutcomeJson(const PlannerOutcome& o) {
-  return {{"ran", o.ran},
-          {"status", o.status},
-          {"pchekov_status", o.pchekov_status},
-          {"message", o.message},
-          {"planning_seconds", o.planning_seconds},
-          {"risk_seconds", o.risk_seconds},
-          {"iterations", o.iterations},
-          {"waypoints", o.waypoints},
-          {"path_length", o.path_length},
-          {"min_clearance", o.min_clearance},
-          {"estimated_risk", o.estimated_risk},
-          {"chance_constraint_met", o.chance_constraint_met},
-          {"executed", o.executed},
-          {"execution_seed", o.execution_seed},
-          {"continuous", RateJson(o.continuous)},
-          {"discrete", RateJson(o.discrete)},
-          {"edge_only_runs", o.edge_only_runs},
-          {"satisfies_continuous", o.satisfies_continuous},
-          {"satisfies_discrete", o.satisfies_discrete},
-          {"execution_seconds", o.execution_seconds}};
+  json j = {{"ran", o.ran},
+            {"status", o.status},
+            {"pchekov_status", o.pchekov_status},
+            {"message", o.message},
+            {"planning_seconds", o.planning_seconds},
+            {"risk_seconds", o.risk_seconds},
+            {"iterations", o.iterations},
+            {"waypoints", o.waypoints},
+            {"path_length", o.path_length},
+            {"min_clearance", o.min_clearance},
+            {"estimated_risk", o.estimated_risk},
+            {"chance_constraint_met", o.chance_constraint_met},
+            {"executed", o.executed},
+            {"execution_seed", o.execution_seed},
+            {"continuous", RateJson(o.continuous)},
+            {"discrete", RateJson(o.discrete)},
+            {"edge_only_runs", o.edge_only_runs},
+            {"satisfies_continuous", o.satisfies_continuous},
+            {"satisfies_discrete", o.satisfies_discrete},
+            {"execution_seconds", o.execution_seconds}};
+  // only where estimated, so that records made without it are unchanged
+  if (o.motion_risk.samples > 0) j["motion_risk"] = internal::MotionRiskJson(o.motion_risk);
+  return j;
 }
 
 PlannerOutcome OutcomeFromJson(const internal::JsonReader& r, const json& record,
@@ -86,6 +89,9 @@ PlannerOutcome OutcomeFromJson(const internal::JsonReader& r, const json& record
   o.satisfies_continuous = r.Bool(j, "satisfies_continuous", w);
   o.satisfies_discrete = r.Bool(j, "satisfies_discrete", w);
   o.execution_seconds = r.Number(j, "execution_seconds", w);
+  if (j.contains("motion_risk")) {
+    o.motion_risk = internal::MotionRiskFromJson(r, j, "motion_risk", w);
+  }
   return o;
 }
 
@@ -173,9 +179,18 @@ Robot LoadRobot(const ExperimentSettings& s) {
   return robot;
 }
 
+// with nominal_obstacles, the checker places the uncertain obstacles at home
+CollisionSettings CheckerSettings(const ExperimentSettings& s) {
+  CollisionSettings c;
+  c.obstacle_uncertainty = !s.nominal_obstacles;
+  return c;
+}
+
 struct Experiment::Impl {
   explicit Impl(const ExperimentSettings& s)
-      : robot(LoadRobot(s)), checker(robot), roadmap(ValidatedRoadmap(checker, s)) {}
+      : robot(LoadRobot(s)),
+        checker(robot, CheckerSettings(s)),
+        roadmap(ValidatedRoadmap(checker, s)) {}
   Robot robot;
   CollisionChecker checker;
   Roadmap roadmap;
@@ -268,11 +283,11 @@ std::string Experiment::ConfigJson() const {
   // the built-in solver (the default) is recorded and Ipopt is not, so that folders made when
   // Ipopt was the default and had no key stay those of `--subproblem-solver ipopt`
   if (!t.ipopt_subproblems) j["planner"]["ipopt_subproblems"] = false;
-  // the union measure (the default, and the only one before the whole-motion risk) is not
-  // recorded, so that earlier folders stay valid
-  if (p.measure == RiskMeasure::kTrajectory) {
+  // the union measure (the default, and the only one before the whole-motion risk) and no
+  // whole-motion estimate are not recorded, so that earlier folders stay valid
+  if (p.measure == RiskMeasure::kTrajectory) j["planner"]["risk_measure"] = ToString(p.measure);
+  if (p.trajectory_risk.samples > 0) {
     const MotionRiskSettings& m = p.trajectory_risk;
-    j["planner"]["risk_measure"] = ToString(p.measure);
     j["planner"]["trajectory_risk"] = {{"estimator", ToString(m.estimator)},
                                        {"samples", m.samples},
                                        {"replicates", m.replicates},
@@ -282,6 +297,7 @@ std::string Experiment::ConfigJson() const {
                                        {"shortcut", m.shortcut}};
   }
   if (p.lqg.control_period > 0) j["lqg"]["control_period"] = p.lqg.control_period;
+  if (s.nominal_obstacles) j["nominal_obstacles"] = true;
   return j.dump(2) + "\n";
 }
 
@@ -301,6 +317,7 @@ void FillPlanned(PlannerOutcome* o, const PChekovResult& r, double planning_seco
                          ? 0
                          : *std::min_element(r.plan.clearance.begin(), r.plan.clearance.end());
   o->estimated_risk = r.risk.total;
+  o->motion_risk = r.trajectory_risk;
   o->chance_constraint_met = r.status == PChekovStatus::kSuccess;
 }
 

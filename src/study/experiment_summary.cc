@@ -106,6 +106,32 @@ std::vector<CalibrationBin> Calibrate(const std::vector<const CaseRecord*>& done
   return bins;
 }
 
+// per planner, the plans with a whole-motion risk; none when no plan has one
+std::vector<MotionRiskCheck> CheckMotionRisks(const std::vector<const CaseRecord*>& done) {
+  std::vector<MotionRiskCheck> checks;
+  for (int k = 0; k < 2; ++k) {
+    MotionRiskCheck c;
+    c.planner = kPlannerNames[k];
+    Stat estimate, rate;
+    for (const CaseRecord* r : done) {
+      const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+      const MotionRisk& m = o.motion_risk;
+      if (!o.executed || m.samples == 0) continue;
+      estimate.Add(m.estimate);
+      rate.Add(o.continuous.rate);
+      c.overlapping += m.lower <= o.continuous.upper && o.continuous.lower <= m.upper;
+      c.union_below += o.estimated_risk < m.estimate;
+      c.union_below_interval += o.estimated_risk < m.lower;
+    }
+    c.plans = estimate.n;
+    c.mean_estimate = estimate.Mean();
+    c.mean_rate = rate.Mean();
+    checks.push_back(c);
+  }
+  if (checks[0].plans + checks[1].plans == 0) checks.clear();
+  return checks;
+}
+
 std::string BinLabel(const CalibrationBin& b) {
   if (b.high == 0) return "0";
   if (std::isinf(b.high)) return fmt::format("> {:g}", b.low);
@@ -236,6 +262,7 @@ ExperimentSummary Summarize(const std::vector<CaseRecord>& records,
   s.satisfied_mean_rate_over_chance = group_rate[0][0].Mean() / s.chance;
   s.path_length_ratio = c_length.n && c_length.sum > 0 ? p_length.sum / c_length.sum : kNaN;
   s.calibration = Calibrate(done, s.risk_mode == ToString(RiskMode::kDiscrete));
+  s.motion_risk = CheckMotionRisks(done);
   return s;
 }
 
@@ -269,7 +296,17 @@ std::string SummaryToJson(const ExperimentSummary& s) {
                            {"mean_rate", Number(b.mean_rate)},
                            {"measured_interval_above_estimate", b.above}});
   }
-  const json j = {
+  json motion = json::array();
+  for (const MotionRiskCheck& c : s.motion_risk) {
+    motion.push_back({{"planner", c.planner},
+                      {"plans", c.plans},
+                      {"intervals_overlapping", c.overlapping},
+                      {"union_sum_below_estimate", c.union_below},
+                      {"union_sum_below_interval", c.union_below_interval},
+                      {"mean_estimate", Number(c.mean_estimate)},
+                      {"mean_rate", Number(c.mean_rate)}});
+  }
+  json j = {
       {"scene", s.scene},
       {"scene_name", s.scene_name},
       {"chance", s.chance},
@@ -292,6 +329,7 @@ std::string SummaryToJson(const ExperimentSummary& s) {
         {"pchekov_time_limit", s.pchekov_time_limit}}},
       {"calibration", calibration},
       {"plots", s.plots}};
+  if (!motion.empty()) j["motion_risk"] = motion;
   return j.dump(2) + "\n";
 }
 
@@ -368,6 +406,23 @@ std::string SummaryToMarkdown(const ExperimentSummary& s) {
     if (b.plans == 0) continue;
     md += fmt::format("| {} | {} | {} | {:.4f} | {:.4f} | {} |\n", b.planner, BinLabel(b), b.plans,
                       b.mean_estimate, b.mean_rate, b.above);
+  }
+  if (!s.motion_risk.empty()) {
+    md += fmt::format(
+        "\n## Whole-motion risk\n\n"
+        "Executed plans with a whole-motion risk estimate, against their measured continuous-time "
+        "rates ({} runs each; overlapping: the estimate's interval and the rate's 95% interval "
+        "overlap; union below: the union sum is below the whole-motion estimate, or below its "
+        "interval).\n\n"
+        "| planner | plans | overlapping | union below estimate | union below interval | "
+        "mean estimate | mean measured rate |\n"
+        "|---|---:|---:|---:|---:|---:|---:|\n",
+        s.runs);
+    for (const MotionRiskCheck& c : s.motion_risk) {
+      md += fmt::format("| {} | {} | {} | {} | {} | {:.4f} | {:.4f} |\n", c.planner, c.plans,
+                        c.overlapping, c.union_below, c.union_below_interval, c.mean_estimate,
+                        c.mean_rate);
+    }
   }
   if (!s.plots.empty()) {
     md += "\nPlots:";

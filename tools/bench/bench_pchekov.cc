@@ -43,6 +43,7 @@ struct BenchPChekovOptions {
   int threads = 0;  // risk estimation threads (0: all cores)
   bool filter = false;  // skip queries the experiment would filter, sample on until enough pass
   bool json = false;
+  CLI::Option* trajectory_samples = nullptr;
 };
 
 // the full risk estimate of the plan p-Chekov returned: its time and its queries
@@ -133,7 +134,7 @@ double FloorSeconds(const EstimateCost& e, const UnitCosts& u, unsigned threads)
 std::string Verdict(bool met) { return met ? "met" : "NOT met"; }
 
 int RunBenchPChekov(BenchPChekovOptions o) {
-  EstimateTrajectoryRiskOnlyWhenMeasured(o.pchekov);
+  EstimateTrajectoryRiskWhenAsked(o.pchekov, *o.trajectory_samples);
   const Robot robot = Robot::Load(ResolveScene(o.scene), o.arm);
   const CollisionChecker checker(robot);
   ValidatePChekovSettings(checker, o.pchekov);
@@ -372,7 +373,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   AddRiskOptions(*cmd, o->pchekov.risk);
   AddScreenOptions(*cmd, o->pchekov);
   AddInitialHitInOption(*cmd, o->pchekov);
-  AddRiskMeasureOptions(*cmd, o->pchekov);
+  o->trajectory_samples = AddRiskMeasureOptions(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);
   cmd->add_option("--threads", o->threads,

@@ -83,11 +83,15 @@ RiskOptions AddRiskOptions(CLI::App& cmd, RiskSettings& s);
 void AddScreenOptions(CLI::App& cmd, PChekovSettings& s);
 
 // --risk-measure and --trajectory-samples (plan, experiment, bench pchekov): what p-Chekov
-// keeps within chance, and the size of the whole-motion risk estimate (1024 motions).
-void AddRiskMeasureOptions(CLI::App& cmd, PChekovSettings& s);
-// The experiment and the benchmark estimate the whole-motion risk only when p-Chekov accepts
-// on it: under the union measure its samples become 0.
-void EstimateTrajectoryRiskOnlyWhenMeasured(PChekovSettings& s);
+// keeps within chance, and the size of the whole-motion risk estimate (1024 motions). Returns
+// the --trajectory-samples option.
+CLI::Option* AddRiskMeasureOptions(CLI::App& cmd, PChekovSettings& s);
+// The experiment and the benchmark estimate the whole-motion risk when p-Chekov accepts on it,
+// or when --trajectory-samples (`samples`) was given: otherwise its samples become 0.
+void EstimateTrajectoryRiskWhenAsked(PChekovSettings& s, const CLI::Option& samples);
+
+// --nominal-obstacles (plan, experiment): plan without the scene's obstacle uncertainty.
+void AddNominalObstaclesOption(CLI::App& cmd, bool& nominal);
 
 // --initial-hit-in (plan, experiment, bench pchekov): the hit-in distance of p-Chekov's first plan.
 void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s);

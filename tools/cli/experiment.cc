@@ -42,6 +42,7 @@ struct ExperimentOptions {
   int threads = 0;  // risk estimation and execution threads per process; 0: all cores
   CLI::Option* cases = nullptr;
   CLI::Option* runs = nullptr;
+  CLI::Option* trajectory_samples = nullptr;
   RiskOptions risk;
 };
 
@@ -316,7 +317,7 @@ int RunMpi(const ExperimentSettings& settings, const Context& context, const std
 
 int RunExperiment(ExperimentOptions& o) {
   if (o.out.empty()) throw Error("--out: give the results folder");
-  EstimateTrajectoryRiskOnlyWhenMeasured(o.settings.pchekov);
+  EstimateTrajectoryRiskWhenAsked(o.settings.pchekov, *o.trajectory_samples);
   const ExperimentSettings settings = Resolve(o);
   const QuietMujocoWarnings quiet;  // the executor records them per run
   const Context context{o.threads};
@@ -392,7 +393,8 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->settings.pchekov);
   AddInitialHitInOption(*cmd, o->settings.pchekov);
-  AddRiskMeasureOptions(*cmd, o->settings.pchekov);
+  o->trajectory_samples = AddRiskMeasureOptions(*cmd, o->settings.pchekov);
+  AddNominalObstaclesOption(*cmd, o->settings.nominal_obstacles);
   AddSubproblemSolverOption(*cmd, o->settings.pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->settings.pchekov.lqg);
   cmd->add_option("--waypoints", o->settings.pchekov.chekov.trajopt.waypoints,

@@ -79,7 +79,7 @@ void AddScreenOptions(CLI::App& cmd, PChekovSettings& s) {
       ->check(CLI::Range(1.0, 1e6));
 }
 
-void AddRiskMeasureOptions(CLI::App& cmd, PChekovSettings& s) {
+CLI::Option* AddRiskMeasureOptions(CLI::App& cmd, PChekovSettings& s) {
   cmd.add_option_function<std::string>(
          "--risk-measure", [&s](const std::string& v) { s.measure = RiskMeasureFromString(v); },
          "what p-Chekov keeps within --chance: union (the sum of the mode's waypoint or segment "
@@ -88,16 +88,22 @@ void AddRiskMeasureOptions(CLI::App& cmd, PChekovSettings& s) {
       ->default_str(ToString(s.measure))
       ->check(CLI::IsMember({"union", "trajectory"}));
   s.trajectory_risk.samples = MotionRiskSettings{}.samples;
-  cmd.add_option("--trajectory-samples", s.trajectory_risk.samples,
-                 "sampled motions of the whole-motion risk, a multiple of 16 (plan: 0 = not "
-                 "estimated; experiment and bench pchekov estimate it with --risk-measure "
-                 "trajectory only)")
+  return cmd.add_option("--trajectory-samples", s.trajectory_risk.samples,
+                        "sampled motions of the whole-motion risk, a multiple of 16; 0: not "
+                        "estimated (experiment and bench pchekov estimate it under the union "
+                        "measure only when this is given)")
       ->capture_default_str()
       ->check(CLI::Range(0, 1000000));
 }
 
-void EstimateTrajectoryRiskOnlyWhenMeasured(PChekovSettings& s) {
-  if (s.measure == RiskMeasure::kUnion) s.trajectory_risk.samples = 0;
+void EstimateTrajectoryRiskWhenAsked(PChekovSettings& s, const CLI::Option& samples) {
+  if (s.measure == RiskMeasure::kUnion && samples.count() == 0) s.trajectory_risk.samples = 0;
+}
+
+void AddNominalObstaclesOption(CLI::App& cmd, bool& nominal) {
+  cmd.add_flag("--nominal-obstacles", nominal,
+               "estimate risks with the scene's uncertain obstacles at their nominal poses "
+               "(pchekov:obstacle:*, docs/scenes.md); executions still draw them");
 }
 
 void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {

@@ -114,9 +114,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
   AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--start", o->start, "start configuration: one value per planning joint, in rad (default: home)");
   cmd->add_option("--goal", o->goal, "goal configuration: one value per planning joint, in rad")->required();
-  cmd->add_flag("--nominal-obstacles", o->nominal_obstacles,
-                "estimate risks with the scene's uncertain obstacles at their nominal poses "
-                "(pchekov:obstacle:*, docs/scenes.md); execute still draws them");
+  AddNominalObstaclesOption(*cmd, o->nominal_obstacles);
   cmd->add_flag("--deterministic", o->deterministic,
                 "deterministic Chekov (roadmap + TrajOpt); its risk is still estimated and saved");
   cmd->add_option("--chance", o->pchekov.chance, "chance constraint Delta on the total collision risk")
