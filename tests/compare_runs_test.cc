@@ -174,5 +174,34 @@ TEST_F(CompareRuns, SameRecordsIgnoresOnlyTimes) {
   fs::remove_all(other);
 }
 
+// --ignore leaves a field out at any depth, and is refused without --same-records
+TEST_F(CompareRuns, SameRecordsIgnoresTheNamedFields) {
+  std::ifstream in(a_ + "/cases.jsonl");
+  std::vector<json> records;
+  for (std::string line; std::getline(in, line);) records.push_back(json::parse(line));
+  records[0]["pchekov"]["motion_risk"] = {{"estimate", 0.01}};
+  records[3]["chekov"]["motion_risk"] = {{"estimate", 0.2}};
+  const std::string reported = WriteFolder("reported", records);
+  const std::string plain = Script() + " --same-records " + a_ + " " + reported;
+  const test::CommandResult without = test::RunCommand(plain);
+  EXPECT_EQ(without.status, 1);
+  EXPECT_TRUE(Has(without.out, "case 0 differs in pchekov.motion_risk")) << without.out;
+  const test::CommandResult r = test::RunCommand(plain + " --ignore motion_risk");
+  EXPECT_EQ(r.status, 0) << r.out << r.err;
+  EXPECT_TRUE(Has(r.out, "records equal but for their times, motion_risk: 4 of 4")) << r.out;
+  records[1]["pchekov"]["path_length"] = 6.5;
+  const std::string other = WriteFolder("reported_other", records);
+  const test::CommandResult changed = test::RunCommand(
+      Script() + " --same-records --ignore motion_risk " + a_ + " " + other);
+  EXPECT_EQ(changed.status, 1);
+  EXPECT_TRUE(Has(changed.out, "case 1 differs in pchekov.path_length")) << changed.out;
+  const test::CommandResult alone =
+      test::RunCommand(Script() + " --ignore motion_risk " + a_ + " " + reported);
+  EXPECT_EQ(alone.status, 1);
+  EXPECT_TRUE(Has(alone.err, "--ignore needs --same-records")) << alone.err;
+  fs::remove_all(reported);
+  fs::remove_all(other);
+}
+
 }  // namespace
 }  // namespace pchekov

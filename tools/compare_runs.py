@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Compares two `pchekov experiment` results folders on the cases both hold.
 
-Usage: tools/compare_runs.py RUN_A RUN_B [--cases N] [--same-records]
+Usage: tools/compare_runs.py RUN_A RUN_B [--cases N] [--same-records [--ignore FIELD ...]]
 
 Reads each folder's cases.jsonl and prints, for the first N cases (default: all that both
 folders hold), the figures of summary.md's table recomputed over those cases only, then how
 many cases' continuous-time satisfaction differs (satisfied only in RUN_A, only in RUN_B) and
 each of them. With --same-records it also checks that every case's record is the same in both
-folders in every field but the wall-clock times (seconds, *_seconds) and lists the fields that differ.
+folders in every field but the wall-clock times (seconds, *_seconds) and the fields named by
+--ignore (at any depth: `--ignore motion_risk` compares a run that reports whole-motion risks
+with one that does not), and lists the fields that differ.
 Exit status 1 with a one-line message when a folder has no cases.jsonl, the two hold different
 starts and goals, or (with --same-records) a record differs.
 """
@@ -59,11 +61,12 @@ def figures(records):
     ]
 
 
-def without_times(value):
-    """The record with every wall-clock field (seconds, *_seconds) left out, at any depth."""
+def without_times(value, ignored=()):
+    """The record with every wall-clock field (seconds, *_seconds) and every field named in
+    `ignored` left out, at any depth."""
     if isinstance(value, dict):
-        return {k: without_times(v) for k, v in value.items()
-                if k != "seconds" and not k.endswith("_seconds")}
+        return {k: without_times(v, ignored) for k, v in value.items()
+                if k != "seconds" and not k.endswith("_seconds") and k not in ignored}
     return value
 
 
@@ -85,7 +88,11 @@ def main():
     parser.add_argument("--cases", type=int, help="only the first N cases")
     parser.add_argument("--same-records", action="store_true",
                         help="require equal records but for their seconds and *_seconds fields")
+    parser.add_argument("--ignore", action="append", default=[], metavar="FIELD",
+                        help="with --same-records, leave this field out too (repeatable)")
     args = parser.parse_args()
+    if args.ignore and not args.same_records:
+        sys.exit("compare_runs: --ignore needs --same-records")
     a, b = load(args.run_a, args.cases), load(args.run_b, args.cases)
     common = sorted(set(a) & set(b))
     if not common:
@@ -118,9 +125,12 @@ def main():
               f"(estimate {x['estimated_risk']:.3f}) against {y['pchekov_status']}, rate "
               f"{y['continuous']['rate']:.2f} (estimate {y['estimated_risk']:.3f})")
     if args.same_records:
-        changed = {k: differing_fields(without_times(a[k]), without_times(b[k])) for k in common}
+        ignored = set(args.ignore)
+        changed = {k: differing_fields(without_times(a[k], ignored), without_times(b[k], ignored))
+                   for k in common}
         changed = {k: v for k, v in changed.items() if v}
-        print(f"records equal but for their times: {len(common) - len(changed)} of {len(common)}")
+        but = "their times" + "".join(f", {name}" for name in args.ignore)
+        print(f"records equal but for {but}: {len(common) - len(changed)} of {len(common)}")
         for k, fields in changed.items():
             print(f"  case {k} differs in {', '.join(fields)}")
         if changed:
