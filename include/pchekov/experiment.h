@@ -178,6 +178,10 @@ struct TableRow {
 
 // The two planners of a case, as the summary names them.
 inline constexpr const char* kPlannerNames[2] = {"deterministic Chekov", "p-Chekov"};
+// The outcome of planner `planner` (0 Chekov, 1 p-Chekov, as kPlannerNames) in `record`.
+inline const PlannerOutcome& OutcomeOf(const CaseRecord& record, int planner) {
+  return planner == 0 ? record.chekov : record.pchekov;
+}
 
 // Calibration: one planner's executed plans whose estimated total risk (the risk mode's) falls
 // in [low, high] (low == high == 0: estimated at exactly 0; otherwise low < estimate <= high),

@@ -110,7 +110,7 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
     for (int k = 0; k < 2; ++k) {
       std::vector<double> v;
       for (const CaseRecord* r : done) {
-        const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+        const PlannerOutcome& o = OutcomeOf(*r, k);
         if (o.ran) v.push_back(std::max(o.planning_seconds, 1e-4));
       }
       if (v.empty()) continue;
@@ -184,7 +184,7 @@ std::vector<std::string> WritePlots(const std::string& dir, const std::vector<Ca
       std::string data;
       double right = 0.02, top = 0.02;
       for (const CaseRecord* r : done) {
-        const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+        const PlannerOutcome& o = OutcomeOf(*r, k);
         if (!o.executed) continue;
         const double measured = pc == "discrete" ? o.discrete.rate : o.continuous.rate;
         data += fmt::format("{:g} {:g}\n", o.estimated_risk, measured);

@@ -88,7 +88,7 @@ std::vector<CalibrationBin> Calibrate(const std::vector<const CaseRecord*>& done
       bin.high = b < kEdges ? kCalibrationEdges[b] : std::numeric_limits<double>::infinity();
       Stat estimate, rate;
       for (const CaseRecord* r : done) {
-        const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+        const PlannerOutcome& o = OutcomeOf(*r, k);
         const double e = o.estimated_risk;
         const bool in = b == 0 ? e == 0 : e > bin.low && e <= bin.high;
         if (!o.executed || !in) continue;
@@ -114,7 +114,7 @@ std::vector<MotionRiskCheck> CheckMotionRisks(const std::vector<const CaseRecord
     c.planner = kPlannerNames[k];
     Stat estimate, rate;
     for (const CaseRecord* r : done) {
-      const PlannerOutcome& o = k == 0 ? r->chekov : r->pchekov;
+      const PlannerOutcome& o = OutcomeOf(*r, k);
       const MotionRisk& m = o.motion_risk;
       if (!o.executed || m.samples == 0) continue;
       estimate.Add(m.estimate);
