@@ -283,6 +283,9 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
     for (int i = robot.dof() - 1; i >= 0; --i) {
       if (moves[i]) moved_by_[k].push_back(i);
     }
+    const auto same = std::find(moved_by_.begin(), moved_by_.begin() + k, moved_by_[k]);
+    chain_of_.push_back(same == moved_by_.begin() + k ? static_cast<int>(k)
+                                                      : chain_of_[same - moved_by_.begin()]);
   }
 }
 
@@ -621,23 +624,20 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
   // the bound is increasing in every |dq_i| and |offset + t direction| <= |offset| + t |direction|,
   // so for each geom it is a quadratic c0 + c1 t + c2 t^2 in t
   double tau = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < region.rho.rows(); ++k) {
-    double A0 = 0, A1 = 0, B00 = 0, B01 = 0, B11 = 0;
-    double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|
-    for (int i : moved_by_[k]) {
+  ChainTerms chain;  // the joint-pair terms, shared by the geoms their joints move
+  // tip first: the geoms that move most usually set tau, so later ones pass without a root
+  for (int k = static_cast<int>(region.rho.rows()) - 1; k >= 0; --k) {
+    const std::vector<int>& joints = moved_by_[k];
+    if (chain.id != chain_of_[k]) chain = ChainTermsOf(chain_of_[k], joints, offset, direction);
+    double A0 = 0, A1 = 0;
+    for (int i : joints) {
       const double rho = region.rho(k, i);
-      const double a = std::abs(offset[i]), b = std::abs(direction[i]);
-      A0 += rho * a;
-      A1 += rho * b;
-      B00 += 0.5 * a * later0;
-      B01 += 0.5 * (a * later1 + b * later0);
-      B11 += 0.5 * b * later1;
-      later0 += sweep_radii_[i] * a;
-      later1 += sweep_radii_[i] * b;
+      A0 += rho * std::abs(offset[i]);
+      A1 += rho * std::abs(direction[i]);
     }
-    const double c0 = region.budget[k] - obstacle_motion - A0 - B00;
+    const double c0 = region.budget[k] - obstacle_motion - A0 - chain.B00;
     if (!(c0 > 0)) return std::max(at_least, 0.0);
-    const double c1 = A1 + B01, c2 = B11;
+    const double c1 = A1 + chain.B01, c2 = chain.B11;
     // this geom's t, the largest with c1 t + c2 t^2 <= c0, is below at_least (the answer is
     // at_least) or at least tau (no change) when the quadratic says so, without the root
     auto allows = [&](double t) { return c1 * t + c2 * t * t <= c0; };
@@ -647,6 +647,25 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
                  : (c1 > 0 ? c0 / c1 : std::numeric_limits<double>::infinity());
   }
   return std::max(at_least, tau);
+}
+
+// 1/2 sum_i |x_i| sum_{j > i} R_j |x_j| over the chain's joints, for x the offset and the
+// direction (B00, B11) and their cross term (B01)
+CollisionChecker::ChainTerms CollisionChecker::ChainTermsOf(int id, const std::vector<int>& joints,
+                                                           const Eigen::VectorXd& offset,
+                                                           const Eigen::VectorXd& direction) const {
+  ChainTerms c;
+  c.id = id;
+  double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|
+  for (int i : joints) {
+    const double a = std::abs(offset[i]), b = std::abs(direction[i]);
+    c.B00 += 0.5 * a * later0;
+    c.B01 += 0.5 * (a * later1 + b * later0);
+    c.B11 += 0.5 * b * later1;
+    later0 += sweep_radii_[i] * a;
+    later1 += sweep_radii_[i] * b;
+  }
+  return c;
 }
 
 int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,

@@ -195,6 +195,13 @@ class CollisionChecker {
   std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
   std::vector<std::vector<int>> moved_by_;  // [arm geom k]: the arm joints that move it,
                                            // descending (FreeStep's order)
+  std::vector<int> chain_of_;  // [arm geom k]: the first arm geom with the same moved_by_
+  struct ChainTerms {          // FreeStep's terms of joint pairs, for one moved_by_ set
+    int id = -1;               // its chain_of_ value
+    double B00 = 0, B01 = 0, B11 = 0;
+  };
+  ChainTerms ChainTermsOf(int id, const std::vector<int>& joints, const Eigen::VectorXd& offset,
+                          const Eigen::VectorXd& direction) const;
   Eigen::VectorXd sweep_radii_;
   std::unique_ptr<HomePoses> home_;  // null: ArmKinematics always runs mj_kinematics
   struct ObstacleGeoms {             // what an uncertain obstacle moves, at home
