@@ -18,36 +18,23 @@ class CollisionChecker::DataPool {
  public:
   DataPool(const mjModel* m, const Eigen::VectorXd& qpos) : model_(m), qpos_(qpos) {}
 
-  class Lease {
-   public:
-    Lease(DataPool* pool, DataPtr d) : pool_(pool), d_(std::move(d)) {}
-    Lease(Lease&&) = default;
-    ~Lease() {
-      if (d_) pool_->Return(std::move(d_));
-    }
-    mjData* get() const { return d_.get(); }
-
-   private:
-    DataPool* pool_;
-    DataPtr d_;
-  };
-
-  Lease Borrow() {
+  DataLease Borrow() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (!free_.empty()) {
         DataPtr d = std::move(free_.back());
         free_.pop_back();
-        return Lease(this, std::move(d));
+        return DataLease(this, std::move(d));
       }
     }
     DataPtr d(mj_makeData(model_), mj_deleteData);
     if (!d) throw Error("CollisionChecker: mj_makeData failed");
     mju_copy(d->qpos, qpos_.data(), model_->nq);
-    return Lease(this, std::move(d));
+    return DataLease(this, std::move(d));
   }
 
  private:
+  friend class DataLease;
   void Return(DataPtr d) {
     std::lock_guard<std::mutex> lock(mutex_);
     free_.push_back(std::move(d));
@@ -58,6 +45,15 @@ class CollisionChecker::DataPool {
   std::mutex mutex_;
   std::vector<DataPtr> free_;
 };
+
+CollisionChecker::DataLease::DataLease(DataPool* pool, DataPtr d)
+    : pool_(pool), d_(std::move(d)) {}
+
+CollisionChecker::DataLease::~DataLease() {
+  if (d_) pool_->Return(std::move(d_));
+}
+
+CollisionChecker::DataLease CollisionChecker::BorrowData() const { return pool_->Borrow(); }
 
 namespace {
 

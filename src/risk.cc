@@ -218,7 +218,7 @@ class PointCache {
 
 // per-thread scratch of internal::ParallelFor: an mjData and configuration buffers
 struct Worker {
-  DataPtr d;
+  CollisionChecker::DataLease d;  // the checker's: estimates reuse them
   Eigen::VectorXd q, a, b;
   Eigen::VectorXd zero;  // (dof) zeros
   ObstacleShift shift;   // the uncertain obstacles' pose of the node or motion being checked
@@ -226,7 +226,7 @@ struct Worker {
 
 Worker MakeWorker(const CollisionChecker& checker) {
   const int dof = checker.robot().dof();
-  return Worker{checker.robot().MakeData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
+  return Worker{checker.BorrowData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
                 Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof), {}};
 }
 

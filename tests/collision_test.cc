@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 
 #include "pchekov/error.h"
@@ -418,6 +419,34 @@ TEST(CollisionChecker, FreeStepOfOneJointIsClearanceOverLeverArm) {
   EXPECT_TRUE(checker.InCollision(q + 0.8 * u));
 }
 
+// FreeStep's bound as collision.h states it, geom by geom from the region's public fields: the
+// joints that move geom k are those with rho(k, i) > 0 (rho includes the geom's radius)
+double ReferenceFreeStep(const CollisionChecker::FreeRegion& region, const Eigen::VectorXd& radii,
+                         const Eigen::VectorXd& offset, const Eigen::VectorXd& direction) {
+  double tau = std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd a = offset.cwiseAbs(), b = direction.cwiseAbs();
+  for (int k = 0; k < region.rho.rows(); ++k) {
+    // the bound at t: sum_i rho_i x_i + 1/2 sum_i x_i sum_{j > i} R_j x_j, x = a + t b
+    double c0 = region.budget[k], c1 = 0, c2 = 0;
+    for (int i = 0; i < radii.size(); ++i) {
+      if (region.rho(k, i) <= 0) continue;
+      c0 -= region.rho(k, i) * a[i];
+      c1 += region.rho(k, i) * b[i];
+      for (int j = i + 1; j < radii.size(); ++j) {
+        if (region.rho(k, j) <= 0) continue;
+        c0 -= 0.5 * a[i] * radii[j] * a[j];
+        c1 += 0.5 * (a[i] * radii[j] * b[j] + b[i] * radii[j] * a[j]);
+        c2 += 0.5 * b[i] * radii[j] * b[j];
+      }
+    }
+    if (c0 <= 0) return 0;
+    const double t = c2 > 0 ? (-c1 + std::sqrt(c1 * c1 + 4 * c2 * c0)) / (2 * c2)
+                            : (c1 > 0 ? c0 / c1 : std::numeric_limits<double>::infinity());
+    tau = std::min(tau, t);
+  }
+  return tau;
+}
+
 // the bound is exact: every state of a proven stretch is free, in the Baxter scenes, for
 // random starts, offsets and directions
 TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
@@ -439,6 +468,9 @@ TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
     const auto region = checker.Clearance(d.get(), q, 0.1);
     ASSERT_NEAR(region.min_distance, checker.MinDistance(q, 0.1), 1e-12);
     const double exact = checker.FreeStep(region, offset, u);
+    ASSERT_NEAR(exact, ReferenceFreeStep(region, checker.sweep_radii(), offset, u),
+                1e-9 * std::max(1.0, exact))
+        << "configuration " << k;
     // a lower limit raises the answer to it and leaves a larger one as it is
     for (double at_least : {0.0, 0.5 * exact, exact, 2 * exact + 1e-3}) {
       ASSERT_EQ(checker.FreeStep(region, offset, u, at_least), std::max(at_least, exact))
@@ -459,6 +491,34 @@ TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
   EXPECT_GT(stretches, 100);
   // the per-geom bound is tighter on average than the whole-arm sweep bound
   EXPECT_GT(tight_sum, loose_sum);
+}
+
+// a lease gives its mjData back: the next borrow gets the same one; two leases
+// at once are two; a lent mjData answers as one of MakeData's
+TEST(CollisionChecker, LentDataIsReusedAndAnswersAsMadeData) {
+  const Robot robot = Robot::Load(std::string(PCHEKOV_SOURCE_DIR) + "/scenes/tabletop_pole.xml");
+  const CollisionChecker checker(robot);
+  mjData* first = nullptr;
+  {
+    const CollisionChecker::DataLease lease = checker.BorrowData();
+    first = lease.get();
+    ASSERT_NE(first, nullptr);
+    const CollisionChecker::DataLease other = checker.BorrowData();
+    EXPECT_NE(other.get(), first);
+  }
+  const CollisionChecker::DataLease again = checker.BorrowData();
+  EXPECT_EQ(again.get(), first);  // the last given back is the first lent again
+  DataPtr made = robot.MakeData();
+  std::mt19937_64 rng(3);
+  int hits = 0;
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::VectorXd q = RandomConfiguration(robot, rng);
+    const bool expected = checker.InCollision(made.get(), q);
+    ASSERT_EQ(checker.InCollision(again.get(), q), expected) << "configuration " << k;
+    hits += expected;
+  }
+  EXPECT_GT(hits, 0);
+  EXPECT_LT(hits, 200);
 }
 
 TEST(CollisionChecker, RefusesExplicitContactPairs) {

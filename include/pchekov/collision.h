@@ -50,6 +50,8 @@ struct ObstacleShift {
 // from an internal pool (or uses the caller's), and the shared mjModels are never written after
 // construction. The Robot must outlive the checker.
 class CollisionChecker {
+  class DataPool;
+
  public:
   explicit CollisionChecker(const Robot& robot, CollisionSettings settings = {});
   ~CollisionChecker();
@@ -57,6 +59,23 @@ class CollisionChecker {
   CollisionChecker& operator=(const CollisionChecker&) = delete;
 
   const Robot& robot() const { return robot_; }
+
+  // An mjData of robot().model() lent from the checker's pool, as robot().MakeData() makes
+  // them, for the queries on a caller's mjData; given back when the lease ends. Thread-safe.
+  class DataLease {
+   public:
+    DataLease(DataLease&&) noexcept = default;
+    DataLease& operator=(DataLease&&) noexcept = default;
+    ~DataLease();
+    mjData* get() const { return d_.get(); }
+
+   private:
+    friend class CollisionChecker;
+    DataLease(DataPool* pool, DataPtr d);
+    DataPool* pool_;
+    DataPtr d_;
+  };
+  DataLease BorrowData() const;
 
   // c(q): true when the arm at q has a contact (margin 0) with anything it may hit: the same
   // answer as mj_collision, from mj_kinematics and MuJoCo's narrow phase on the arm's geom
@@ -158,8 +177,6 @@ class CollisionChecker {
   const CollisionSettings& settings() const { return settings_; }
 
  private:
-  class DataPool;
-
   // a geom pair mj_collision would test, ordered as MuJoCo's collision table wants it
   struct GeomPair {
     int g1 = -1, g2 = -1;          // geom_type[g1] <= geom_type[g2]
