@@ -408,6 +408,7 @@ class RiskIntegral {
   std::vector<char> CheckMotionSamples(const LqgResult& lqg, const Eigen::MatrixXd& z);
   long collision_checks() const { return checks_; }
   long distance_queries() const { return queries_; }
+  double query_seconds() const { return 1e-9 * static_cast<double>(query_ns_); }
 
  private:
   void PlaceSegmentCenters(Segment& seg, double max_query);
@@ -444,6 +445,16 @@ class RiskIntegral {
   std::vector<char> wp_hit_, seg_hit_;        // per node
   std::vector<Eigen::VectorXd> step_q_, step_qd_;  // whole motion: nominal state per control step
   std::atomic<long> checks_{0}, skipped_{0}, queries_{0}, center_queries_{0};
+  std::atomic<long> query_ns_{0};  // inside the checks and queries, summed over threads
+
+  // query(), its time added to query_ns_
+  template <typename Query>
+  auto Timed(Query&& query) {
+    const auto start = Clock::now();
+    auto result = query();
+    query_ns_ += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count();
+    return result;
+  }
 };
 
 // clearance centres: every waypoint mean, and nominal states along each segment, each with
@@ -462,7 +473,8 @@ void RiskIntegral::PlaceClearanceCenters(bool full_reach) {
   for (Segment& seg : segs_) PlaceSegmentCenters(seg, max_query);
   auto query = [&](Worker& w, long i) {
     stop_.Check(caller_);
-    centers_[i].region = checker_.Clearance(w.d.get(), centers_[i].q, centers_[i].query);
+    centers_[i].region =
+        Timed([&] { return checker_.Clearance(w.d.get(), centers_[i].q, centers_[i].query); });
   };
   internal::ParallelFor(static_cast<long>(centers_.size()), threads_, 1, worker_, query);
   queries_ += static_cast<long>(centers_.size());
@@ -515,7 +527,7 @@ bool RiskIntegral::WaypointNodeCollides(long i, Worker& w) {
   }
   w.q += trajectory_.q[t];
   ++checks_;
-  return checker_.InCollision(w.d.get(), w.q, w.shift);
+  return Timed([&] { return checker_.InCollision(w.d.get(), w.q, w.shift); });
 }
 
 // point j's obstacle draw into w.shift (the nominal scene when there is none)
@@ -562,8 +574,9 @@ bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
 // the reference: each piece checked at CheckEdge's states
 bool RiskIntegral::PiecesCollide(const std::vector<Eigen::VectorXd>& boundary, Worker& w) {
   for (size_t b = 0; b + 1 < boundary.size(); ++b) {
-    const EdgeCheck e =
-        checker_.CheckEdge(boundary[b], boundary[b + 1], settings_.edge_resolution, w.shift);
+    const EdgeCheck e = Timed([&] {
+      return checker_.CheckEdge(boundary[b], boundary[b + 1], settings_.edge_resolution, w.shift);
+    });
     checks_ += e.states_checked;
     if (!e.valid) return true;
   }
@@ -599,12 +612,12 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
       if (step < spacing) {
         ++evaluated;
         ++queries_;
-        last = checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift);
+        last = Timed([&] { return checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift); });
         last_q = w.q;
         step = checker_.FreeStep(last, w.zero, u, step);
         if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
           ++checks_;
-          if (checker_.InCollision(w.d.get(), w.q, w.shift)) return true;
+          if (Timed([&] { return checker_.InCollision(w.d.get(), w.q, w.shift); })) return true;
         }
       }
       s += std::max(step, spacing);
@@ -654,6 +667,7 @@ TrajectoryRisk RiskIntegral::Sums() const {
   risk.skipped_checks = skipped_;
   risk.distance_queries = queries_;
   risk.center_queries = center_queries_;
+  risk.query_seconds = query_seconds();
   return risk;
 }
 
@@ -694,7 +708,7 @@ bool RiskIntegral::MotionCollides(const LqgResult& lqg, const Eigen::MatrixXd& y
     }
     w.q = trajectory_.q[t] + w.a;
     ++checks_;
-    if (checker_.InCollision(w.d.get(), w.q, w.shift)) return true;
+    if (Timed([&] { return checker_.InCollision(w.d.get(), w.q, w.shift); })) return true;
   }
   std::vector<Eigen::VectorXd> boundary;
   std::vector<double> boundary_s;
@@ -904,6 +918,7 @@ MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory&
   SetInterval(hit, settings, risk);
   risk.collision_checks = integral.collision_checks();
   risk.distance_queries = integral.distance_queries();
+  risk.query_seconds = integral.query_seconds();
   risk.seconds = Since(start);
   spdlog::debug(
       "motion risk: {} waypoints, {} {} samples, {} collide: {:.4g} in [{:.4g}, {:.4g}], {} "

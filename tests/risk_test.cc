@@ -358,6 +358,18 @@ TEST_F(RiskProbeTest, ResultDoesNotDependOnThreads) {
   }
 }
 
+// the time inside the checks and queries is part of the estimate's time: on one thread at most
+// all of it, and more than nothing where there are queries
+TEST_F(RiskProbeTest, QuerySecondsArePartOfTheEstimate) {
+  Path path = {mean_ + Eigen::VectorXd::Constant(7, -0.08), mean_};
+  const Trajectory trajectory = TimeParameterize(path, 0.4);
+  const std::vector<Eigen::MatrixXd> covariances = {Covariance(0.02, 6), Covariance(0.04, 7)};
+  const TrajectoryRisk risk = EstimateTrajectoryRisk(checker_, trajectory, covariances, {}, {1});
+  ASSERT_GT(risk.collision_checks + risk.distance_queries, 0);
+  EXPECT_GT(risk.query_seconds, 0);
+  EXPECT_LE(risk.query_seconds, risk.seconds);
+}
+
 TEST_F(RiskProbeTest, BadInputThrows) {
   const Eigen::MatrixXd covariance = Covariance(0.02, 1);
   RiskSettings s;

@@ -395,6 +395,7 @@ void RegisterPlanning(py::module_& m) {
       .def_readonly("distance_queries", &TrajectoryRisk::distance_queries)
       .def_readonly("center_queries", &TrajectoryRisk::center_queries)
       .def_readonly("seconds", &TrajectoryRisk::seconds)
+      .def_readonly("query_seconds", &TrajectoryRisk::query_seconds)
       .def("__repr__", [](const TrajectoryRisk& r) {
         return fmt::format("<pchekov.TrajectoryRisk total {:g}, {} waypoints>", r.total,
                            r.waypoint.size());

@@ -1,6 +1,8 @@
 // pchekov bench pchekov: p-Chekov's planning time and loop iterations beside deterministic
 // Chekov's, on the same sampled queries in one run, and the risk estimate against its query
-// floor: the collision and distance queries it made, priced at their unit costs measured here.
+// floor: the time inside the collision and distance queries it made (the estimate times them),
+// and beside it those queries priced at unit costs measured here on states of the waypoints'
+// distributions (node queries along the segments, nearer the obstacles, cost more).
 #include <spdlog/fmt/fmt.h>
 
 #include <Eigen/Eigenvalues>
@@ -52,6 +54,7 @@ struct EstimateCost {
   long checks = 0;          // c(q)
   long node_queries = 0;    // Clearance at kNodeQueryDistance
   long center_queries = 0;  // Clearance at up to max_query_distance
+  double query_seconds = NAN;  // inside those queries, summed over the estimate's threads
 };
 
 struct Row {
@@ -190,7 +193,8 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     }
     if (!p.iterations.empty()) {
       r.estimate = {p.risk.seconds, p.risk.collision_checks,
-                    p.risk.distance_queries - p.risk.center_queries, p.risk.center_queries};
+                    p.risk.distance_queries - p.risk.center_queries, p.risk.center_queries,
+                    p.risk.query_seconds};
       AddPricingStates(p, o.seed + sampled, &pricing_states);
     }
     fmt::print(stderr,
@@ -203,6 +207,7 @@ int RunBenchPChekov(BenchPChekovOptions o) {
 
   std::vector<double> chekov_times, pchekov_times, risk_times, iterations;
   std::vector<double> estimate_times, floor_times, ratios, checks, node_queries, center_queries;
+  std::vector<double> query_floor_times, query_ratios;
   int met = 0, too_risky = 0, screened = 0, iteration_count = 0;
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   const unsigned threads = o.threads > 0 ? o.threads : cores;
@@ -221,13 +226,15 @@ int RunBenchPChekov(BenchPChekovOptions o) {
     estimate_times.push_back(r.estimate.seconds);
     floor_times.push_back(floor);
     ratios.push_back(r.estimate.seconds / floor);
+    query_floor_times.push_back(r.estimate.query_seconds / threads);
+    query_ratios.push_back(r.estimate.seconds / query_floor_times.back());
     checks.push_back(r.estimate.checks);
     node_queries.push_back(r.estimate.node_queries);
     center_queries.push_back(r.estimate.center_queries);
   }
   const double chekov_median = Median(chekov_times);
   const double median = Median(pchekov_times), p90 = P90(pchekov_times);
-  const double ratio = Median(ratios);
+  const double priced_ratio = Median(ratios), ratio = Median(query_ratios);
   if (o.json) {
     nlohmann::json runs = nlohmann::json::array();
     for (const Row& r : rows) {
@@ -242,7 +249,8 @@ int RunBenchPChekov(BenchPChekovOptions o) {
                       {"estimate_seconds", Number(r.estimate.seconds)},
                       {"estimate_collision_checks", r.estimate.checks},
                       {"estimate_node_queries", r.estimate.node_queries},
-                      {"estimate_center_queries", r.estimate.center_queries}});
+                      {"estimate_center_queries", r.estimate.center_queries},
+                      {"estimate_query_seconds", Number(r.estimate.query_seconds)}});
     }
     nlohmann::json out = {
         {"scene", robot.scene_path()},
@@ -283,7 +291,9 @@ int RunBenchPChekov(BenchPChekovOptions o) {
            {{"collision_check", Number(unit.check)},
             {"node_query", Number(unit.node_query)},
             {"center_query", Number(unit.center_query)}}},
-          {"median_floor_seconds", Number(Median(floor_times))},
+          {"median_priced_floor_seconds", Number(Median(floor_times))},
+          {"median_ratio_to_priced_floor", Number(priced_ratio)},
+          {"median_floor_seconds", Number(Median(query_floor_times))},
           {"median_ratio_to_floor", Number(ratio)}}},
         {"goals",
          {{"chekov_median_seconds", kChekovGoalSeconds},
@@ -340,9 +350,12 @@ int RunBenchPChekov(BenchPChekovOptions o) {
              "c(q) {:.1f} us, node query ({:g} m) {:.1f} us, centre query ({:g} m) {:.1f} us\n",
              unit.states, 1e6 * unit.check, kNodeQueryDistance, 1e6 * unit.node_query,
              checker.settings().max_query_distance, 1e6 * unit.center_query);
-  fmt::print("  query floor (queries x unit costs / {} threads): median {:.4f} s; estimate / "
-             "floor: median {:.2f}x\n",
-             threads, Median(floor_times), ratio);
+  fmt::print("  priced floor (queries x unit costs / {} threads): median {:.4f} s; estimate / "
+             "priced floor: median {:.2f}x\n",
+             threads, Median(floor_times), priced_ratio);
+  fmt::print("  query floor (time inside the estimate's own queries / {} threads): median {:.4f} "
+             "s; estimate / floor: median {:.2f}x\n",
+             threads, Median(query_floor_times), ratio);
   fmt::print("  goals: Chekov median <= {:g} s: {:.3f} s, {}; p-Chekov median <= {:g} s: {:.3f} "
              "s, {}; p90 <= {:g} s: {:.3f} s, {}; estimate <= {:g}x its floor: {:.2f}x, {}",
              kChekovGoalSeconds, chekov_median, Verdict(chekov_median <= kChekovGoalSeconds),
