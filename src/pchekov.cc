@@ -39,6 +39,9 @@ void CheckSettings(const PChekovSettings& s) {
   if (s.max_iterations < 1) {
     throw Error(fmt::format("PChekov: max_iterations must be >= 1, got {}", s.max_iterations));
   }
+  if (s.refinements < 0) {
+    throw Error(fmt::format("PChekov: refinements must be >= 0, got {}", s.refinements));
+  }
   if (s.measure == RiskMeasure::kTrajectory && s.trajectory_risk.samples == 0) {
     throw Error("PChekov: risk measure 'trajectory' needs trajectory_risk.samples > 0");
   }
@@ -332,6 +335,9 @@ class PlanLoop {
   std::vector<int> ViolatedEntries(const std::vector<double>& risks) const;
   void ShareSlackEvenly(const std::vector<double>& risks);
   void RaiseHitInAndPenalize(const std::vector<int>& violated);
+  void KeepMetPlan(int iteration, std::string message);
+  void RefineHitIn();
+  PChekovResult FinishWithKeptPlan(const std::string& why);
   void Settle();
   PChekovResult Finish(PChekovStatus status, std::string message);
 
@@ -360,6 +366,13 @@ class PlanLoop {
   const double max_hit_in_;
   std::vector<double> hit_in_;
   std::vector<ConfigurationPenalty> penalties_;
+  // refinements: the hit-in distances of the last plan that did not meet chance, and the
+  // plan that last did (kept_.iteration < 0: none yet) with its hit-in distances and message
+  std::vector<double> failed_hit_in_ = std::vector<double>(T_, 0.0);
+  Snapshot kept_;
+  std::vector<double> kept_hit_in_;
+  std::string kept_message_;
+  int refinements_ = 0;  // made so far
   std::vector<double> bound_;  // set by the first iteration, from its start and goal risks
 };
 
@@ -367,6 +380,7 @@ PChekovResult PlanLoop::Run() {
   for (int iteration = 0; iteration < s_.max_iterations; ++iteration) {
     if (stop_.cancelled()) throw Stopped("PChekov::Plan: cancelled");
     if (iteration > 0 && stop_.Reached()) {
+      if (kept_.iteration >= 0) return FinishWithKeptPlan("time limit");
       Settle();
       return Finish(PChekovStatus::kRiskNotMet,
                     fmt::format("time limit after {} iterations; {} > {}", iteration,
@@ -398,13 +412,24 @@ PChekovResult PlanLoop::Run() {
     }
     const bool met = ByTrajectory(s_) ? result_.trajectory_risk.upper <= budget_ : violated.empty();
     if (met) {
-      return Finish(PChekovStatus::kSuccess,
-                    ByTrajectory(s_)
-                        ? fmt::format("{} <= {}",
-                                      RiskText(result_.risk, result_.trajectory_risk, s_),
-                                      Against())
-                        : fmt::format("estimated {} risk {:.4f} <= {}", ToString(s_.risk.mode),
-                                      result_.risk.total, Against()));
+      std::string message =
+          ByTrajectory(s_)
+              ? fmt::format("{} <= {}", RiskText(result_.risk, result_.trajectory_risk, s_),
+                            Against())
+              : fmt::format("estimated {} risk {:.4f} <= {}", ToString(s_.risk.mode),
+                            result_.risk.total, Against());
+      if (refinements_ == s_.refinements || iteration + 1 == s_.max_iterations) {
+        return Finish(PChekovStatus::kSuccess, std::move(message));
+      }
+      KeepMetPlan(iteration, std::move(message));
+      RefineHitIn();
+      continue;
+    }
+    failed_hit_in_ = hit_in_;
+    if (kept_.iteration >= 0) {
+      if (refinements_ == s_.refinements) return FinishWithKeptPlan("refinements done");
+      RefineHitIn();
+      continue;
     }
     // the whole motion is too risky with every entry within its bound: the riskiest moves
     if (violated.empty()) {
@@ -415,6 +440,7 @@ PChekovResult PlanLoop::Run() {
     RaiseHitInAndPenalize(violated);
     bound_ = ReallocateRisk(bound_, risks, budget_, s_.alpha, s_.eta);
   }
+  if (kept_.iteration >= 0) return FinishWithKeptPlan("iteration limit");
   Settle();
   return Finish(PChekovStatus::kRiskNotMet,
                 fmt::format("iteration limit {}; {} > {}", s_.max_iterations,
@@ -454,6 +480,7 @@ PlanResult PlanLoop::PlanWithChekov() const {
 
 // no plan: a planning failure at the first iteration, the risk not met after it
 PChekovResult PlanLoop::PlanningFailed(int iteration, PlanResult plan) {
+  if (kept_.iteration >= 0) return FinishWithKeptPlan("re-planning failed");
   if (iteration == 0) {
     result_.plan = std::move(plan);
     return Finish(PChekovStatus::kPlanningFailure,
@@ -583,6 +610,36 @@ void PlanLoop::RaiseHitInAndPenalize(const std::vector<int>& violated) {
     hit_in_[w] = std::min(hit_in_[w] + s_.d_step, max_hit_in_);
     penalties_.push_back({w, result_.plan.trajectory.q[w]});
   }
+}
+
+// the plan that met chance, kept while refinements look for one nearer the obstacles
+void PlanLoop::KeepMetPlan(int iteration, std::string message) {
+  kept_ = {iteration,     result_.plan, result_.lqg,           result_.risk,
+           result_.bound, false,        result_.trajectory_risk};
+  kept_hit_in_ = hit_in_;
+  kept_message_ = std::move(message);
+}
+
+// the next refinement: each interior waypoint's hit-in distance halfway between the kept
+// plan's and the last failed one's, re-planned from the kept plan
+void PlanLoop::RefineHitIn() {
+  ++refinements_;
+  for (int w = 1; w + 1 < T_; ++w) hit_in_[w] = 0.5 * (kept_hit_in_[w] + failed_hit_in_[w]);
+  result_.plan = kept_.plan;
+}
+
+// the kept plan as the result (kSuccess), with why the refinements stopped
+PChekovResult PlanLoop::FinishWithKeptPlan(const std::string& why) {
+  result_.plan = std::move(kept_.plan);
+  result_.lqg = std::move(kept_.lqg);
+  result_.risk = std::move(kept_.risk);
+  result_.bound = std::move(kept_.bound);
+  result_.trajectory_risk = kept_.motion;
+  screened_ = false;
+  return Finish(PChekovStatus::kSuccess,
+                fmt::format("{}; the plan returned is iteration {}'s, the last of {} refinements "
+                            "that met it ({})",
+                            kept_message_, kept_.iteration + 1, refinements_, why));
 }
 
 // a screened result_.risk replaced by the full estimate: the plan returned carries that

@@ -62,6 +62,16 @@ TEST(PChekov, RejectsBadSettings) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
   {
     PChekovSettings s;
+    s.refinements = -1;
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+      FAIL() << "accepted refinements -1";
+    } catch (const Error& e) {
+      EXPECT_STREQ(e.what(), "PChekov: refinements must be >= 0, got -1");
+    }
+  }
+  {
+    PChekovSettings s;
     s.trajectory_risk.samples = 5;  // too few for a 95% interval
     try {
       PChekov(scene.checker, scene.roadmap, s);
@@ -466,6 +476,61 @@ TEST(PChekov, DefaultSettingsMeetTheChanceConstraintWhereDeterministicChekovDoes
     if (++met == 2) return;
   }
   FAIL() << "fewer than two sampled queries were risky for deterministic Chekov: " << met;
+}
+
+// Refinements: after the first plan that meets chance, each plan's interior hit-in distances
+// are halfway between those of the last plan that met it and the last that did not (0 before
+// any failed); the plan returned is the last that met it; the loop up to the first that met is
+// the loop without refinements.
+TEST(PChekov, RefinementsHalveTheHitInTowardTheLastFailureAndKeepTheLastPlanThatMeets) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
+  const CollisionChecker& checker = scene.checker;
+  PChekovSettings plain = QuickSettings(RiskMode::kContinuous);
+  plain.initial_hit_in = 0.04;
+  plain.risk.estimator = RiskEstimator::kQuasiMonteCarlo;  // GH n = 2 sees no risk here
+  plain.risk.samples = 256;
+  PChekovSettings refined = plain;
+  refined.refinements = 4;
+  const int T = plain.chekov.trajopt.waypoints;
+  const PChekov without(checker, scene.roadmap, plain), with(checker, scene.roadmap, refined);
+  int checked = 0, failed_refinements = 0;
+  for (const Query& q : SampleQueries(checker, 12, 3)) {
+    const PChekovResult r = with.Plan(q.start, q.goal);
+    const std::vector<PChekovIteration>& its = r.iterations;
+    // a start and goal too risky raise the budget above chance: not this test's case
+    if (r.status != PChekovStatus::kSuccess ||
+        std::accumulate(its[0].bound.begin(), its[0].bound.end(), 0.0) > plain.chance + 1e-12) {
+      continue;
+    }
+    std::vector<double> failed(T, 0.0), kept;
+    int first_met = -1, last_met = -1;
+    for (size_t k = 0; k < its.size(); ++k) {
+      if (first_met >= 0) {
+        for (int w = 1; w + 1 < T; ++w) {
+          ASSERT_DOUBLE_EQ(its[k].hit_in[w], 0.5 * (kept[w] + failed[w])) << k << ", " << w;
+        }
+      }
+      const bool met = its[k].total_risk <= plain.chance;
+      if (met) {
+        if (first_met < 0) first_met = static_cast<int>(k);
+        last_met = static_cast<int>(k);
+        kept = its[k].hit_in;
+      } else {
+        failed = its[k].hit_in;
+        failed_refinements += first_met >= 0;
+      }
+    }
+    ASSERT_GE(first_met, 0) << r.message;
+    EXPECT_EQ(static_cast<int>(its.size()) - 1 - first_met,
+              std::min(refined.refinements, refined.max_iterations - 1 - first_met));
+    EXPECT_EQ(r.risk.total, its[last_met].total_risk);
+    const PChekovResult p = without.Plan(q.start, q.goal);
+    ASSERT_EQ(p.iterations.size(), static_cast<size_t>(first_met + 1)) << p.message;
+    EXPECT_EQ(p.risk.total, its[first_met].total_risk);
+    ++checked;
+  }
+  EXPECT_GE(checked, 3);
+  EXPECT_GT(failed_refinements, 0) << "every refinement met chance: the failed branch is untested";
 }
 
 // The trajectory measure accepts a plan exactly when the upper end of its whole-motion interval

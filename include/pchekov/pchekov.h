@@ -34,6 +34,10 @@ struct PChekovSettings {
   // obstacles, and saves the iteration that would grow it (Chekov's plan when it fails)
   double initial_hit_in = 0.04;
   int max_iterations = 10;     // planning iterations (Algorithm 2)
+  // After a plan meets chance, up to this many more plans (within max_iterations) halve each
+  // waypoint's hit-in distance toward that of the last plan that did not meet it (0 when none
+  // failed); the last plan that meets chance is returned. 0: the first that meets it (the paper).
+  int refinements = 0;
   // The screen: each new trajectory is first estimated with this many QMC samples (risk's
   // seed and mode); a screened total above screen_factor times the budget rejects it without
   // the full estimate, and the screen's risks drive the reallocation. Acceptance, the start's
@@ -144,6 +148,13 @@ class PChekov {
   //
   // With settings.initial_hit_in > 0 the first plan is Chekov's with that hit-in distance at
   // every waypoint; if it fails, Chekov's own plan (no hit-in distance) is the first.
+  //
+  // With settings.refinements > 0 a plan that meets chance is kept and the loop goes on with
+  // hit-in distances halfway between its own and those of the last plan that failed (0 before
+  // any failed), re-planning from the kept plan; a refined plan that meets chance is kept in
+  // its place, one that does not becomes the new "failed" end. The loop returns the kept plan
+  // (kSuccess) when the refinements or max_iterations run out, the deadline passes or
+  // re-planning fails.
   //
   // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the
   // same start and goal with these settings: its plan is the loop's first, not planned again, and

@@ -298,6 +298,7 @@ std::string Experiment::ConfigJson() const {
   }
   if (p.lqg.control_period > 0) j["lqg"]["control_period"] = p.lqg.control_period;
   if (s.nominal_obstacles) j["nominal_obstacles"] = true;
+  if (p.refinements > 0) j["planner"]["refinements"] = p.refinements;
   return j.dump(2) + "\n";
 }
 

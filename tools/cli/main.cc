@@ -112,6 +112,13 @@ void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
                  "plan is deterministic Chekov's, as in the paper")
       ->capture_default_str()
       ->check(NonNegativeFinite());
+  cmd.add_option("--refinements", s.refinements,
+                 "after a plan meets --chance, up to this many more plans halve each waypoint's "
+                 "hit-in distance toward the last failed plan's (0 before any failed); the last "
+                 "plan that meets --chance is returned; 0: the first that meets it, as in the "
+                 "paper")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
 }
 
 void AddSubproblemSolverOption(CLI::App& cmd, TrajOptSettings& s) {
