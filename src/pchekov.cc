@@ -637,8 +637,8 @@ PChekovResult PlanLoop::FinishWithKeptPlan(const std::string& why) {
   result_.trajectory_risk = kept_.motion;
   screened_ = false;
   return Finish(PChekovStatus::kSuccess,
-                fmt::format("{}; the plan returned is iteration {}'s, the last of {} refinements "
-                            "that met it ({})",
+                fmt::format("{}; the plan returned is iteration {}'s, the last that met it in "
+                            "{} refinements ({})",
                             kept_message_, kept_.iteration + 1, refinements_, why));
 }
 
