@@ -46,8 +46,7 @@ class CollisionChecker::DataPool {
   std::vector<DataPtr> free_;
 };
 
-CollisionChecker::DataLease::DataLease(DataPool* pool, DataPtr d)
-    : pool_(pool), d_(std::move(d)) {}
+CollisionChecker::DataLease::DataLease(DataPool* pool, DataPtr d) : pool_(pool), d_(std::move(d)) {}
 
 CollisionChecker::DataLease::~DataLease() {
   if (d_) pool_->Return(std::move(d_));
@@ -647,9 +646,9 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
 
 // 1/2 sum_i |x_i| sum_{j > i} R_j |x_j| over the chain's joints, for x the offset and the
 // direction (B00, B11) and their cross term (B01)
-CollisionChecker::ChainTerms CollisionChecker::ChainTermsOf(int id, const std::vector<int>& joints,
-                                                           const Eigen::VectorXd& offset,
-                                                           const Eigen::VectorXd& direction) const {
+CollisionChecker::ChainTerms CollisionChecker::ChainTermsOf(
+    int id, const std::vector<int>& joints, const Eigen::VectorXd& offset,
+    const Eigen::VectorXd& direction) const {
   ChainTerms c;
   c.id = id;
   double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|

@@ -372,7 +372,7 @@ class PlanLoop {
   Snapshot kept_;
   std::vector<double> kept_hit_in_;
   std::string kept_message_;
-  int refinements_ = 0;  // made so far
+  int refinements_ = 0;        // made so far
   std::vector<double> bound_;  // set by the first iteration, from its start and goal risks
 };
 
@@ -614,8 +614,8 @@ void PlanLoop::RaiseHitInAndPenalize(const std::vector<int>& violated) {
 
 // the plan that met chance, kept while refinements look for one nearer the obstacles
 void PlanLoop::KeepMetPlan(int iteration, std::string message) {
-  kept_ = {iteration,     result_.plan, result_.lqg,           result_.risk,
-           result_.bound, false,        result_.trajectory_risk};
+  kept_ = {iteration, result_.plan,           result_.lqg, result_.risk, result_.bound,
+           false,     result_.trajectory_risk};
   kept_hit_in_ = hit_in_;
   kept_message_ = std::move(message);
 }

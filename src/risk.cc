@@ -226,7 +226,7 @@ struct Worker {
 
 Worker MakeWorker(const CollisionChecker& checker) {
   const int dof = checker.robot().dof();
-  return Worker{checker.BorrowData(), Eigen::VectorXd(dof), Eigen::VectorXd(dof),
+  return Worker{checker.BorrowData(), Eigen::VectorXd(dof),       Eigen::VectorXd(dof),
                 Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof), {}};
 }
 
@@ -612,7 +612,8 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
       if (step < spacing) {
         ++evaluated;
         ++queries_;
-        last = Timed([&] { return checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift); });
+        last =
+            Timed([&] { return checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift); });
         last_q = w.q;
         step = checker_.FreeStep(last, w.zero, u, step);
         if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {

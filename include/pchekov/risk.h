@@ -72,7 +72,7 @@ struct TrajectoryRisk {
                                  //   states), looking up to max_query_distance; the others at
                                  //   segment node states, looking kNodeQueryDistance
   double seconds = 0;
-  double query_seconds = 0;      // of it inside those checks and queries, summed over threads
+  double query_seconds = 0;  // of it inside those checks and queries, summed over threads
 };
 
 // Risks of every waypoint (and segment) of `trajectory`, with position covariances
@@ -120,7 +120,7 @@ struct MotionRisk {
   long collision_checks = 0;  // c(q) evaluations made
   long distance_queries = 0;  // CollisionChecker::Clearance calls
   double seconds = 0;
-  double query_seconds = 0;   // of it inside those checks and queries, summed over threads
+  double query_seconds = 0;  // of it inside those checks and queries, summed over threads
 };
 
 // P(collision anywhere along `trajectory`) executed under `lqg` (ComputeLqgMp on it): each

@@ -266,8 +266,8 @@ int RunBenchPChekov(BenchPChekovOptions o) {
         {"screen_samples", o.pchekov.screen_samples},
         {"screen_factor", o.pchekov.screen_factor},
         {"initial_hit_in", o.pchekov.initial_hit_in},
-        {"subproblem_solver", o.pchekov.chekov.trajopt.ipopt_subproblems ? "ipopt"
-                                                                           : "interior-point"},
+        {"subproblem_solver",
+         o.pchekov.chekov.trajopt.ipopt_subproblems ? "ipopt" : "interior-point"},
         {"filter", o.filter},
         {"sampled_queries", sampled},
         {"filtered_queries", filtered},
@@ -350,12 +350,14 @@ int RunBenchPChekov(BenchPChekovOptions o) {
              "c(q) {:.1f} us, node query ({:g} m) {:.1f} us, centre query ({:g} m) {:.1f} us\n",
              unit.states, 1e6 * unit.check, kNodeQueryDistance, 1e6 * unit.node_query,
              checker.settings().max_query_distance, 1e6 * unit.center_query);
-  fmt::print("  priced floor (queries x unit costs / {} threads): median {:.4f} s; estimate / "
-             "priced floor: median {:.2f}x\n",
-             threads, Median(floor_times), priced_ratio);
-  fmt::print("  query floor (time inside the estimate's own queries / {} threads): median {:.4f} "
-             "s; estimate / floor: median {:.2f}x\n",
-             threads, Median(query_floor_times), ratio);
+  fmt::print(
+      "  priced floor (queries x unit costs / {} threads): median {:.4f} s; estimate / "
+      "priced floor: median {:.2f}x\n",
+      threads, Median(floor_times), priced_ratio);
+  fmt::print(
+      "  query floor (time inside the estimate's own queries / {} threads): median {:.4f} "
+      "s; estimate / floor: median {:.2f}x\n",
+      threads, Median(query_floor_times), ratio);
   fmt::print("  goals: Chekov median <= {:g} s: {:.3f} s, {}; p-Chekov median <= {:g} s: {:.3f} "
              "s, {}; p90 <= {:g} s: {:.3f} s, {}; estimate <= {:g}x its floor: {:.2f}x, {}",
              kChekovGoalSeconds, chekov_median, Verdict(chekov_median <= kChekovGoalSeconds),
