@@ -84,6 +84,7 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
                                  int nodes, int samples, std::uint64_t risk_seed,
                                  const std::string& mode, int max_iterations, double d_step,
                                  int screen_samples, double screen_factor, double initial_hit_in,
+                                 int refinements, const std::string& risk_measure,
                                  const std::string& subproblem_solver, double control_period,
                                  int waypoints, int trajectory_samples,
                                  std::optional<double> time_limit, int threads) {
@@ -102,6 +103,8 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
   s.screen_samples = screen_samples;
   s.screen_factor = screen_factor;
   s.initial_hit_in = initial_hit_in;
+  s.refinements = refinements;
+  s.measure = RiskMeasureFromString(risk_measure);
   if (subproblem_solver != "ipopt" && subproblem_solver != "interior-point") {
     throw Error("subproblem_solver: must be 'ipopt' or 'interior-point', got '" +
                 subproblem_solver + "'");
@@ -343,7 +346,8 @@ void RegisterPlanning(py::module_& m) {
            py::arg("mode") = ToString(d.risk.mode), py::arg("max_iterations") = d.max_iterations,
            py::arg("d_step") = d.d_step, py::arg("screen_samples") = d.screen_samples,
            py::arg("screen_factor") = d.screen_factor,
-           py::arg("initial_hit_in") = d.initial_hit_in,
+           py::arg("initial_hit_in") = d.initial_hit_in, py::arg("refinements") = d.refinements,
+           py::arg("risk_measure") = ToString(d.measure),
            py::arg("subproblem_solver") = d.chekov.trajopt.ipopt_subproblems ? "ipopt" : "interior-point",
            py::arg("control_period") = d.lqg.control_period,
            py::arg("waypoints") = d.chekov.trajopt.waypoints,

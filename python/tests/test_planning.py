@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import pchekov
-from conftest import (CACHE, GOAL, GOAL_TEXT, NODES, START, START_TEXT, cli_error, load_json,
-                      without_times)
+from conftest import (CACHE, GOAL, GOAL_TEXT, NODES, START, START_TEXT, cli, cli_error,
+                      load_json, without_times)
 
 
 def test_planner_uses_the_cached_roadmap(planner, checker):
@@ -76,6 +76,26 @@ def test_plans_equal_the_clis(which, request, tmp):
     plan.save(str(mine))
     assert plan.path == str(mine)
     assert without_times(load_json(mine)) == without_times(load_json(cli_path))
+
+
+def test_refined_trajectory_measure_plan_is_the_clis(planner, tmp):
+    path = tmp / "refined.json"
+    options = ("--risk-measure", "trajectory", "--refinements", "1")
+    cli("plan", "--scene", "pole", "--start", START_TEXT, "--goal", GOAL_TEXT,
+        "--roadmap-nodes", NODES, "--cache-dir", CACHE, "--no-time-limit", "--out", path,
+        *options)
+    plan = planner.plan(START, GOAL, risk_measure="trajectory", refinements=1, time_limit=None)
+    expected = pchekov.read_plan(str(path))
+    np.testing.assert_array_equal(plan.trajectory.q, expected.trajectory.q)
+    assert plan.trajectory_risk == expected.trajectory_risk
+    assert len(plan.iterations) == len(expected.iterations) >= 2  # the first met, then one more
+    assert plan.trajectory_risk["interval"][1] <= plan.chance
+    with pytest.raises(pchekov.Error) as e:
+        planner.plan(START, GOAL, risk_measure="sum")
+    assert "unknown risk measure 'sum' (union or trajectory)" in str(e.value)
+    with pytest.raises(pchekov.Error) as e:
+        planner.plan(START, GOAL, refinements=-1)
+    assert str(e.value) == "PChekov: refinements must be >= 0, got -1"
 
 
 def test_deterministic_plan_is_riskier(pchekov_plans, chekov_plans):
