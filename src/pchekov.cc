@@ -335,6 +335,8 @@ class PlanLoop {
   std::vector<int> ViolatedEntries(const std::vector<double>& risks) const;
   void ShareSlackEvenly(const std::vector<double>& risks);
   void RaiseHitInAndPenalize(const std::vector<int>& violated);
+  Snapshot Current(int iteration) const;
+  void Restore(Snapshot snapshot);
   void KeepMetPlan(int iteration, std::string message);
   void RefineHitIn();
   PChekovResult FinishWithKeptPlan(const std::string& why);
@@ -367,10 +369,10 @@ class PlanLoop {
   std::vector<double> hit_in_;
   std::vector<ConfigurationPenalty> penalties_;
   // refinements: the hit-in distances of the last plan that did not meet chance, and the
-  // plan that last did (kept_.iteration < 0: none yet) with its hit-in distances and message
+  // plan that last did (kept_.iteration < 0: none yet; its hit-in distances are in its
+  // iteration's log) with its message
   std::vector<double> failed_hit_in_ = std::vector<double>(T_, 0.0);
   Snapshot kept_;
-  std::vector<double> kept_hit_in_;
   std::string kept_message_;
   int refinements_ = 0;        // made so far
   std::vector<double> bound_;  // set by the first iteration, from its start and goal risks
@@ -578,8 +580,7 @@ std::vector<double> PlanLoop::Record(int iteration, PlanResult plan, Assessment 
                 FormatRisks(bound_));
   const double measured = MeasuredRisk(result_.risk, result_.trajectory_risk, s_);
   if (best_.iteration < 0 || measured < MeasuredRisk(best_.risk, best_.motion, s_)) {
-    best_ = {iteration, result_.plan,  result_.lqg,          result_.risk,
-             result_.bound, screened_, result_.trajectory_risk};
+    best_ = Current(iteration);
   }
   return risks;
 }
@@ -612,11 +613,25 @@ void PlanLoop::RaiseHitInAndPenalize(const std::vector<int>& violated) {
   }
 }
 
+// the result's plan and what was assessed of it, as logged at `iteration`
+Snapshot PlanLoop::Current(int iteration) const {
+  return {iteration, result_.plan,           result_.lqg, result_.risk, result_.bound,
+          screened_, result_.trajectory_risk};
+}
+
+// a snapshot's plan and assessment back into the result
+void PlanLoop::Restore(Snapshot snapshot) {
+  result_.plan = std::move(snapshot.plan);
+  result_.lqg = std::move(snapshot.lqg);
+  result_.risk = std::move(snapshot.risk);
+  result_.bound = std::move(snapshot.bound);
+  result_.trajectory_risk = snapshot.motion;
+  screened_ = snapshot.screened;
+}
+
 // the plan that met chance, kept while refinements look for one nearer the obstacles
 void PlanLoop::KeepMetPlan(int iteration, std::string message) {
-  kept_ = {iteration, result_.plan,           result_.lqg, result_.risk, result_.bound,
-           false,     result_.trajectory_risk};
-  kept_hit_in_ = hit_in_;
+  kept_ = Current(iteration);
   kept_message_ = std::move(message);
 }
 
@@ -624,22 +639,19 @@ void PlanLoop::KeepMetPlan(int iteration, std::string message) {
 // plan's and the last failed one's, re-planned from the kept plan
 void PlanLoop::RefineHitIn() {
   ++refinements_;
-  for (int w = 1; w + 1 < T_; ++w) hit_in_[w] = 0.5 * (kept_hit_in_[w] + failed_hit_in_[w]);
+  const std::vector<double>& kept = result_.iterations[kept_.iteration].hit_in;
+  for (int w = 1; w + 1 < T_; ++w) hit_in_[w] = 0.5 * (kept[w] + failed_hit_in_[w]);
   result_.plan = kept_.plan;
 }
 
 // the kept plan as the result (kSuccess), with why the refinements stopped
 PChekovResult PlanLoop::FinishWithKeptPlan(const std::string& why) {
-  result_.plan = std::move(kept_.plan);
-  result_.lqg = std::move(kept_.lqg);
-  result_.risk = std::move(kept_.risk);
-  result_.bound = std::move(kept_.bound);
-  result_.trajectory_risk = kept_.motion;
-  screened_ = false;
+  const int iteration = kept_.iteration;
+  Restore(std::move(kept_));
   return Finish(PChekovStatus::kSuccess,
                 fmt::format("{}; the plan returned is iteration {}'s, the last that met it in "
                             "{} refinements ({})",
-                            kept_message_, kept_.iteration + 1, refinements_, why));
+                            kept_message_, iteration + 1, refinements_, why));
 }
 
 // a screened result_.risk replaced by the full estimate: the plan returned carries that
@@ -655,12 +667,7 @@ void PlanLoop::Settle() {
 PChekovResult PlanLoop::Finish(PChekovStatus status, std::string message) {
   if (status != PChekovStatus::kSuccess && best_.iteration >= 0 &&
       best_.iteration + 1 != static_cast<int>(result_.iterations.size())) {
-    result_.plan = std::move(best_.plan);
-    result_.lqg = std::move(best_.lqg);
-    result_.risk = std::move(best_.risk);
-    result_.bound = std::move(best_.bound);
-    result_.trajectory_risk = best_.motion;
-    screened_ = best_.screened;
+    Restore(std::move(best_));
     Settle();
     message += fmt::format("; the plan returned is iteration {}'s, the lowest estimated risk "
                            "({:.4f})",
