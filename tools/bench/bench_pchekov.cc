@@ -376,7 +376,9 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
   CLI::App* cmd = bench.add_subcommand(
       "pchekov", "p-Chekov against deterministic Chekov on the same sampled queries: planning "
                  "time median/p90, risk estimation time, loop iterations, chance constraints "
-                 "met, the risk estimate against its query floor, the speed goals");
+                 "met, the risk estimate against its query floor (the time inside its own "
+                 "queries, query_seconds; beside it those queries priced at unit costs), the "
+                 "speed goals");
   AddSceneOption(*cmd, o->scene, o->arm);
   cmd->add_option("--queries", o->queries, "sampled start/goal queries")
       ->capture_default_str()
