@@ -208,6 +208,78 @@ std::vector<CollisionChecker::GeomPair> CollisionChecker::ArmPairs(
   return pairs;
 }
 
+namespace {
+
+// the geom of `geoms` (all on one body) about which a sphere holds them all, the smallest such
+// sphere's radius (infinite with a plane, which has no bounding sphere)
+std::pair<int, double> BodySphere(const mjModel* m, const std::vector<int>& geoms) {
+  std::pair<int, double> best(geoms.front(), std::numeric_limits<double>::infinity());
+  for (int c : geoms) {
+    const Eigen::Vector3d centre = Eigen::Map<const Eigen::Vector3d>(m->geom_pos + 3 * c);
+    double radius = 0;
+    for (int g : geoms) {
+      const Eigen::Vector3d p = Eigen::Map<const Eigen::Vector3d>(m->geom_pos + 3 * g);
+      radius = m->geom_rbound[g] > 0 ? std::max(radius, (p - centre).norm() + m->geom_rbound[g])
+                                     : std::numeric_limits<double>::infinity();
+    }
+    if (radius < best.second) best = {c, radius};
+  }
+  return best;
+}
+
+}  // namespace
+
+std::vector<CollisionChecker::PairGroup> CollisionChecker::GroupPairs(
+    const mjModel* m, std::vector<GeomPair>& pairs) {
+  auto bodies = [m](const GeomPair& p) {
+    const int b1 = m->geom_bodyid[p.g1], b2 = m->geom_bodyid[p.g2];
+    return std::make_pair(std::min(b1, b2), std::max(b1, b2));
+  };
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [&](const GeomPair& a, const GeomPair& b) { return bodies(a) < bodies(b); });
+  std::vector<PairGroup> groups;
+  for (int begin = 0, end = 0; begin < static_cast<int>(pairs.size()); begin = end) {
+    const auto key = bodies(pairs[begin]);
+    std::vector<int> side1, side2;  // the group's geoms on each body
+    PairGroup group;
+    for (end = begin; end < static_cast<int>(pairs.size()) && bodies(pairs[end]) == key; ++end) {
+      for (int g : {pairs[end].g1, pairs[end].g2}) {
+        std::vector<int>& side = m->geom_bodyid[g] == key.first ? side1 : side2;
+        if (std::find(side.begin(), side.end(), g) == side.end()) side.push_back(g);
+      }
+      group.margin = std::max(group.margin, pairs[end].margin);
+    }
+    const auto [center1, radius1] = BodySphere(m, side1);
+    const auto [center2, radius2] = BodySphere(m, side2);
+    group.center1 = center1;
+    group.center2 = center2;
+    group.reach = radius1 + radius2;
+    group.both_arm = pairs[begin].both_arm;
+    group.begin = begin;
+    group.end = end;
+    groups.push_back(group);
+  }
+  return groups;
+}
+
+template <typename MarginOf, typename Visit>
+bool CollisionChecker::VisitNearPairs(const mjData* d, MarginOf margin_of, Visit visit) const {
+  for (const PairGroup& group : groups_) {
+    const double margin = margin_of(group);
+    if (std::isfinite(group.reach)) {
+      const double reach = group.reach + margin;
+      const mjtNum* p1 = d->geom_xpos + 3 * group.center1;
+      const mjtNum* p2 = d->geom_xpos + 3 * group.center2;
+      const double dx = p1[0] - p2[0], dy = p1[1] - p2[1], dz = p1[2] - p2[2];
+      if (dx * dx + dy * dy + dz * dz > reach * reach) continue;
+    }
+    for (int i = group.begin; i < group.end; ++i) {
+      if (visit(pairs_[i], margin)) return true;
+    }
+  }
+  return false;
+}
+
 int CollisionChecker::Collide(const mjData* d, const GeomPair& pair, double margin,
                               mjContact* con) const {
   const mjModel* m = robot_.model();
@@ -248,13 +320,15 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
   arm_geom_.resize(m->ngeom);
   for (int g = 0; g < m->ngeom; ++g) arm_geom_[g] = robot.IsArmBody(m->geom_bodyid[g]);
   pairs_ = ArmPairs(m, arm_geom_);
+  groups_ = GroupPairs(m, pairs_);
   arm_index_.assign(m->ngeom, -1);
   for (int g = 0; g < m->ngeom; ++g) {
     if (!arm_geom_[g] || !Collides(m, g)) continue;
     arm_index_[g] = static_cast<int>(arm_geoms_.size());
     arm_geoms_.push_back(g);
   }
-  spdlog::debug("collision: {} arm geom pairs to test", pairs_.size());
+  spdlog::debug("collision: {} arm geom pairs to test, in {} body pairs", pairs_.size(),
+                groups_.size());
 
   sweep_radii_.resize(robot.dof());
   joints_.assign(robot.dof(), -1);
@@ -420,10 +494,9 @@ bool CollisionChecker::ArmContact(const mjContact& c) const {
 
 bool CollisionChecker::AnyContact(const mjData* d) const {
   mjContact con[mjMAXCONPAIR];
-  for (const GeomPair& pair : pairs_) {
-    if (Collide(d, pair, pair.margin, con) > 0) return true;
-  }
-  return false;
+  return VisitNearPairs(
+      d, [](const PairGroup& group) { return group.margin; },
+      [&](const GeomPair& pair, double) { return Collide(d, pair, pair.margin, con) > 0; });
 }
 
 bool CollisionChecker::InCollision(mjData* d, const Eigen::VectorXd& q) const {
@@ -553,10 +626,13 @@ double CollisionChecker::MinDistance(mjData* d, const Eigen::VectorXd& q,
   ArmKinematics(d, q);
   mjContact con[mjMAXCONPAIR];
   double nearest = query_distance;
-  for (const GeomPair& pair : pairs_) {
-    const int n = Collide(d, pair, query_distance, con);
-    for (int i = 0; i < n; ++i) nearest = std::min(nearest, con[i].dist);
-  }
+  VisitNearPairs(
+      d, [&](const PairGroup&) { return query_distance; },
+      [&](const GeomPair& pair, double margin) {
+        const int n = Collide(d, pair, margin, con);
+        for (int i = 0; i < n; ++i) nearest = std::min(nearest, con[i].dist);
+        return false;
+      });
   return nearest;
 }
 
@@ -585,20 +661,23 @@ CollisionChecker::FreeRegion CollisionChecker::RegionAt(mjData* d, const Eigen::
   r.budget = Eigen::VectorXd::Constant(arm_geoms_.size(), query_distance);
   // pairs of two arm geoms (both move) are queried twice as far and split evenly
   mjContact con[mjMAXCONPAIR];
-  for (const GeomPair& pair : pairs_) {
-    const bool both = pair.both_arm;
-    const int n = Collide(d, pair, both ? 2 * query_distance : query_distance, con);
+  auto margin_of = [&](const PairGroup& group) {
+    return group.both_arm ? 2 * query_distance : query_distance;
+  };
+  VisitNearPairs(d, margin_of, [&](const GeomPair& pair, double margin) {
+    const int n = Collide(d, pair, margin, con);
     for (int i = 0; i < n; ++i) {
       const double dist = con[i].dist;
       r.min_distance = std::min(r.min_distance, dist);
       for (int g : {pair.g1, pair.g2}) {
         if (arm_index_[g] >= 0) {
           double& b = r.budget[arm_index_[g]];
-          b = std::min(b, both ? 0.5 * dist : dist);
+          b = std::min(b, pair.both_arm ? 0.5 * dist : dist);
         }
       }
     }
-  }
+    return false;
+  });
   r.rho = Eigen::MatrixXd::Zero(arm_geoms_.size(), dof);
   for (size_t k = 0; k < arm_geoms_.size(); ++k) {
     const int g = arm_geoms_[k];

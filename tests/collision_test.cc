@@ -290,8 +290,9 @@ TEST(CollisionChecker, SweepRadiusBoundsEveryPointsMotion) {
   for (int i = 1; i < 7; ++i) EXPECT_LE(checker.sweep_radii()[i], checker.sweep_radii()[i - 1] + 1e-12);
 }
 
-// c(q) tests only the arm's geom pairs with MuJoCo's narrow phase: it must give the same answer
-// as the full mj_collision, and MinDistance the same distance as Proximities (margin model)
+// c(q) tests only the arm's geom pairs with MuJoCo's narrow phase, skipping the pairs of bodies
+// whose bounding spheres are apart: it must give the same answer as the full mj_collision, and
+// MinDistance and Clearance the same distance as Proximities (margin model)
 class SceneAgreement : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(SceneAgreement, InCollisionAndMinDistanceMatchFullMujocoCollision) {
@@ -319,6 +320,8 @@ TEST_P(SceneAgreement, InCollisionAndMinDistanceMatchFullMujocoCollision) {
     const auto proximities = checker.Proximities(q, 0.1);
     const double expected = proximities.empty() ? 0.1 : proximities.front().distance;
     ASSERT_NEAR(checker.MinDistance(q, 0.1), expected, 1e-9) << "configuration " << k;
+    ASSERT_NEAR(checker.Clearance(d.get(), q, 0.1).min_distance, expected, 1e-9)
+        << "configuration " << k;
     near += !proximities.empty();
   }
   // both outcomes were exercised (the iiwa at its shelf collides in about a tenth)

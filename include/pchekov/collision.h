@@ -186,6 +186,21 @@ class CollisionChecker {
   };
 
   static std::vector<GeomPair> ArmPairs(const mjModel* m, const std::vector<bool>& arm_geom);
+  // the pairs of one pair of bodies, which a query skips together when each body's geoms lie
+  // within a sphere about one of them and the two spheres are farther apart than the margin
+  struct PairGroup {
+    int center1 = -1, center2 = -1;  // the geoms at the two spheres' centres
+    double reach = 0;                // the two radii summed (m; infinite with a plane)
+    double margin = 0;               // the largest of its pairs' margins (m)
+    bool both_arm = false;           // both bodies are the arm's
+    int begin = 0, end = 0;          // its pairs in pairs_
+  };
+  // sorts `pairs` by body pair, keeping their order within each, and returns the groups
+  static std::vector<PairGroup> GroupPairs(const mjModel* m, std::vector<GeomPair>& pairs);
+  // calls visit(pair, margin) for the pairs of each group whose spheres are within
+  // margin_of(group) (m) of each other, until a call returns true; returns whether one did
+  template <typename MarginOf, typename Visit>
+  bool VisitNearPairs(const mjData* d, MarginOf margin_of, Visit visit) const;
   // sets the arm to q and computes d's geom poses (and the arm joints' axes and anchors) as
   // mj_kinematics would: while every other joint is at home, only the arm's bodies are
   // recomputed and the rest of the scene is copied from its poses at home
@@ -194,9 +209,9 @@ class CollisionChecker {
   void PlaceObstacles();  // fills obstacles_ (constructor)
   // writes shift's geom poses into d (after ArmKinematics)
   static void ApplyShift(mjData* d, const ObstacleShift& shift);
-  bool ArmContact(const mjContact& c) const;
-  bool AnyContact(const mjData* d) const;
-  FreeRegion RegionAt(mjData* d, const Eigen::VectorXd& q, double query_distance) const;  // a margin-0 contact of any pair at d's geom poses  // c involves a planning-arm geom
+  bool ArmContact(const mjContact& c) const;  // c involves a planning-arm geom
+  bool AnyContact(const mjData* d) const;     // a margin-0 contact of any pair at d's poses
+  FreeRegion RegionAt(mjData* d, const Eigen::VectorXd& q, double query_distance) const;
   // the narrow phase of one pair at d's geom poses: contacts within `margin` (m) into `con`
   int Collide(const mjData* d, const GeomPair& pair, double margin, mjContact* con) const;
 
@@ -206,7 +221,8 @@ class CollisionChecker {
   std::unique_ptr<DataPool> pool_;           // mjData for robot().model()
   std::unique_ptr<DataPool> distance_pool_;  // mjData for distance_model_
   std::vector<bool> arm_geom_;
-  std::vector<GeomPair> pairs_;
+  std::vector<GeomPair> pairs_;  // grouped by body pair
+  std::vector<PairGroup> groups_;
   std::vector<int> joints_;     // (dof) mjModel joint ids of the arm's joints
   std::vector<int> arm_geoms_;  // colliding arm geoms, in FreeRegion's order
   std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
