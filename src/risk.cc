@@ -5,13 +5,15 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
+#include <deque>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <random>
 #include <string>
 #include <tuple>
+#include <utility>
 
 #include "parallel.h"
 #include "pchekov/error.h"
@@ -216,19 +218,27 @@ class PointCache {
   std::map<unsigned, PointSet> sets_;
 };
 
-// per-thread scratch of internal::ParallelFor: an mjData and configuration buffers
-struct Worker {
-  CollisionChecker::DataLease d;  // the checker's: estimates reuse them
-  Eigen::VectorXd q, a, b;
-  Eigen::VectorXd zero;  // (dof) zeros
-  ObstacleShift shift;   // the uncertain obstacles' pose of the node or motion being checked
+// what one thread checked, queried and timed; on a cache line of its own, so that threads
+// counting in the hot path do not contend
+struct alignas(64) Tally {
+  long checks = 0, skipped = 0, queries = 0, center_queries = 0;
+  long query_ns = 0;  // inside the checks and queries
 };
 
-Worker MakeWorker(const CollisionChecker& checker) {
-  const int dof = checker.robot().dof();
-  return Worker{checker.BorrowData(), Eigen::VectorXd(dof),       Eigen::VectorXd(dof),
-                Eigen::VectorXd(dof), Eigen::VectorXd::Zero(dof), {}};
-}
+// per-thread scratch of internal::ParallelFor: an mjData, buffers (kept across nodes, so the
+// hot path does not allocate), its tally
+struct Worker {
+  Worker(CollisionChecker::DataLease lease, int dof)
+      : d(std::move(lease)), q(dof), a(dof), zero(Eigen::VectorXd::Zero(dof)) {}
+
+  CollisionChecker::DataLease d;  // the checker's: estimates reuse them
+  Eigen::VectorXd q, a;
+  Eigen::VectorXd zero;  // (dof) zeros
+  ObstacleShift shift;   // the uncertain obstacles' pose of the node or motion being checked
+  Eigen::VectorXd y, dev0, dev1, u;       // a segment node's point, deviations, a piece's motion
+  std::vector<Eigen::VectorXd> boundary;  // a segment node's polyline
+  Tally* tally = nullptr;
+};
 
 // a nominal configuration, its distance query bound (m) and what the query proves around it
 struct Center {
@@ -381,7 +391,7 @@ class RiskIntegral {
         threads_(internal::ThreadCount(context.threads, kMaxThreads)),
         stop_(context.stop),
         caller_(caller),
-        worker_([&checker] { return MakeWorker(checker); }),
+        worker_([this] { return MakeWorker(); }),
         points_(settings, checker.robot().dof(), checker.obstacle_inputs(), caller) {
     const int dof = checker.robot().dof();
     for (int t = 0; t < T_; ++t) {
@@ -406,9 +416,9 @@ class RiskIntegral {
   TrajectoryRisk Sums() const;
   // whole-motion samples: which of the deviation draws (columns of z) collide
   std::vector<char> CheckMotionSamples(const LqgResult& lqg, const Eigen::MatrixXd& z);
-  long collision_checks() const { return checks_; }
-  long distance_queries() const { return queries_; }
-  double query_seconds() const { return 1e-9 * static_cast<double>(query_ns_); }
+  long collision_checks() const { return Total().checks; }
+  long distance_queries() const { return Total().queries; }
+  double query_seconds() const { return 1e-9 * static_cast<double>(Total().query_ns); }
 
  private:
   void PlaceSegmentCenters(Segment& seg, double max_query);
@@ -444,15 +454,35 @@ class RiskIntegral {
   std::vector<long> wp_offset_, seg_offset_;  // first node of each waypoint and segment
   std::vector<char> wp_hit_, seg_hit_;        // per node
   std::vector<Eigen::VectorXd> step_q_, step_qd_;  // whole motion: nominal state per control step
-  std::atomic<long> checks_{0}, skipped_{0}, queries_{0}, center_queries_{0};
-  std::atomic<long> query_ns_{0};  // inside the checks and queries, summed over threads
+  std::mutex tallies_mutex_;
+  std::deque<Tally> tallies_;  // one per worker made (a deque: their addresses stay put)
 
-  // query(), its time added to query_ns_
+  // a thread's worker, with a new tally
+  Worker MakeWorker() {
+    Worker w(checker_.BorrowData(), checker_.robot().dof());
+    std::lock_guard<std::mutex> lock(tallies_mutex_);
+    w.tally = &tallies_.emplace_back();
+    return w;
+  }
+  // the tallies summed (after the parallel work)
+  Tally Total() const {
+    Tally total;
+    for (const Tally& t : tallies_) {
+      total.checks += t.checks;
+      total.skipped += t.skipped;
+      total.queries += t.queries;
+      total.center_queries += t.center_queries;
+      total.query_ns += t.query_ns;
+    }
+    return total;
+  }
+  // query(), its time added to w's tally
   template <typename Query>
-  auto Timed(Query&& query) {
+  static auto Timed(Worker& w, Query&& query) {
     const auto start = Clock::now();
     auto result = query();
-    query_ns_ += std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count();
+    w.tally->query_ns +=
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count();
     return result;
   }
 };
@@ -474,11 +504,11 @@ void RiskIntegral::PlaceClearanceCenters(bool full_reach) {
   auto query = [&](Worker& w, long i) {
     stop_.Check(caller_);
     centers_[i].region =
-        Timed([&] { return checker_.Clearance(w.d.get(), centers_[i].q, centers_[i].query); });
+        Timed(w, [&] { return checker_.Clearance(w.d.get(), centers_[i].q, centers_[i].query); });
+    ++w.tally->queries;
+    ++w.tally->center_queries;
   };
   internal::ParallelFor(static_cast<long>(centers_.size()), threads_, 1, worker_, query);
-  queries_ += static_cast<long>(centers_.size());
-  center_queries_ += static_cast<long>(centers_.size());
 }
 
 // centres spaced at most kCenterSpacing of nominal sweep apart along the pieces, between the
@@ -522,12 +552,12 @@ bool RiskIntegral::WaypointNodeCollides(long i, Worker& w) {
   SetShift(*wp_points_[t], j, w);
   if (settings_.shortcut &&
       checker_.FreeStep(centers_[t].region, w.q, w.zero, 0, w.shift.motion) > 0) {
-    ++skipped_;
+    ++w.tally->skipped;
     return false;
   }
   w.q += trajectory_.q[t];
-  ++checks_;
-  return Timed([&] { return checker_.InCollision(w.d.get(), w.q, w.shift); });
+  ++w.tally->checks;
+  return Timed(w, [&] { return checker_.InCollision(w.d.get(), w.q, w.shift); });
 }
 
 // point j's obstacle draw into w.shift (the nominal scene when there is none)
@@ -557,12 +587,16 @@ bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
   const Segment& seg = segs_[k];
   const long j = i - seg_offset_[k];
   const int t = seg.t;
-  const Eigen::VectorXd y = seg_points_[k]->y.col(j);
+  w.y = seg_points_[k]->y.col(j);
   SetShift(*seg_points_[k], j, w);
-  const Eigen::VectorXd dev0 = factors_[t].L * y, dev1 = factors_[t + 1].L * y;
+  w.dev0 = factors_[t].L * w.y;
+  w.dev1 = factors_[t + 1].L * w.y;
   const int P = static_cast<int>(seg.s.size()) - 1;
-  std::vector<Eigen::VectorXd> boundary(P + 1);
-  for (int b = 0; b <= P; ++b) boundary[b] = seg.n[b] + (1 - seg.s[b]) * dev0 + seg.s[b] * dev1;
+  std::vector<Eigen::VectorXd>& boundary = w.boundary;
+  boundary.resize(P + 1);
+  for (int b = 0; b <= P; ++b) {
+    boundary[b] = seg.n[b] + (1 - seg.s[b]) * w.dev0 + seg.s[b] * w.dev1;
+  }
   if (!settings_.shortcut) return PiecesCollide(boundary, w);
   // both end states are waypoint nodes, already known
   const long i0 = wp_offset_[t] + points_.Project(j, seg.mask, factors_[t].mask);
@@ -574,10 +608,10 @@ bool RiskIntegral::SegmentNodeCollides(long i, Worker& w) {
 // the reference: each piece checked at CheckEdge's states
 bool RiskIntegral::PiecesCollide(const std::vector<Eigen::VectorXd>& boundary, Worker& w) {
   for (size_t b = 0; b + 1 < boundary.size(); ++b) {
-    const EdgeCheck e = Timed([&] {
+    const EdgeCheck e = Timed(w, [&] {
       return checker_.CheckEdge(boundary[b], boundary[b + 1], settings_.edge_resolution, w.shift);
     });
-    checks_ += e.states_checked;
+    w.tally->checks += e.states_checked;
     if (!e.valid) return true;
   }
   return false;
@@ -595,7 +629,8 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
   CollisionChecker::FreeRegion last;
   Eigen::VectorXd last_q;
   for (int b = 0; b < P; ++b) {
-    const Eigen::VectorXd u = boundary[b + 1] - boundary[b];
+    w.u = boundary[b + 1] - boundary[b];
+    const Eigen::VectorXd& u = w.u;
     const double sweep = radii_.dot(u.cwiseAbs());
     edge_states += checker_.EdgeStates(boundary[b], boundary[b + 1], resolution) - 1;
     const double spacing = sweep > 0 ? resolution / sweep : 1.0;
@@ -611,20 +646,20 @@ bool RiskIntegral::WalkCollides(const Segment& seg, const std::vector<Eigen::Vec
       step = CentersStep(seg, boundary_s, b, s, u, spacing, step, w);
       if (step < spacing) {
         ++evaluated;
-        ++queries_;
-        last =
-            Timed([&] { return checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift); });
+        ++w.tally->queries;
+        last = Timed(
+            w, [&] { return checker_.Clearance(w.d.get(), w.q, kNodeQueryDistance, w.shift); });
         last_q = w.q;
         step = checker_.FreeStep(last, w.zero, u, step);
         if (last.min_distance <= kClearanceSafety && (b > 0 || s > 0)) {
-          ++checks_;
-          if (Timed([&] { return checker_.InCollision(w.d.get(), w.q, w.shift); })) return true;
+          ++w.tally->checks;
+          if (Timed(w, [&] { return checker_.InCollision(w.d.get(), w.q, w.shift); })) return true;
         }
       }
       s += std::max(step, spacing);
     }
   }
-  skipped_ += std::max(0L, edge_states - 1 - evaluated);
+  w.tally->skipped += std::max(0L, edge_states - 1 - evaluated);
   return false;
 }
 
@@ -664,11 +699,12 @@ TrajectoryRisk RiskIntegral::Sums() const {
   }
   const std::vector<double>& terms = segments_ && T_ >= 2 ? risk.segment : risk.waypoint;
   for (double r : terms) risk.total += r;
-  risk.collision_checks = checks_;
-  risk.skipped_checks = skipped_;
-  risk.distance_queries = queries_;
-  risk.center_queries = center_queries_;
-  risk.query_seconds = query_seconds();
+  const Tally total = Total();
+  risk.collision_checks = total.checks;
+  risk.skipped_checks = total.skipped;
+  risk.distance_queries = total.queries;
+  risk.center_queries = total.center_queries;
+  risk.query_seconds = 1e-9 * static_cast<double>(total.query_ns);
   return risk;
 }
 
@@ -708,8 +744,8 @@ bool RiskIntegral::MotionCollides(const LqgResult& lqg, const Eigen::MatrixXd& y
       continue;
     }
     w.q = trajectory_.q[t] + w.a;
-    ++checks_;
-    if (Timed([&] { return checker_.InCollision(w.d.get(), w.q, w.shift); })) return true;
+    ++w.tally->checks;
+    if (Timed(w, [&] { return checker_.InCollision(w.d.get(), w.q, w.shift); })) return true;
   }
   std::vector<Eigen::VectorXd> boundary;
   std::vector<double> boundary_s;
