@@ -223,6 +223,7 @@ class PointCache {
 struct alignas(64) Tally {
   long checks = 0, skipped = 0, queries = 0, center_queries = 0;
   long query_ns = 0;  // inside the checks and queries
+  double query_seconds() const { return 1e-9 * static_cast<double>(query_ns); }
 };
 
 // per-thread scratch of internal::ParallelFor: an mjData, buffers (kept across nodes, so the
@@ -416,9 +417,8 @@ class RiskIntegral {
   TrajectoryRisk Sums() const;
   // whole-motion samples: which of the deviation draws (columns of z) collide
   std::vector<char> CheckMotionSamples(const LqgResult& lqg, const Eigen::MatrixXd& z);
-  long collision_checks() const { return Total().checks; }
-  long distance_queries() const { return Total().queries; }
-  double query_seconds() const { return 1e-9 * static_cast<double>(Total().query_ns); }
+  // the threads' tallies summed (after the parallel work)
+  Tally Total() const;
 
  private:
   void PlaceSegmentCenters(Segment& seg, double max_query);
@@ -463,18 +463,6 @@ class RiskIntegral {
     std::lock_guard<std::mutex> lock(tallies_mutex_);
     w.tally = &tallies_.emplace_back();
     return w;
-  }
-  // the tallies summed (after the parallel work)
-  Tally Total() const {
-    Tally total;
-    for (const Tally& t : tallies_) {
-      total.checks += t.checks;
-      total.skipped += t.skipped;
-      total.queries += t.queries;
-      total.center_queries += t.center_queries;
-      total.query_ns += t.query_ns;
-    }
-    return total;
   }
   // query(), its time added to w's tally
   template <typename Query>
@@ -681,6 +669,18 @@ double RiskIntegral::CentersStep(const Segment& seg, const std::vector<double>& 
   return step;
 }
 
+Tally RiskIntegral::Total() const {
+  Tally total;
+  for (const Tally& t : tallies_) {
+    total.checks += t.checks;
+    total.skipped += t.skipped;
+    total.queries += t.queries;
+    total.center_queries += t.center_queries;
+    total.query_ns += t.query_ns;
+  }
+  return total;
+}
+
 // the weighted sums of the colliding nodes, in a fixed order
 TrajectoryRisk RiskIntegral::Sums() const {
   TrajectoryRisk risk;
@@ -704,7 +704,7 @@ TrajectoryRisk RiskIntegral::Sums() const {
   risk.skipped_checks = total.skipped;
   risk.distance_queries = total.queries;
   risk.center_queries = total.center_queries;
-  risk.query_seconds = 1e-9 * static_cast<double>(total.query_ns);
+  risk.query_seconds = total.query_seconds();
   return risk;
 }
 
@@ -953,9 +953,10 @@ MotionRisk EstimateMotionRisk(const CollisionChecker& checker, const Trajectory&
           lqg, MotionInputs(checker.obstacle_inputs() + lqg.InputSize(), settings));
   MotionRisk risk;
   SetInterval(hit, settings, risk);
-  risk.collision_checks = integral.collision_checks();
-  risk.distance_queries = integral.distance_queries();
-  risk.query_seconds = integral.query_seconds();
+  const Tally total = integral.Total();
+  risk.collision_checks = total.checks;
+  risk.distance_queries = total.queries;
+  risk.query_seconds = total.query_seconds();
   risk.seconds = Since(start);
   spdlog::debug(
       "motion risk: {} waypoints, {} {} samples, {} collide: {:.4g} in [{:.4g}, {:.4g}], {} "
