@@ -42,6 +42,9 @@ void CheckSettings(const PChekovSettings& s) {
   if (s.refinements < 0) {
     throw Error(fmt::format("PChekov: refinements must be >= 0, got {}", s.refinements));
   }
+  if (s.patience < 0) {
+    throw Error(fmt::format("PChekov: patience must be >= 0, got {}", s.patience));
+  }
   if (s.measure == RiskMeasure::kTrajectory && s.trajectory_risk.samples == 0) {
     throw Error("PChekov: risk measure 'trajectory' needs trajectory_risk.samples > 0");
   }
@@ -335,6 +338,7 @@ class PlanLoop {
   std::vector<int> ViolatedEntries(const std::vector<double>& risks) const;
   void ShareSlackEvenly(const std::vector<double>& risks);
   void RaiseHitInAndPenalize(const std::vector<int>& violated);
+  bool Stalled(int iteration) const;
   Snapshot Current(int iteration) const;
   void Restore(Snapshot snapshot);
   void KeepMetPlan(int iteration, std::string message);
@@ -432,6 +436,13 @@ PChekovResult PlanLoop::Run() {
       if (refinements_ == s_.refinements) return FinishWithKeptPlan("refinements done");
       RefineHitIn();
       continue;
+    }
+    if (Stalled(iteration)) {
+      Settle();
+      return Finish(PChekovStatus::kRiskNotMet,
+                    fmt::format("no lower risk in the {} iterations after iteration {}; {} > {}",
+                                s_.patience, best_.iteration + 1,
+                                RiskText(result_.risk, result_.trajectory_risk, s_), Against()));
     }
     // the whole motion is too risky with every entry within its bound: the riskiest moves
     if (violated.empty()) {
@@ -611,6 +622,13 @@ void PlanLoop::RaiseHitInAndPenalize(const std::vector<int>& violated) {
     hit_in_[w] = std::min(hit_in_[w] + s_.d_step, max_hit_in_);
     penalties_.push_back({w, result_.plan.trajectory.q[w]});
   }
+}
+
+// patience used up before the last iteration: none of the last s_.patience lowered the
+// lowest risk (at the last iteration the iteration limit says why the loop ends)
+bool PlanLoop::Stalled(int iteration) const {
+  return s_.patience > 0 && iteration + 1 < s_.max_iterations &&
+         iteration - best_.iteration >= s_.patience;
 }
 
 // the result's plan and what was assessed of it, as logged at `iteration`

@@ -1,5 +1,6 @@
 #include "pchekov/pchekov.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -68,6 +69,16 @@ TEST(PChekov, RejectsBadSettings) {
       FAIL() << "accepted refinements -1";
     } catch (const Error& e) {
       EXPECT_STREQ(e.what(), "PChekov: refinements must be >= 0, got -1");
+    }
+  }
+  {
+    PChekovSettings s;
+    s.patience = -1;
+    try {
+      PChekov(scene.checker, scene.roadmap, s);
+      FAIL() << "accepted patience -1";
+    } catch (const Error& e) {
+      EXPECT_STREQ(e.what(), "PChekov: patience must be >= 0, got -1");
     }
   }
   {
@@ -531,6 +542,57 @@ TEST(PChekov, RefinementsHalveTheHitInTowardTheLastFailureAndKeepTheLastPlanThat
   }
   EXPECT_GE(checked, 3);
   EXPECT_GT(failed_refinements, 0) << "every refinement met chance: the failed branch is untested";
+}
+
+// Patience K: the loop is the loop without it, cut after the first iteration before the last
+// that ends K in a row without a lower risk than the lowest before them; the plan returned is
+// the lowest-risk one. The rule is replayed here on the loop without patience.
+TEST(PChekov, PatienceEndsTheLoopAfterThatManyIterationsWithoutALowerRisk) {
+  const test::PlanningScene& scene = Scene("scenes/tabletop_container.xml");
+  PChekovSettings endless = QuickSettings(RiskMode::kContinuous);
+  endless.risk.estimator = RiskEstimator::kQuasiMonteCarlo;  // GH n = 2 sees little risk
+  endless.risk.samples = 128;
+  endless.chance = 0.02;  // often out of reach: long loops
+  endless.max_iterations = 6;
+  endless.patience = 0;
+  PChekovSettings patient = endless;
+  patient.patience = 2;
+  const PChekov without(scene.checker, scene.roadmap, endless);
+  const PChekov with(scene.checker, scene.roadmap, patient);
+  int stopped = 0, ran_on = 0;
+  for (const Query& q : SampleQueries(scene.checker, 10, 5)) {
+    const PChekovResult full = without.Plan(q.start, q.goal);
+    const std::vector<PChekovIteration>& its = full.iterations;
+    size_t best = 0, stop = its.size();
+    for (size_t k = 0; k + 1 < its.size(); ++k) {  // the last one ended the loop anyway
+      if (its[k].total_risk < its[best].total_risk) best = k;
+      if (k - best >= 2) {
+        stop = k + 1;
+        break;
+      }
+    }
+    const PChekovResult r = with.Plan(q.start, q.goal);
+    ASSERT_EQ(r.iterations.size(), stop) << full.message;
+    for (size_t k = 0; k < stop; ++k) {
+      EXPECT_EQ(r.iterations[k].total_risk, its[k].total_risk) << k;
+    }
+    if (stop == its.size()) {
+      EXPECT_EQ(r.risk.total, full.risk.total);
+      EXPECT_EQ(r.status, full.status);
+      ran_on += stop > 2;
+      continue;
+    }
+    ++stopped;
+    EXPECT_NE(r.status, PChekovStatus::kSuccess);
+    EXPECT_EQ(r.risk.total, its[best].total_risk);
+    EXPECT_NE(r.message.find(
+                  fmt::format("no lower risk in the 2 iterations after iteration {}", best + 1)),
+              std::string::npos)
+        << r.message;
+  }
+  EXPECT_GT(stopped, 0) << "no loop stalled: the rule is untested";
+  std::printf("patience 2 stopped %d loops; %d of more than 2 iterations ran on\n", stopped,
+              ran_on);
 }
 
 // The trajectory measure accepts a plan exactly when the upper end of its whole-motion interval

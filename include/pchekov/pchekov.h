@@ -34,6 +34,10 @@ struct PChekovSettings {
   // obstacles, and saves the iteration that would grow it (Chekov's plan when it fails)
   double initial_hit_in = 0.04;
   int max_iterations = 10;     // planning iterations (Algorithm 2)
+  // The loop gives up (kRiskNotMet, the lowest-risk plan returned) once this many iterations
+  // in a row have not lowered the lowest risk so far (docs/algorithms.md: in the tabletop
+  // scenes' runs no plan met chance after more than 5). 0: up to max_iterations (the paper).
+  int patience = 6;
   // After a plan meets chance, up to this many more plans (within max_iterations) halve each
   // waypoint's hit-in distance toward that of the last plan that did not meet it (0 when none
   // failed); the last plan that meets chance is returned. 0: the first that meets it (the paper).
@@ -155,6 +159,9 @@ class PChekov {
   // its place, one that does not becomes the new "failed" end. The loop returns the kept plan
   // (kSuccess) when the refinements or max_iterations run out, the deadline passes or
   // re-planning fails.
+  //
+  // Before a plan meets chance, the loop stops early when settings.patience iterations in a
+  // row have not lowered the lowest risk so far (in the risk measure), and returns that plan.
   //
   // `first`, when given, is EvaluatePlanRisk's assessment of deterministic Chekov's plan for the
   // same start and goal with these settings: its plan is the loop's first, not planned again, and

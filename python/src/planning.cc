@@ -84,7 +84,7 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
                                  int nodes, int samples, std::uint64_t risk_seed,
                                  const std::string& mode, int max_iterations, double d_step,
                                  int screen_samples, double screen_factor, double initial_hit_in,
-                                 int refinements, const std::string& risk_measure,
+                                 int refinements, int patience, const std::string& risk_measure,
                                  const std::string& subproblem_solver, double control_period,
                                  int waypoints, int trajectory_samples,
                                  std::optional<double> time_limit, int threads) {
@@ -104,6 +104,7 @@ std::shared_ptr<PlanHandle> Plan(PlannerHandle& p, py::handle start_arg, py::han
   s.screen_factor = screen_factor;
   s.initial_hit_in = initial_hit_in;
   s.refinements = refinements;
+  s.patience = patience;
   s.measure = RiskMeasureFromString(risk_measure);
   if (subproblem_solver != "ipopt" && subproblem_solver != "interior-point") {
     throw Error("subproblem_solver: must be 'ipopt' or 'interior-point', got '" +
@@ -300,8 +301,9 @@ void RegisterPlanning(py::module_& m) {
   const PChekovSettings d;  // the defaults of `pchekov plan`
   const RoadmapSettings r;
   py::class_<PlannerHandle, std::shared_ptr<PlannerHandle>>(
-      m, "Planner", "Deterministic Chekov and p-Chekov on a scene's roadmap, loaded from the cache "
-                    "or built and cached as `pchekov plan` does.")
+      m, "Planner",
+      "Deterministic Chekov and p-Chekov on a scene's roadmap, loaded from the cache "
+      "or built and cached as `pchekov plan` does.")
       .def(py::init([](py::object robot_or_checker, int roadmap_nodes, int roadmap_neighbors,
                        unsigned roadmap_seed, std::optional<std::string> cache_dir) {
              auto p = std::make_shared<PlannerHandle>();
@@ -337,29 +339,30 @@ void RegisterPlanning(py::module_& m) {
       .def_property_readonly("checker", [](const PlannerHandle& p) { return p.checker; })
       .def_property_readonly("robot", [](const PlannerHandle& p) { return p.checker->robot; })
       .def_property_readonly("cache_path", [](const PlannerHandle& p) { return p.cache_path; })
-      .def_property_readonly("roadmap_size", [](const PlannerHandle& p) { return p.roadmap->size(); })
-      .def_property_readonly("roadmap_edges", [](const PlannerHandle& p) { return p.roadmap->edge_count(); })
+      .def_property_readonly("roadmap_size",
+                             [](const PlannerHandle& p) { return p.roadmap->size(); })
+      .def_property_readonly("roadmap_edges",
+                             [](const PlannerHandle& p) { return p.roadmap->edge_count(); })
       .def("plan", &Plan, py::arg("start"), py::arg("goal"), py::kw_only(),
            py::arg("deterministic") = false, py::arg("chance") = d.chance,
            py::arg("estimator") = ToString(d.risk.estimator), py::arg("nodes") = d.risk.nodes,
            py::arg("samples") = d.risk.samples, py::arg("risk_seed") = d.risk.seed,
            py::arg("mode") = ToString(d.risk.mode), py::arg("max_iterations") = d.max_iterations,
            py::arg("d_step") = d.d_step, py::arg("screen_samples") = d.screen_samples,
-           py::arg("screen_factor") = d.screen_factor,
-           py::arg("initial_hit_in") = d.initial_hit_in, py::arg("refinements") = d.refinements,
+           py::arg("screen_factor") = d.screen_factor, py::arg("initial_hit_in") = d.initial_hit_in,
+           py::arg("refinements") = d.refinements, py::arg("patience") = d.patience,
            py::arg("risk_measure") = ToString(d.measure),
-           py::arg("subproblem_solver") = d.chekov.trajopt.ipopt_subproblems ? "ipopt" : "interior-point",
+           py::arg("subproblem_solver") =
+               d.chekov.trajopt.ipopt_subproblems ? "ipopt" : "interior-point",
            py::arg("control_period") = d.lqg.control_period,
            py::arg("waypoints") = d.chekov.trajopt.waypoints,
            py::arg("trajectory_samples") = MotionRiskSettings{}.samples,
-           py::arg("time_limit") = 60.0,
-           py::arg("threads") = 0,
+           py::arg("time_limit") = 60.0, py::arg("threads") = 0,
            "Plans start -> goal (start None: home) with p-Chekov, or deterministic Chekov with "
            "its risk estimated, as `pchekov plan`; returns the Plan (also when no plan was "
            "found: see status). time_limit None: no limit (--no-time-limit). Releases the GIL; "
            "Ctrl-C stops it.")
-      .def("_bench_plan_cpp", &BenchPlanCpp, py::arg("start"), py::arg("goal"),
-           py::arg("repeats"))
+      .def("_bench_plan_cpp", &BenchPlanCpp, py::arg("start"), py::arg("goal"), py::arg("repeats"))
       .def("__repr__", [](const PlannerHandle& p) {
         return fmt::format("<pchekov.Planner of '{}', roadmap of {} milestones>",
                            p.checker->robot->robot.title(), p.roadmap->size());

@@ -96,6 +96,9 @@ def test_refined_trajectory_measure_plan_is_the_clis(planner, tmp):
     with pytest.raises(pchekov.Error) as e:
         planner.plan(START, GOAL, refinements=-1)
     assert str(e.value) == "PChekov: refinements must be >= 0, got -1"
+    with pytest.raises(pchekov.Error) as e:
+        planner.plan(START, GOAL, patience=-1)
+    assert str(e.value) == "PChekov: patience must be >= 0, got -1"
 
 
 def test_deterministic_plan_is_riskier(pchekov_plans, chekov_plans):

@@ -299,6 +299,8 @@ std::string Experiment::ConfigJson() const {
   if (p.lqg.control_period > 0) j["lqg"]["control_period"] = p.lqg.control_period;
   if (s.nominal_obstacles) j["nominal_obstacles"] = true;
   if (p.refinements > 0) j["planner"]["refinements"] = p.refinements;
+  // recorded when on, so that folders made before it (the paper's loop, 0) stay valid
+  if (p.patience > 0) j["planner"]["patience"] = p.patience;
   return j.dump(2) + "\n";
 }
 

@@ -389,7 +389,7 @@ void AddBenchPChekovCommand(CLI::App& bench, Run& run) {
       ->check(CLI::Range(0.0, 1.0));
   AddRiskOptions(*cmd, o->pchekov.risk);
   AddScreenOptions(*cmd, o->pchekov);
-  AddInitialHitInOption(*cmd, o->pchekov);
+  AddLoopOptions(*cmd, o->pchekov);
   o->trajectory_samples = AddRiskMeasureOptions(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);

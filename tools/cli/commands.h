@@ -93,9 +93,10 @@ void EstimateTrajectoryRiskWhenAsked(PChekovSettings& s, const CLI::Option& samp
 // --nominal-obstacles (plan, experiment): plan without the scene's obstacle uncertainty.
 void AddNominalObstaclesOption(CLI::App& cmd, bool& nominal);
 
-// --initial-hit-in and --refinements (plan, experiment, bench pchekov): the hit-in distance of
-// p-Chekov's first plan, and how many plans refine it once a plan meets chance.
-void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s);
+// --initial-hit-in, --refinements and --patience (plan, experiment, bench pchekov): the hit-in
+// distance of p-Chekov's first plan, how many plans refine it once a plan meets chance, and
+// how many iterations without a lower risk end the loop.
+void AddLoopOptions(CLI::App& cmd, PChekovSettings& s);
 
 // --subproblem-solver ipopt|interior-point (plan, experiment, bench plan, bench pchekov): what
 // solves TrajOpt's convex subproblems.

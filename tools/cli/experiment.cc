@@ -392,7 +392,7 @@ void AddExperimentCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->settings.pchekov);
-  AddInitialHitInOption(*cmd, o->settings.pchekov);
+  AddLoopOptions(*cmd, o->settings.pchekov);
   o->trajectory_samples = AddRiskMeasureOptions(*cmd, o->settings.pchekov);
   AddNominalObstaclesOption(*cmd, o->settings.nominal_obstacles);
   AddSubproblemSolverOption(*cmd, o->settings.pchekov.chekov.trajopt);

@@ -106,7 +106,7 @@ void AddNominalObstaclesOption(CLI::App& cmd, bool& nominal) {
                "(pchekov:obstacle:*, docs/scenes.md); executions still draw them");
 }
 
-void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
+void AddLoopOptions(CLI::App& cmd, PChekovSettings& s) {
   cmd.add_option("--initial-hit-in", s.initial_hit_in,
                  "hit-in distance of every waypoint in p-Chekov's first plan (m); 0: the first "
                  "plan is deterministic Chekov's, as in the paper")
@@ -117,6 +117,12 @@ void AddInitialHitInOption(CLI::App& cmd, PChekovSettings& s) {
                  "hit-in distance toward the last failed plan's (0 before any failed); the last "
                  "plan that meets --chance is returned; 0: the first that meets it, as in the "
                  "paper")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
+  cmd.add_option("--patience", s.patience,
+                 "give up once this many iterations in a row have not lowered the lowest "
+                 "estimated risk so far, returning the lowest-risk plan; 0: run up to "
+                 "--max-iterations, as in the paper")
       ->capture_default_str()
       ->check(CLI::Range(0, 1000));
 }

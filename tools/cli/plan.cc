@@ -131,7 +131,7 @@ void AddPlanCommand(CLI::App& app, Run& run) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   AddScreenOptions(*cmd, o->pchekov);
-  AddInitialHitInOption(*cmd, o->pchekov);
+  AddLoopOptions(*cmd, o->pchekov);
   AddSubproblemSolverOption(*cmd, o->pchekov.chekov.trajopt);
   AddControlPeriodOption(*cmd, o->pchekov.lqg);
   AddRiskMeasureOptions(*cmd, o->pchekov);
