@@ -36,7 +36,8 @@ struct PChekovSettings {
   int max_iterations = 10;     // planning iterations (Algorithm 2)
   // The loop gives up (kRiskNotMet, the lowest-risk plan returned) once this many iterations
   // in a row have not lowered the lowest risk so far (docs/algorithms.md: in the tabletop
-  // scenes' runs no plan met chance after more than 5). 0: up to max_iterations (the paper).
+  // scenes' runs it ends only loops that 10 iterations do not bring within chance either).
+  // 0: up to max_iterations (the paper's loop).
   int patience = 6;
   // After a plan meets chance, up to this many more plans (within max_iterations) halve each
   // waypoint's hit-in distance toward that of the last plan that did not meet it (0 when none
