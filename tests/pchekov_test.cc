@@ -61,49 +61,26 @@ TEST(ReallocateRisk, BadInputNamesTheProblem) {
 
 TEST(PChekov, RejectsBadSettings) {
   const test::PlanningScene& scene = Scene("scenes/tabletop_pole.xml");
-  {
+  // the constructor's error for the defaults changed by `change`, or "accepted"
+  auto refusal = [&](auto change) {
     PChekovSettings s;
-    s.refinements = -1;
+    change(s);
     try {
       PChekov(scene.checker, scene.roadmap, s);
-      FAIL() << "accepted refinements -1";
     } catch (const Error& e) {
-      EXPECT_STREQ(e.what(), "PChekov: refinements must be >= 0, got -1");
+      return std::string(e.what());
     }
-  }
-  {
-    PChekovSettings s;
-    s.patience = -1;
-    try {
-      PChekov(scene.checker, scene.roadmap, s);
-      FAIL() << "accepted patience -1";
-    } catch (const Error& e) {
-      EXPECT_STREQ(e.what(), "PChekov: patience must be >= 0, got -1");
-    }
-  }
-  {
-    PChekovSettings s;
-    s.trajectory_risk.samples = 5;  // too few for a 95% interval
-    try {
-      PChekov(scene.checker, scene.roadmap, s);
-      FAIL() << "accepted trajectory_risk.samples 5";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("trajectory_risk: settings.samples = 5"),
-                std::string::npos)
-          << e.what();
-    }
-  }
-  {
-    PChekovSettings s;
-    s.measure = RiskMeasure::kTrajectory;  // with no whole-motion samples
-    try {
-      PChekov(scene.checker, scene.roadmap, s);
-      FAIL() << "accepted the trajectory measure without samples";
-    } catch (const Error& e) {
-      EXPECT_STREQ(e.what(),
-                   "PChekov: risk measure 'trajectory' needs trajectory_risk.samples > 0");
-    }
-  }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal([](PChekovSettings& s) { s.refinements = -1; }),
+            "PChekov: refinements must be >= 0, got -1");
+  EXPECT_EQ(refusal([](PChekovSettings& s) { s.patience = -1; }),
+            "PChekov: patience must be >= 0, got -1");
+  // too few samples for a 95% interval
+  const std::string samples = refusal([](PChekovSettings& s) { s.trajectory_risk.samples = 5; });
+  EXPECT_NE(samples.find("trajectory_risk: settings.samples = 5"), std::string::npos) << samples;
+  EXPECT_EQ(refusal([](PChekovSettings& s) { s.measure = RiskMeasure::kTrajectory; }),
+            "PChekov: risk measure 'trajectory' needs trajectory_risk.samples > 0");
   EXPECT_EQ(RiskMeasureFromString(ToString(RiskMeasure::kTrajectory)), RiskMeasure::kTrajectory);
   EXPECT_EQ(RiskMeasureFromString(ToString(RiskMeasure::kUnion)), RiskMeasure::kUnion);
   try {
@@ -114,15 +91,9 @@ TEST(PChekov, RejectsBadSettings) {
                  "RiskMeasureFromString: unknown risk measure 'sum' (union or trajectory)");
   }
   for (double chance : {0.0, 1.0, -0.5, 2.0}) {
-    PChekovSettings s;
-    s.chance = chance;
-    try {
-      PChekov(scene.checker, scene.roadmap, s);
-      FAIL() << "accepted chance " << chance;
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("chance must be in (0, 1)"), std::string::npos)
-          << e.what();
-    }
+    const std::string message = refusal([chance](PChekovSettings& s) { s.chance = chance; });
+    EXPECT_NE(message.find("chance must be in (0, 1)"), std::string::npos)
+        << chance << ": " << message;
   }
 }
 
