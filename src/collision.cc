@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -210,6 +211,9 @@ std::vector<CollisionChecker::GeomPair> CollisionChecker::ArmPairs(
 
 namespace {
 
+// most joints of a geom whose FreeStep terms come from the arm's leading joints
+constexpr int kPrefixCapacity = 32;
+
 // the geom of `geoms` (all on one body) about which a sphere holds them all, the smallest such
 // sphere's radius (infinite with a plane, which has no bounding sphere)
 std::pair<int, double> BodySphere(const mjModel* m, const std::vector<int>& geoms) {
@@ -226,6 +230,55 @@ std::pair<int, double> BodySphere(const mjModel* m, const std::vector<int>& geom
   }
   return best;
 }
+
+// FreeStep's terms of joint pairs, 1/2 sum_i |x_i| sum_{j > i} R_j |x_j| for x the offset and
+// the direction (B00, B11), and their cross term (B01)
+struct PairTerms {
+  double B00, B01, B11;
+};
+
+// PairTerms summed joint by joint from the base: each joint j adds R_j |x_j| times the sum of
+// |x_i| over the joints before it
+struct PairSum {
+  PairTerms terms{0, 0, 0};
+  double before0 = 0, before1 = 0;  // sum of |x_i| over the joints added
+
+  void Add(double a, double b, double radius) {  // a = |offset_j|, b = |direction_j|
+    terms.B00 += 0.5 * radius * a * before0;
+    terms.B01 += 0.5 * radius * (a * before1 + b * before0);
+    terms.B11 += 0.5 * radius * b * before1;
+    before0 += a;
+    before1 += b;
+  }
+};
+
+// the terms over `joints` (ascending: base to tip)
+PairTerms PairTermsOf(const std::vector<int>& joints, const Eigen::VectorXd& offset,
+                      const Eigen::VectorXd& direction, const Eigen::VectorXd& radii) {
+  PairSum sum;
+  for (int j : joints) sum.Add(std::abs(offset[j]), std::abs(direction[j]), radii[j]);
+  return sum.terms;
+}
+
+// FreeStep's scratch for the geoms moved by the first L arm joints: |offset| and |direction|
+// of those joints, and pair[L] = PairTermsOf(joints 0..L-1), every L in one pass (no
+// initializers: it lives on the stack of every call)
+struct LeadingJoints {
+  std::array<double, kPrefixCapacity> a, b;
+  std::array<PairTerms, kPrefixCapacity + 1> pair;
+
+  void Fill(const Eigen::VectorXd& offset, const Eigen::VectorXd& direction,
+            const Eigen::VectorXd& radii, int count) {
+    PairSum sum;
+    pair[0] = sum.terms;
+    for (int j = 0; j < count; ++j) {
+      a[j] = std::abs(offset[j]);
+      b[j] = std::abs(direction[j]);
+      sum.Add(a[j], b[j], radii[j]);
+      pair[j + 1] = sum.terms;
+    }
+  }
+};
 
 }  // namespace
 
@@ -349,12 +402,14 @@ CollisionChecker::CollisionChecker(const Robot& robot, CollisionSettings setting
     for (int b = m->geom_bodyid[arm_geoms_[k]]; b > 0; b = m->body_parentid[b]) {
       for (int i = 0; i < robot.dof(); ++i) moves[i] = moves[i] || m->jnt_bodyid[joints_[i]] == b;
     }
-    for (int i = robot.dof() - 1; i >= 0; --i) {
+    for (int i = 0; i < robot.dof(); ++i) {
       if (moves[i]) moved_by_[k].push_back(i);
     }
-    const auto same = std::find(moved_by_.begin(), moved_by_.begin() + k, moved_by_[k]);
-    chain_of_.push_back(same == moved_by_.begin() + k ? static_cast<int>(k)
-                                                      : chain_of_[same - moved_by_.begin()]);
+    const int count = static_cast<int>(moved_by_[k].size());
+    const bool prefix =
+        count <= kPrefixCapacity && (count == 0 || moved_by_[k].back() == count - 1);
+    prefix_of_.push_back(prefix ? count : -1);
+    longest_prefix_ = std::max(longest_prefix_, prefix_of_.back());
   }
 }
 
@@ -697,21 +752,29 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
                                   double obstacle_motion) const {
   // the bound is increasing in every |dq_i| and |offset + t direction| <= |offset| + t |direction|,
   // so for each geom it is a quadratic c0 + c1 t + c2 t^2 in t
+  LeadingJoints leading;
+  leading.Fill(offset, direction, sweep_radii_, longest_prefix_);
   double tau = std::numeric_limits<double>::infinity();
-  ChainTerms chain;  // the joint-pair terms, shared by the geoms their joints move
   // tip first: the geoms that move most usually set tau, so later ones pass without a root
   for (int k = static_cast<int>(region.rho.rows()) - 1; k >= 0; --k) {
-    const std::vector<int>& joints = moved_by_[k];
-    if (chain.id != chain_of_[k]) chain = ChainTermsOf(chain_of_[k], joints, offset, direction);
-    double A0 = 0, A1 = 0;
-    for (int i : joints) {
-      const double rho = region.rho(k, i);
-      A0 += rho * std::abs(offset[i]);
-      A1 += rho * std::abs(direction[i]);
+    double A0 = 0, A1 = 0;  // sum_i rho_ki |x_i| for x the offset and the direction
+    PairTerms pair;
+    if (const int L = prefix_of_[k]; L >= 0) {
+      pair = leading.pair[L];
+      for (int i = 0; i < L; ++i) {
+        A0 += region.rho(k, i) * leading.a[i];
+        A1 += region.rho(k, i) * leading.b[i];
+      }
+    } else {
+      pair = PairTermsOf(moved_by_[k], offset, direction, sweep_radii_);
+      for (int i : moved_by_[k]) {
+        A0 += region.rho(k, i) * std::abs(offset[i]);
+        A1 += region.rho(k, i) * std::abs(direction[i]);
+      }
     }
-    const double c0 = region.budget[k] - obstacle_motion - A0 - chain.B00;
+    const double c0 = region.budget[k] - obstacle_motion - A0 - pair.B00;
     if (!(c0 > 0)) return std::max(at_least, 0.0);
-    const double c1 = A1 + chain.B01, c2 = chain.B11;
+    const double c1 = A1 + pair.B01, c2 = pair.B11;
     // this geom's t, the largest with c1 t + c2 t^2 <= c0, is below at_least (the answer is
     // at_least) or at least tau (no change) when the quadratic says so, without the root
     auto allows = [&](double t) { return c1 * t + c2 * t * t <= c0; };
@@ -721,25 +784,6 @@ double CollisionChecker::FreeStep(const FreeRegion& region, const Eigen::VectorX
                  : (c1 > 0 ? c0 / c1 : std::numeric_limits<double>::infinity());
   }
   return std::max(at_least, tau);
-}
-
-// 1/2 sum_i |x_i| sum_{j > i} R_j |x_j| over the chain's joints, for x the offset and the
-// direction (B00, B11) and their cross term (B01)
-CollisionChecker::ChainTerms CollisionChecker::ChainTermsOf(
-    int id, const std::vector<int>& joints, const Eigen::VectorXd& offset,
-    const Eigen::VectorXd& direction) const {
-  ChainTerms c;
-  c.id = id;
-  double later0 = 0, later1 = 0;  // sum over joints j after i of R_j |x_j|
-  for (int i : joints) {
-    const double a = std::abs(offset[i]), b = std::abs(direction[i]);
-    c.B00 += 0.5 * a * later0;
-    c.B01 += 0.5 * (a * later1 + b * later0);
-    c.B11 += 0.5 * b * later1;
-    later0 += sweep_radii_[i] * a;
-    later1 += sweep_radii_[i] * b;
-  }
-  return c;
 }
 
 int CollisionChecker::EdgeStates(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,

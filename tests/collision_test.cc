@@ -9,6 +9,7 @@
 #include <random>
 
 #include "pchekov/error.h"
+#include "pchekov/io.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -450,10 +451,9 @@ double ReferenceFreeStep(const CollisionChecker::FreeRegion& region, const Eigen
   return tau;
 }
 
-// the bound is exact: every state of a proven stretch is free, in the Baxter scenes, for
-// random starts, offsets and directions
-TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
-  const Robot robot = Robot::Load(std::string(PCHEKOV_SOURCE_DIR) + "/scenes/" + GetParam());
+// the bound is exact: every state of a proven stretch is free, for random starts, offsets and
+// directions, and FreeStep is the reference's
+void ExpectFreeStepProvesOnlyFreeStates(const Robot& robot) {
   const CollisionChecker checker(robot);
   DataPtr d = robot.MakeData();
   std::mt19937_64 rng(5);
@@ -494,6 +494,33 @@ TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
   EXPECT_GT(stretches, 100);
   // the per-geom bound is tighter on average than the whole-arm sweep bound
   EXPECT_GT(tight_sum, loose_sum);
+}
+
+TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
+  ExpectFreeStepProvesOnlyFreeStates(
+      Robot::Load(std::string(PCHEKOV_SOURCE_DIR) + "/scenes/" + GetParam()));
+}
+
+// the same with the arm's joints declared tip first: geoms near the base are then moved by the
+// last joints of the declaration, which FreeStep sums joint by joint (not as leading joints)
+TEST(CollisionChecker, FreeStepProvesOnlyFreeStatesWithTheJointsDeclaredTipFirst) {
+  std::string robot_xml = ReadFile(test::SourcePath("models/baxter/baxter.xml"));
+  auto replace = [](std::string& text, const std::string& from, const std::string& to) {
+    const size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+  };
+  replace(robot_xml, "right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 right_w2",
+          "right_w2 right_w1 right_w0 right_e1 right_e0 right_s1 right_s0");
+  replace(robot_xml, "right:velocity_limits\" data=\"1.5 1.5 1.5 1.5 4.0 4.0 4.0",
+          "right:velocity_limits\" data=\"4.0 4.0 4.0 1.5 1.5 1.5 1.5");
+  const TempFile robot_file(robot_xml);
+  // both files are in /tmp, and an include is relative to the including file
+  std::string scene = ReadFile(test::SourcePath("scenes/tabletop_pole.xml"));
+  replace(scene, "../models/baxter/baxter.xml",
+          robot_file.path().substr(robot_file.path().rfind('/') + 1));
+  const TempFile scene_file(scene);
+  ExpectFreeStepProvesOnlyFreeStates(Robot::Load(scene_file.path()));
 }
 
 // a lease gives its mjData back: the next borrow gets the same one; two leases

@@ -227,14 +227,11 @@ class CollisionChecker {
   std::vector<int> arm_geoms_;  // colliding arm geoms, in FreeRegion's order
   std::vector<int> arm_index_;  // (ngeom) index into arm_geoms_, or -1
   std::vector<std::vector<int>> moved_by_;  // [arm geom k]: the arm joints that move it,
-                                           // descending (FreeStep's order)
-  std::vector<int> chain_of_;  // [arm geom k]: the first arm geom with the same moved_by_
-  struct ChainTerms {          // FreeStep's terms of joint pairs, for one moved_by_ set
-    int id = -1;               // its chain_of_ value
-    double B00 = 0, B01 = 0, B11 = 0;
-  };
-  ChainTerms ChainTermsOf(int id, const std::vector<int>& joints, const Eigen::VectorXd& offset,
-                          const Eigen::VectorXd& direction) const;
+                                            // ascending (base to tip)
+  // [arm geom k]: L when moved_by_[k] is the first L arm joints (FreeStep takes the terms of
+  // every such geom from one pass over the arm's joints), else -1
+  std::vector<int> prefix_of_;
+  int longest_prefix_ = 0;  // the largest prefix_of_ value
   Eigen::VectorXd sweep_radii_;
   std::unique_ptr<HomePoses> home_;  // null: ArmKinematics always runs mj_kinematics
   struct ObstacleGeoms {             // what an uncertain obstacle moves, at home
