@@ -1,6 +1,8 @@
 // pchekov experiment: the smoke preset end to end (output structure, summary, resume, growth to
 // more cases, refusal of another configuration, p-Chekov against Chekov) and an mpirun -np 2
 // run equal to one process.
+#include "pchekov/experiment.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -16,7 +18,7 @@
 #include <vector>
 
 #include "pchekov/error.h"
-#include "pchekov/experiment.h"
+#include "pchekov/io.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -29,14 +31,9 @@ using Result = test::CommandResult;
 
 Result Shell(const std::string& command) { return test::RunCommand(command); }
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 std::vector<std::string> Lines(const std::string& path) {
   std::vector<std::string> lines;
-  std::istringstream in(ReadText(path));
+  std::istringstream in(ReadFile(path));
   for (std::string line; std::getline(in, line);) {
     if (!line.empty()) lines.push_back(line);
   }
@@ -107,7 +104,7 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
   }
   for (const char* name : {"planning_time.png", "collision_rates.png", "calibration.png",
                            "breakdown.png"}) {
-    const std::string png = ReadText(smoke_ + "/" + name);
+    const std::string png = ReadFile(smoke_ + "/" + name);
     ASSERT_GT(png.size(), 1000u) << name;
     EXPECT_EQ(png.substr(1, 3), "PNG") << name;
   }
@@ -117,7 +114,7 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
     EXPECT_NE(entry.path().filename().string().rfind(".plots", 0), 0u) << entry.path();
   }
   // the preset's settings, as recorded
-  const json config = json::parse(ReadText(smoke_ + "/config.json"));
+  const json config = json::parse(ReadFile(smoke_ + "/config.json"));
   EXPECT_EQ(config.at("runs"), 20);
   EXPECT_EQ(config.at("risk").at("samples"), 128);
   EXPECT_EQ(config.at("risk").at("nodes"), 2);
@@ -149,7 +146,7 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
   }
   EXPECT_GE(done, kCases / 2) << "most cases should be evaluated";
 
-  const json s = json::parse(ReadText(smoke_ + "/summary.json"));
+  const json s = json::parse(ReadFile(smoke_ + "/summary.json"));
   EXPECT_EQ(s.at("scene_name"), "Tabletop with a Pole");
   EXPECT_EQ(s.at("cases").at("configured").get<int>(), kCases);
   EXPECT_EQ(s.at("cases").at("finished").get<int>(), kCases);
@@ -176,7 +173,7 @@ TEST_F(ExperimentSmoke, WritesRecordsSummaryAndPlots) {
   double parts = 0;
   for (const auto& [name, v] : s.at("breakdown").items()) parts += v.get<double>();
   EXPECT_NEAR(parts, 1.0, 1e-12);
-  const std::string md = ReadText(smoke_ + "/summary.md");
+  const std::string md = ReadFile(smoke_ + "/summary.md");
   EXPECT_NE(md.find("| Planning Time (s) | deterministic Chekov |"), std::string::npos) << md;
   EXPECT_NE(md.find("87.60%"), std::string::npos) << md;
   EXPECT_NE(md.find("satisfied after iterations"), std::string::npos) << md;
@@ -365,7 +362,7 @@ double TableValue(const json& summary, const std::string& group, const std::stri
 // where Chekov's collides (a planner that returned Chekov's plans, or none, would fail here)
 TEST_F(ExperimentSmoke, PChekovCollidesLessThanChekov) {
   ASSERT_EQ(first_.status, 0) << first_.err;
-  const json s = json::parse(ReadText(smoke_ + "/summary.json"));
+  const json s = json::parse(ReadFile(smoke_ + "/summary.json"));
   const double chekov = TableValue(s, "Overall Collision Rate", "deterministic Chekov");
   const double pchekov = TableValue(s, "Overall Collision Rate", "p-Chekov");
   EXPECT_GT(chekov, 0.2) << "the smoke cases should be hard for deterministic Chekov";
@@ -411,17 +408,17 @@ TEST_F(ExperimentSmoke, ResumesWithoutRedoingFinishedCases) {
   EXPECT_NE(again.err.find("0 to run"), std::string::npos) << again.err;
   EXPECT_EQ(Lines(dir + "/cases.jsonl"), after);
   // without plots, the rewritten summary lists none
-  EXPECT_TRUE(json::parse(ReadText(dir + "/summary.json")).at("plots").empty());
-  EXPECT_EQ(ReadText(dir + "/summary.md").find("Plots:"), std::string::npos);
+  EXPECT_TRUE(json::parse(ReadFile(dir + "/summary.json")).at("plots").empty());
+  EXPECT_EQ(ReadFile(dir + "/summary.md").find("Plots:"), std::string::npos);
 }
 
 // writes `dir` as a run of the first `cases` of the smoke folder's cases would have left it
 void WriteFirstCases(const std::string& smoke, const std::string& dir, int cases) {
   fs::create_directories(dir);
-  json config = json::parse(ReadText(smoke + "/config.json"));
+  json config = json::parse(ReadFile(smoke + "/config.json"));
   config["cases"] = cases;
   std::ofstream(dir + "/config.json") << config.dump(2);
-  json queries = json::parse(ReadText(smoke + "/queries.json"));
+  json queries = json::parse(ReadFile(smoke + "/queries.json"));
   queries.erase(queries.begin() + cases, queries.end());
   std::ofstream(dir + "/queries.json") << queries.dump() << "\n";
   std::ofstream records(dir + "/cases.jsonl");
@@ -440,7 +437,7 @@ TEST_F(ExperimentSmoke, ReportsWholeMotionRisksWithoutChangingTheUnionPlans) {
   const Result r = Shell(std::string(PCHEKOV_CLI_PATH) +
                          Args(dir, 2, "--no-plots --trajectory-samples 64", kFewer));
   ASSERT_EQ(r.status, 0) << r.err;
-  const json config = json::parse(ReadText(dir + "/config.json"));
+  const json config = json::parse(ReadFile(dir + "/config.json"));
   EXPECT_EQ(config.at("planner").at("trajectory_risk").at("samples"), 64);
   EXPECT_FALSE(config.at("planner").contains("risk_measure"));
   const std::map<int, json> smoke = Records(smoke_);
@@ -458,7 +455,7 @@ TEST_F(ExperimentSmoke, ReportsWholeMotionRisksWithoutChangingTheUnionPlans) {
     EXPECT_EQ(record, smoke.at(index)) << "case " << index;
   }
   EXPECT_GT(estimated, 0);
-  const json summary = json::parse(ReadText(dir + "/summary.json"));
+  const json summary = json::parse(ReadFile(dir + "/summary.json"));
   EXPECT_TRUE(summary.contains("motion_risk"));
 }
 
@@ -478,10 +475,10 @@ TEST_F(ExperimentSmoke, GrowsToMoreCasesKeepingTheFinishedOnes) {
   for (int i = 0; i < kFewer; ++i) EXPECT_EQ(after[i], before[i]) << i;
   // the grown folder is the 5-case run's, up to wall-clock times
   EXPECT_EQ(Records(dir), Records(smoke_));
-  EXPECT_EQ(json::parse(ReadText(dir + "/config.json")),
-            json::parse(ReadText(smoke_ + "/config.json")));
-  EXPECT_EQ(json::parse(ReadText(dir + "/queries.json")),
-            json::parse(ReadText(smoke_ + "/queries.json")));
+  EXPECT_EQ(json::parse(ReadFile(dir + "/config.json")),
+            json::parse(ReadFile(smoke_ + "/config.json")));
+  EXPECT_EQ(json::parse(ReadFile(dir + "/queries.json")),
+            json::parse(ReadFile(smoke_ + "/queries.json")));
 
   // never fewer cases than the folder holds
   const Result fewer = Shell(std::string(PCHEKOV_CLI_PATH) + Args(dir, 2, "", kCases - 1));
@@ -494,52 +491,52 @@ TEST_F(ExperimentSmoke, GrowsToMoreCasesKeepingTheFinishedOnes) {
   // a folder whose cases are not the first of the new ones is refused and left as it was
   const std::string other = root_ + "/grow_other";
   WriteFirstCases(smoke_, other, kFewer);
-  json queries = json::parse(ReadText(other + "/queries.json"));
+  json queries = json::parse(ReadFile(other + "/queries.json"));
   std::swap(queries[0], queries[1]);
   std::ofstream(other + "/queries.json") << queries.dump() << "\n";
-  const std::string config = ReadText(other + "/config.json");
+  const std::string config = ReadFile(other + "/config.json");
   const Result mixed = Shell(std::string(PCHEKOV_CLI_PATH) + Args(other, 2));
   EXPECT_EQ(mixed.status, 1) << mixed.err;
   EXPECT_NE(mixed.err.find("its 3 cases are not the first of the 5 cases now asked for"),
             std::string::npos)
       << mixed.err;
-  EXPECT_EQ(ReadText(other + "/config.json"), config);
+  EXPECT_EQ(ReadFile(other + "/config.json"), config);
   EXPECT_EQ(Lines(other + "/cases.jsonl").size(), static_cast<size_t>(kFewer));
 }
 
 TEST_F(ExperimentSmoke, RefusesAFolderOfAnotherConfiguration) {
   ASSERT_EQ(first_.status, 0) << first_.err;
-  const std::string before = ReadText(smoke_ + "/cases.jsonl");
+  const std::string before = ReadFile(smoke_ + "/cases.jsonl");
   const Result r = Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--nodes 3"));
   EXPECT_EQ(r.status, 1) << r.err;
   EXPECT_EQ(r.err.rfind("pchekov: error: ", 0), 0u) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.err.find("another configuration"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("risk.nodes 2 there, 3 now"), std::string::npos) << r.err;
-  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  EXPECT_EQ(ReadFile(smoke_ + "/cases.jsonl"), before);
   // the built-in subproblem solver (the default) is recorded and Ipopt is not, so that folders
   // made when Ipopt was the default stay valid under --subproblem-solver ipopt
-  EXPECT_NE(ReadText(smoke_ + "/config.json").find("\"ipopt_subproblems\": false"),
+  EXPECT_NE(ReadFile(smoke_ + "/config.json").find("\"ipopt_subproblems\": false"),
             std::string::npos);
   const Result q =
       Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--subproblem-solver ipopt"));
   EXPECT_EQ(q.status, 1) << q.err;
   EXPECT_NE(q.err.find("planner.ipopt_subproblems false there, absent now"), std::string::npos)
       << q.err;
-  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  EXPECT_EQ(ReadFile(smoke_ + "/cases.jsonl"), before);
   // the union risk measure (the default) is not recorded, the trajectory measure is
-  EXPECT_EQ(ReadText(smoke_ + "/config.json").find("risk_measure"), std::string::npos);
+  EXPECT_EQ(ReadFile(smoke_ + "/config.json").find("risk_measure"), std::string::npos);
   const Result m =
       Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--risk-measure trajectory"));
   EXPECT_EQ(m.status, 1) << m.err;
   EXPECT_NE(m.err.find("planner.risk_measure missing there"), std::string::npos) << m.err;
-  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  EXPECT_EQ(ReadFile(smoke_ + "/cases.jsonl"), before);
   // the same for the control period (0: one control step per waypoint interval)
-  EXPECT_EQ(ReadText(smoke_ + "/config.json").find("control_period"), std::string::npos);
+  EXPECT_EQ(ReadFile(smoke_ + "/config.json").find("control_period"), std::string::npos);
   const Result c = Shell(std::string(PCHEKOV_CLI_PATH) + Args(smoke_, 2, "--control-period 0.05"));
   EXPECT_EQ(c.status, 1) << c.err;
   EXPECT_NE(c.err.find("lqg.control_period missing there"), std::string::npos) << c.err;
-  EXPECT_EQ(ReadText(smoke_ + "/cases.jsonl"), before);
+  EXPECT_EQ(ReadFile(smoke_ + "/cases.jsonl"), before);
   // a folder with records but no configuration is not taken over either
   const std::string stray = root_ + "/stray";
   fs::create_directories(stray);
@@ -572,12 +569,12 @@ TEST_F(ExperimentSmoke, MpiRunEqualsSingleProcessRun) {
   ASSERT_EQ(r.status, 0) << r.out << r.err;
   EXPECT_NE(r.err.find("on 2 ranks"), std::string::npos) << r.err;
   EXPECT_EQ(Records(dir), Records(smoke_));
-  const json a = WithoutTimes(json::parse(ReadText(dir + "/summary.json")));
-  const json b = WithoutTimes(json::parse(ReadText(smoke_ + "/summary.json")));
+  const json a = WithoutTimes(json::parse(ReadFile(dir + "/summary.json")));
+  const json b = WithoutTimes(json::parse(ReadFile(smoke_ + "/summary.json")));
   EXPECT_EQ(a.at("table")[2], b.at("table")[2]);   // overall collision rates
   EXPECT_EQ(a.at("table")[3], b.at("table")[3]);
   EXPECT_EQ(a.at("breakdown"), b.at("breakdown"));
-  EXPECT_EQ(ReadText(dir + "/queries.json"), ReadText(smoke_ + "/queries.json"));
+  EXPECT_EQ(ReadFile(dir + "/queries.json"), ReadFile(smoke_ + "/queries.json"));
 }
 
 }  // namespace
