@@ -504,22 +504,18 @@ TEST_P(SceneAgreement, FreeStepProvesOnlyFreeStates) {
 // the same with the arm's joints declared tip first: geoms near the base are then moved by the
 // last joints of the declaration, which FreeStep sums joint by joint (not as leading joints)
 TEST(CollisionChecker, FreeStepProvesOnlyFreeStatesWithTheJointsDeclaredTipFirst) {
-  std::string robot_xml = ReadFile(test::SourcePath("models/baxter/baxter.xml"));
-  auto replace = [](std::string& text, const std::string& from, const std::string& to) {
-    const size_t at = text.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    text.replace(at, from.size(), to);
-  };
-  replace(robot_xml, "right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 right_w2",
-          "right_w2 right_w1 right_w0 right_e1 right_e0 right_s1 right_s0");
-  replace(robot_xml, "right:velocity_limits\" data=\"1.5 1.5 1.5 1.5 4.0 4.0 4.0",
-          "right:velocity_limits\" data=\"4.0 4.0 4.0 1.5 1.5 1.5 1.5");
+  std::string robot_xml =
+      test::ReplaceFirst(ReadFile(test::SourcePath("models/baxter/baxter.xml")),
+                         "right_s0 right_s1 right_e0 right_e1 right_w0 right_w1 right_w2",
+                         "right_w2 right_w1 right_w0 right_e1 right_e0 right_s1 right_s0");
+  robot_xml =
+      test::ReplaceFirst(robot_xml, "right:velocity_limits\" data=\"1.5 1.5 1.5 1.5 4.0 4.0 4.0",
+                         "right:velocity_limits\" data=\"4.0 4.0 4.0 1.5 1.5 1.5 1.5");
   const TempFile robot_file(robot_xml);
   // both files are in /tmp, and an include is relative to the including file
-  std::string scene = ReadFile(test::SourcePath("scenes/tabletop_pole.xml"));
-  replace(scene, "../models/baxter/baxter.xml",
-          robot_file.path().substr(robot_file.path().rfind('/') + 1));
-  const TempFile scene_file(scene);
+  const TempFile scene_file(test::ReplaceFirst(
+      ReadFile(test::SourcePath("scenes/tabletop_pole.xml")), "../models/baxter/baxter.xml",
+      robot_file.path().substr(robot_file.path().rfind('/') + 1)));
   ExpectFreeStepProvesOnlyFreeStates(Robot::Load(scene_file.path()));
 }
 

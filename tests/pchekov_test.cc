@@ -11,6 +11,7 @@
 #include "pchekov/plan_io.h"
 #include "pchekov/queries.h"
 #include "planning_scene.h"
+#include "test_util.h"
 
 namespace pchekov {
 namespace {
@@ -712,11 +713,9 @@ TEST(PlanIo, ControlPeriodAndItsGainsRoundTrip) {
   ASSERT_EQ(back.covariance.size(), static_cast<size_t>(T));
   EXPECT_EQ(back.covariance[T - 1], r.lqg.PositionCovariance(T - 1));
 
-  auto expect_refused = [](std::string json, const std::string& from, const std::string& to,
+  auto expect_refused = [](const std::string& text, const std::string& from, const std::string& to,
                            const std::string& needle) {
-    const size_t at = json.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    json.replace(at, from.size(), to);
+    const std::string json = test::ReplaceFirst(text, from, to);
     try {
       PlanFromJson(json, "plan.json");
       ADD_FAILURE() << "accepted " << to;

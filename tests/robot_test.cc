@@ -41,11 +41,7 @@ TEST(Robot, MalformedXmlIncludesMuJoCoMessage) {
 // the probe arm's XML with `from` replaced by `to` (the declaration's entries, mostly)
 std::string ProbeArmWith(const std::string& from, const std::string& to,
                          const std::string& custom = "") {
-  std::string xml = ProbeArmXml("type='sphere' size='0.1'", "", custom);
-  const size_t at = xml.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) xml.replace(at, from.size(), to);
-  return xml;
+  return test::ReplaceFirst(ProbeArmXml("type='sphere' size='0.1'", "", custom), from, to);
 }
 
 std::string LoadError(const std::string& xml, const std::string& arm = "") {

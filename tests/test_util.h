@@ -1,7 +1,8 @@
 // Helpers shared by the tests: temporary files, the repository's scenes, running a command, a
-// small inline arm.
+// small inline arm, editing a file's text.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,6 +28,14 @@ class TempFile {
  private:
   std::string path_;
 };
+
+// `text` with its first `from` replaced by `to`; a test failure when it has none.
+inline std::string ReplaceFirst(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << "no '" << from << "' to replace";
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
 
 inline std::string SourcePath(const std::string& relative) {
   return std::string(PCHEKOV_SOURCE_DIR) + "/" + relative;
