@@ -675,10 +675,8 @@ TEST(PlanIo, UncertaintyFieldsRoundTrip) {
   }
 
   // a covariance of the wrong shape names its field
-  std::string text = PlanToJson(plan);
-  const size_t at = text.find("\"covariance\"");
-  ASSERT_NE(at, std::string::npos);
-  text.replace(at, 12, "\"covariance\": [[1]], \"x\"");
+  const std::string text =
+      test::ReplaceFirst(PlanToJson(plan), "\"covariance\"", "\"covariance\": [[1]], \"x\"");
   try {
     PlanFromJson(text, "plan.json");
     FAIL() << "accepted a 1 x 1 covariance";

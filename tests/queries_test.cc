@@ -2,12 +2,11 @@
 
 #include <gtest/gtest.h>
 
-#include <fstream>
-#include <iterator>
 #include <random>
 
 #include "pchekov/error.h"
 #include "pchekov/ik.h"
+#include "pchekov/io.h"
 #include "test_util.h"
 
 namespace pchekov {
@@ -171,10 +170,7 @@ TEST(Queries, DeclaredRegionsReproduceTheCommittedExperimentsQueries) {
     const Robot robot = Robot::Load(SourcePath(std::string("scenes/tabletop_") + name + ".xml"));
     const CollisionChecker checker(robot);
     const std::string file = SourcePath(std::string("results/") + name + "/queries.json");
-    std::ifstream in(file);
-    ASSERT_TRUE(in.good()) << file;
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const std::vector<Query> committed = QueriesFromJson(text, robot, file);
+    const std::vector<Query> committed = QueriesFromJson(ReadFile(file), robot, file);
     ASSERT_GE(committed.size(), 50u);
     const std::vector<Query> sampled = SampleQueries(checker, 50, 1);
     for (size_t k = 0; k < sampled.size(); ++k) {

@@ -8,8 +8,9 @@
 
 #include <cstdio>
 #include <fstream>
-#include <iterator>
 #include <string>
+
+#include "pchekov/io.h"
 
 namespace pchekov::test {
 
@@ -57,8 +58,7 @@ inline CommandResult RunCommand(const std::string& command) {
   while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.out.append(buffer, n);
   const int status = pclose(pipe);
   r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_file.path());
-  r.err.assign(std::istreambuf_iterator<char>(err), std::istreambuf_iterator<char>());
+  r.err = ReadFile(err_file.path());
   return r;
 }
 
